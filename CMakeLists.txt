@@ -1,0 +1,86 @@
+cmake_minimum_required(VERSION 3.25)
+project(tumbler VERSION 0.1.0 LANGUAGES C CXX)
+
+# TUMBLER_CUDA: AUTO builds the CUDA targets where nvcc is found, ON requires it, OFF skips.
+set(TUMBLER_CUDA AUTO CACHE STRING "Build the CUDA backend (AUTO, ON, OFF)")
+set_property(CACHE TUMBLER_CUDA PROPERTY STRINGS AUTO ON OFF)
+option(TUMBLER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TUMBLER_BUILD_TESTS "Build the GoogleTest suites" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# The physics version enters every cache key: bump it whenever a change alters results.
+set(TUMBLER_PHYSICS_VERSION 1)
+
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(NLopt REQUIRED)
+# Debian ships the C library's config (NLopt::nlopt) and the C++ build's (NLopt::nlopt_cxx);
+# nlopt.hpp is a header over the C API, so either serves.
+if(TARGET NLopt::nlopt_cxx)
+  set(TUMBLER_NLOPT_TARGET NLopt::nlopt_cxx)
+else()
+  set(TUMBLER_NLOPT_TARGET NLopt::nlopt)
+endif()
+find_package(CLI11 REQUIRED)
+
+if(TUMBLER_CUDA STREQUAL "AUTO")
+  include(CheckLanguage)
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    set(TUMBLER_WITH_CUDA ON)
+  else()
+    set(TUMBLER_WITH_CUDA OFF)
+  endif()
+elseif(TUMBLER_CUDA)
+  set(TUMBLER_WITH_CUDA ON)
+else()
+  set(TUMBLER_WITH_CUDA OFF)
+endif()
+if(TUMBLER_WITH_CUDA)
+  if(NOT DEFINED CMAKE_CUDA_ARCHITECTURES)
+    set(CMAKE_CUDA_ARCHITECTURES 90)  # the H100/H200 of the GPU test machine
+  endif()
+  enable_language(CUDA)
+  set(CMAKE_CUDA_STANDARD 17)
+  set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+endif()
+message(STATUS "tumbler: CUDA backend ${TUMBLER_WITH_CUDA}")
+
+add_library(tumbler_warnings INTERFACE)
+target_compile_options(tumbler_warnings INTERFACE
+  $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
+if(TUMBLER_SANITIZE)
+  target_compile_options(tumbler_warnings INTERFACE
+    $<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>)
+  target_link_options(tumbler_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+# Provenance recorded in every result file.
+find_package(Git QUIET)
+set(TUMBLER_GIT_COMMIT "unknown")
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE _commit
+    OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _rc)
+  if(_rc EQUAL 0)
+    set(TUMBLER_GIT_COMMIT ${_commit})
+  endif()
+endif()
+configure_file(engine/version.hpp.in ${CMAKE_BINARY_DIR}/generated/engine/version.hpp @ONLY)
+
+add_subdirectory(engine)
+add_subdirectory(objectives)
+add_subdirectory(study)
+add_subdirectory(app)
+if(TUMBLER_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,11 @@
+add_executable(tumbler
+  main.cpp
+  run_command.cpp
+  validate_command.cpp
+  bench_command.cpp
+  progress_printer.cpp
+  backend_option.cpp
+)
+target_link_libraries(tumbler PRIVATE tumbler_study tumbler_validation tumbler_objectives
+  tumbler_engine CLI11::CLI11 tumbler_warnings)
+target_compile_definitions(tumbler PRIVATE TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,39 @@
+#include "app/backend_option.hpp"
+
+#include <omp.h>
+
+#include <stdexcept>
+
+#ifdef TUMBLER_HAVE_CUDA
+#include "engine/cuda/cuda_simulation.hpp"
+#endif
+
+namespace app {
+
+void add_backend_option(CLI::App& cmd, std::string& value) {
+  cmd.add_option("--backend", value, "cpu, cuda, or auto (CUDA where a device is present)")
+      ->check(CLI::IsMember({"cpu", "cuda", "auto"}))
+      ->capture_default_str();
+}
+
+void add_threads_option(CLI::App& cmd, int& value) {
+  cmd.add_option("--threads", value, "OpenMP threads for the CPU backend (0 = all cores)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+engine::Backend resolve_backend(const std::string& value) {
+  if (value == "cpu") return engine::Backend::Cpu;
+#ifdef TUMBLER_HAVE_CUDA
+  if (value == "cuda") return engine::Backend::Cuda;
+  return engine::cuda_device_available() ? engine::Backend::Cuda : engine::Backend::Cpu;
+#else
+  if (value == "cuda") throw std::runtime_error("this tumbler was built without the CUDA backend");
+  return engine::Backend::Cpu;
+#endif
+}
+
+void apply_threads(int threads) {
+  if (threads > 0) omp_set_num_threads(threads);
+}
+
+}  // namespace app

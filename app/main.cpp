@@ -1,0 +1,45 @@
+// tumbler: design studies of granular mixers (DEM drums with baffles).
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "app/commands.hpp"
+#include "engine/errors.hpp"
+#include "engine/version.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App root{"tumbler: DEM design studies of baffled rotating drums"};
+  root.set_version_flag("--version", std::string(engine::kVersion) + " (" + engine::kGitCommit + ")");
+  root.require_subcommand(1);
+  const app::Command run = app::add_run_command(root);
+  const app::Command validate = app::add_validate_command(root);
+  const app::Command bench = app::add_bench_command(root);
+  try {
+    root.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return root.exit(e);
+  } catch (const CLI::ParseError& e) {
+    root.exit(e);
+    return app::kExitBadInput;  // a bad command line is bad input too
+  }
+  try {
+    for (const CLI::App* sub : root.get_subcommands()) {
+      if (sub->get_name() == "run") return run();
+      if (sub->get_name() == "validate") return validate();
+      if (sub->get_name() == "bench") return bench();
+    }
+  } catch (const engine::InputError& e) {
+    std::cerr << "tumbler: error: " << e.what() << "\n";
+    return app::kExitBadInput;
+  } catch (const engine::InstabilityError& e) {
+    std::cerr << "tumbler: " << e.what() << "\n";
+    return app::kExitUnstable;
+  } catch (const std::exception& e) {
+    std::cerr << "tumbler: error: " << e.what() << "\n";
+    return app::kExitFailed;
+  }
+  return app::kExitFailed;
+}

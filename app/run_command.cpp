@@ -1,0 +1,106 @@
+// tumbler run SCENE.json: one point, with progress, result.h5, summary.json, snapshots.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "app/backend_option.hpp"
+#include "app/commands.hpp"
+#include "app/progress_printer.hpp"
+#include "engine/errors.hpp"
+#include "engine/scene_file.hpp"
+#include "study/result_record.hpp"
+#include "study/scene_run.hpp"
+#include "study/snapshot_writer.hpp"
+
+namespace app {
+
+namespace {
+
+struct RunArgs {
+  std::string scene;
+  std::string out;
+  std::string backend = "cpu";
+  int threads = 0;
+  bool dry_run = false;
+  bool quiet = false;
+  double snapshot_interval = -1.0;
+};
+
+// Writes text to path through a temporary file and a rename: never half a file.
+void write_atomically(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << text;
+    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+int run(const RunArgs& a) {
+  apply_threads(a.threads);
+  engine::Scene scene = engine::read_scene_file(a.scene);
+  if (a.snapshot_interval >= 0.0) {
+    const double steps = a.snapshot_interval / scene.time.dt;
+    if (a.snapshot_interval > 0.0 && std::abs(steps - std::round(steps)) > 1e-6 * steps) {
+      throw engine::InputError("command line", "--snapshot-interval",
+                               "expected a whole number of time steps (dt = " +
+                                   std::to_string(scene.time.dt) + " s)");
+    }
+    scene.output.snapshot_interval = a.snapshot_interval;
+  }
+  if (a.dry_run) {
+    std::cout << engine::scene_to_json(scene).dump(2) << "\n";
+    return kExitOk;
+  }
+  const engine::Backend backend = resolve_backend(a.backend);
+  const std::filesystem::path out =
+      a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
+  std::filesystem::create_directories(out);
+
+  std::unique_ptr<study::SnapshotWriter> snapshots;
+  study::RunOptions options;
+  options.backend = backend;
+  ProgressPrinter progress(a.quiet);
+  options.on_progress = [&](const study::RunProgress& p) { progress(p); };
+  if (scene.output.snapshot_interval > 0.0) {
+    snapshots = std::make_unique<study::SnapshotWriter>(out.string(), "snapshots");
+    options.on_snapshot = [&](const engine::Snapshot& s) { snapshots->write(s); };
+  }
+  if (!a.quiet) {
+    std::cerr << "tumbler run: " << a.scene << " (" << scene.particles.count << " particles, dt "
+              << scene.time.dt << " s, backend " << engine::to_string(backend) << ") -> "
+              << out.string() << "\n";
+  }
+  const study::RunResult r = study::run_scene(scene, options);
+  progress.finish();
+  if (r.status == study::RunStatus::Unstable) {
+    std::cerr << "tumbler: " << r.message << "\n";
+    return kExitUnstable;
+  }
+  study::write_result((out / "result.h5").string(), r);
+  const std::string summary = study::summary_json(r).dump(2) + "\n";
+  write_atomically(out / "summary.json", summary);
+  std::cout << summary;
+  return kExitOk;
+}
+
+}  // namespace
+
+Command add_run_command(CLI::App& root) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* cmd = root.add_subcommand("run", "Simulate one scene: settle, rotate, measure mixing");
+  cmd->add_option("scene", args->scene, "scene file (JSON)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--out", args->out, "output directory (default results/<scene name>)");
+  cmd->add_flag("--dry-run", args->dry_run, "print the resolved scene as JSON and exit");
+  cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
+  cmd->add_option("--snapshot-interval", args->snapshot_interval,
+                  "seconds between particle snapshots (HDF5 + XDMF); overrides the scene");
+  add_backend_option(*cmd, args->backend);
+  add_threads_option(*cmd, args->threads);
+  return [args] { return run(*args); };
+}
+
+}  // namespace app

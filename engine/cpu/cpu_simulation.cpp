@@ -1,0 +1,269 @@
+#include "engine/cpu/cpu_simulation.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+
+#include "engine/packing.hpp"
+#include "engine/physics/contact_kinematics.hpp"
+#include "engine/physics/leapfrog.hpp"
+
+namespace engine {
+
+namespace {
+constexpr double kPi = 3.141592653589793238462643383279502884;
+// Below this many particles the OpenMP fork costs more than the loop (validation cases).
+constexpr std::size_t kParallelMin = 512;
+
+WallSet make_walls(const Scene& s) {
+  WallSet w;
+  w.drum_radius = s.drum.radius;
+  w.drum_length = s.drum.length;
+  w.plate_thickness = s.baffles.thickness;
+  if (s.baffles.plates.size() > static_cast<std::size_t>(kMaxPlates)) {
+    throw std::invalid_argument("at most " + std::to_string(kMaxPlates) + " baffle plates");
+  }
+  w.plate_count = static_cast<int>(s.baffles.plates.size());
+  for (int k = 0; k < w.plate_count; ++k) {
+    const Plate& p = s.baffles.plates[k];
+    w.plates[k] = WallPlate{p.phi, p.r_inner, p.r_outer, p.z_begin, p.z_end};
+  }
+  return w;
+}
+
+ContactParams params_of(const ContactSpec& c) {
+  return make_contact_params(c.youngs_modulus, c.poisson_ratio, c.friction, c.rolling_friction,
+                             c.damping);
+}
+}  // namespace
+
+CpuSimulation::CpuSimulation(const Scene& scene)
+    : Simulation(scene),
+      pp_(params_of(scene.particle_particle)),
+      pw_(params_of(scene.particle_wall)),
+      walls_(make_walls(scene)),
+      gravity_{scene.gravity[0], scene.gravity[1], scene.gravity[2]},
+      dt_(scene.time.dt),
+      skin_(scene.neighbours.skin) {
+  InitialPacking packing = initial_packing(scene);
+  const std::size_t n = packing.position.size();
+  set_state(packing.position, std::vector<Vec3>(n), std::vector<Vec3>(n), packing.radius);
+}
+
+void CpuSimulation::set_state(const std::vector<Vec3>& position, const std::vector<Vec3>& velocity,
+                              const std::vector<Vec3>& angular_velocity,
+                              const std::vector<double>& radius) {
+  const std::size_t n = position.size();
+  if (velocity.size() != n || angular_velocity.size() != n || radius.size() != n) {
+    throw std::invalid_argument("set_state: arrays of different lengths");
+  }
+  x_ = position;
+  v_ = velocity;
+  w_ = angular_velocity;
+  radius_ = radius;
+  force_.assign(n, Vec3{});
+  torque_.assign(n, Vec3{});
+  species_.assign(n, 0);
+  id_.resize(n);
+  std::iota(id_.begin(), id_.end(), 0u);
+  wall_history_.assign(n * walls_.count(), Vec3{});
+  nlist_.clear();
+  need_rebuild_ = true;
+  set_masses();
+  reset_energy_budget();
+}
+
+void CpuSimulation::set_masses() {
+  const std::size_t n = x_.size();
+  inv_mass_.resize(n);
+  inv_inertia_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = radius_[i];
+    const double m = scene_.particles.density * 4.0 / 3.0 * kPi * r * r * r;
+    inv_mass_[i] = 1.0 / m;
+    inv_inertia_[i] = 1.0 / (0.4 * m * r * r);
+  }
+}
+
+void CpuSimulation::set_species(const std::vector<std::uint8_t>& species) { species_ = species; }
+
+std::string CpuSimulation::device_name() const {
+  std::string model = "unknown CPU";
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  for (std::string line; std::getline(cpuinfo, line);) {
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  return model + ", " + std::to_string(omp_get_max_threads()) + " OpenMP threads";
+}
+
+void CpuSimulation::step_n(long long n) {
+  for (long long s = 0; s < n; ++s) step_once();
+}
+
+void CpuSimulation::step_once() {
+  const int every = scene_.neighbours.rebuild_every;
+  if (need_rebuild_ || (every > 0 && steps_since_build_ >= every)) rebuild();
+  compute_forces();
+  integrate();
+  theta_ += omega_ * dt_;
+  time_ += dt_;
+  ++steps_;
+  ++steps_since_build_;
+}
+
+void CpuSimulation::rebuild() {
+  const int reorder_every = scene_.neighbours.reorder_every;
+  if (reorder_every > 0 && rebuilds_ % reorder_every == 0) reorder();
+  nlist_.build(x_, radius_, id_, skin_);
+  x_at_build_ = x_;
+  need_rebuild_ = false;
+  steps_since_build_ = 0;
+  ++rebuilds_;
+}
+
+// Sorts the particles by cell so neighbours sit close in memory. Ids travel with them,
+// and so does every contact history (the rows are keyed by partner id).
+void CpuSimulation::reorder() {
+  CellGrid grid;
+  double r_max = 0.0;
+  for (double r : radius_) r_max = std::max(r_max, r);
+  grid.build(x_, 2.0 * r_max + skin_);
+  const std::vector<std::uint32_t>& perm = grid.sorted;
+  const std::size_t n = perm.size();
+  const int nw = walls_.count();
+  auto apply = [&](auto& a) {
+    auto copy = a;
+    for (std::size_t p = 0; p < n; ++p) a[p] = copy[perm[p]];
+  };
+  apply(x_);
+  apply(v_);
+  apply(w_);
+  apply(radius_);
+  apply(inv_mass_);
+  apply(inv_inertia_);
+  apply(species_);
+  apply(id_);
+  std::vector<Vec3> wh(wall_history_.size());
+  for (std::size_t p = 0; p < n; ++p) {
+    std::copy_n(&wall_history_[perm[p] * nw], nw, &wh[p * nw]);
+  }
+  wall_history_ = std::move(wh);
+  nlist_.permute_rows(perm);
+}
+
+void CpuSimulation::compute_forces() {
+  const std::size_t n = x_.size();
+  const int nw = walls_.count();
+  const double theta = theta_;
+  const double omega = omega_;
+  double max_ratio = max_overlap_ratio_;
+  long long pair_entries = 0, wall_contacts = 0;
+#pragma omp parallel for schedule(static) if (n > kParallelMin) \
+    reduction(max : max_ratio) reduction(+ : pair_entries, wall_contacts)
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleState si{x_[i], v_[i], w_[i], radius_[i], inv_inertia_[i]};
+    const double inv_d = 0.5 / radius_[i];
+    Vec3 f{}, t{};
+    const std::uint32_t* nb = nlist_.index_row(i);
+    Vec3* hist = nlist_.history_row(i);
+    const int count = nlist_.count(i);
+    for (int k = 0; k < count; ++k) {
+      const std::uint32_t j = nb[k];
+      const ParticleState sj{x_[j], v_[j], w_[j], radius_[j], inv_inertia_[j]};
+      ContactKinematics ck;
+      if (!pair_kinematics(si, sj, ck)) {
+        hist[k] = Vec3{};  // the contact ended: its history goes with it
+        continue;
+      }
+      const ContactForce cf = contact_force(pp_, ck, dt_, hist[k]);
+      f += cf.force;
+      t += cf.torque;
+      max_ratio = std::max(max_ratio, ck.overlap * inv_d);
+      ++pair_entries;
+    }
+    Vec3* wh = &wall_history_[i * nw];
+    for (int w = 0; w < nw; ++w) {
+      const WallContact wc = wall_contact(walls_, w, si.x, si.radius, theta);
+      if (!wc.touching) {
+        wh[w] = Vec3{};
+        continue;
+      }
+      const ContactKinematics ck = wall_kinematics(si, wc, omega);
+      const ContactForce cf = contact_force(pw_, ck, dt_, wh[w]);
+      f += cf.force;
+      t += cf.torque;
+      max_ratio = std::max(max_ratio, ck.overlap * inv_d);
+      ++wall_contacts;
+    }
+    force_[i] = f;
+    torque_[i] = t;
+  }
+  max_overlap_ratio_ = max_ratio;
+  last_contacts_ = pair_entries / 2 + wall_contacts;
+}
+
+void CpuSimulation::integrate() {
+  const std::size_t n = x_.size();
+  double max_disp2 = 0.0;
+#pragma omp parallel for schedule(static) if (n > kParallelMin) reduction(max : max_disp2)
+  for (std::size_t i = 0; i < n; ++i) {
+    leapfrog_update(x_[i], v_[i], w_[i], force_[i], torque_[i], inv_mass_[i], inv_inertia_[i],
+                    gravity_, dt_);
+    max_disp2 = std::max(max_disp2, norm2(x_[i] - x_at_build_[i]));
+  }
+  // A pair can close by twice the largest displacement: rebuild before that eats the skin.
+  // (A NaN displacement compares false; the stability check reports it.)
+  if (max_disp2 > 0.25 * skin_ * skin_) need_rebuild_ = true;
+}
+
+Snapshot CpuSimulation::snapshot(bool with_velocities) const {
+  Snapshot s;
+  s.step = steps_;
+  s.time = time_;
+  s.drum_angle = theta_;
+  s.position = x_;
+  s.radius = radius_;
+  s.species = species_;
+  s.id = id_;
+  if (with_velocities) {
+    s.velocity = v_;
+    s.angular_velocity = w_;
+  }
+  return s;
+}
+
+Diagnostics CpuSimulation::diagnostics() {
+  Diagnostics d;
+  d.step = steps_;
+  d.time = time_;
+  const std::size_t n = x_.size();
+  const double R = scene_.drum.radius, L = scene_.drum.length;
+  double ke = 0.0, vmax2 = 0.0;
+  long long escaped = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    ke += 0.5 * norm2(v_[i]) / inv_mass_[i] + 0.5 * norm2(w_[i]) / inv_inertia_[i];
+    vmax2 = std::max(vmax2, norm2(v_[i]));
+    const double dia = 2.0 * radius_[i];
+    const double r = std::sqrt(x_[i].x * x_[i].x + x_[i].y * x_[i].y);
+    if (!(r <= R + dia && x_[i].z >= -dia && x_[i].z <= L + dia)) ++escaped;
+  }
+  d.kinetic_energy = ke;
+  d.max_speed = std::sqrt(vmax2);
+  d.max_overlap_ratio = max_overlap_ratio_;
+  d.contacts = last_contacts_;
+  d.rebuilds = rebuilds_;
+  d.escaped = escaped;
+  d.max_neighbours = nlist_.max_count();
+  max_overlap_ratio_ = 0.0;
+  return d;
+}
+
+}  // namespace engine

@@ -1,0 +1,64 @@
+#pragma once
+// The CPU backend: the executable reference. OpenMP loops over particles in the gather
+// formulation (each particle sums the force on itself and updates only its own contact
+// history), so it is deterministic for any thread count.
+#include <cstdint>
+#include <vector>
+
+#include "engine/cpu/neighbour_list.hpp"
+#include "engine/physics/contact_law.hpp"
+#include "engine/physics/walls.hpp"
+#include "engine/simulation.hpp"
+
+namespace engine {
+
+class CpuSimulation final : public Simulation {
+ public:
+  explicit CpuSimulation(const Scene& scene);
+
+  Snapshot snapshot(bool with_velocities) const override;
+  Diagnostics diagnostics() override;
+  std::int64_t particle_count() const override { return static_cast<std::int64_t>(x_.size()); }
+  std::string backend_name() const override { return "cpu"; }
+  std::string device_name() const override;
+  void set_state(const std::vector<Vec3>& position, const std::vector<Vec3>& velocity,
+                 const std::vector<Vec3>& angular_velocity,
+                 const std::vector<double>& radius) override;
+
+  // For tests: the force and torque of the last step, by array index, and the history.
+  const std::vector<Vec3>& last_force() const { return force_; }
+  const NeighbourList& neighbours() const { return nlist_; }
+
+ protected:
+  void step_n(long long n) override;
+  void set_species(const std::vector<std::uint8_t>& species) override;
+
+ private:
+  void step_once();
+  void rebuild();
+  void reorder();
+  void compute_forces();
+  void integrate();
+  void set_masses();
+
+  ContactParams pp_, pw_;
+  WallSet walls_;
+  Vec3 gravity_;
+  double dt_ = 0.0;
+  double skin_ = 0.0;
+
+  std::vector<Vec3> x_, v_, w_, force_, torque_, x_at_build_;
+  std::vector<double> radius_, inv_mass_, inv_inertia_;
+  std::vector<std::uint8_t> species_;
+  std::vector<std::uint32_t> id_;
+  std::vector<Vec3> wall_history_;  // [particle][wall]
+  NeighbourList nlist_;
+
+  bool need_rebuild_ = true;
+  long long rebuilds_ = 0;
+  long long steps_since_build_ = 0;
+  double max_overlap_ratio_ = 0.0;  // running max since the last diagnostics()
+  long long last_contacts_ = 0;
+};
+
+}  // namespace engine

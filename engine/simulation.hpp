@@ -1,0 +1,117 @@
+#pragma once
+// engine::Simulation: one scene being integrated, whatever the backend. Backends own the
+// state and the loops (engine/cpu, engine/cuda); the protocol that every evaluation
+// follows (settle with the drum at rest, split the species, rotate) and the run-time
+// instability checks live here once, on top of a few primitives.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/core/vec3.hpp"
+#include "engine/scene.hpp"
+
+namespace engine {
+
+// Host copy of the particle state: the only way objectives see the engine.
+struct Snapshot {
+  long long step = 0;        // steps since the simulation was created
+  double time = 0.0;         // [s] since settling began; reset to 0 when rotation starts
+  double drum_angle = 0.0;   // theta [rad] of the drum frame
+  std::vector<Vec3> position;
+  std::vector<Vec3> velocity;          // empty unless requested
+  std::vector<Vec3> angular_velocity;  // empty unless requested
+  std::vector<double> radius;
+  std::vector<std::uint8_t> species;   // 0 = A, 1 = B
+  std::vector<std::uint32_t> id;       // persistent particle id
+};
+
+struct Diagnostics {
+  long long step = 0;
+  double time = 0.0;
+  double kinetic_energy = 0.0;     // translational + rotational [J]
+  double max_overlap_ratio = 0.0;  // largest overlap / d since the previous diagnostics call
+  double max_speed = 0.0;          // [m/s]
+  long long contacts = 0;          // touching pairs + wall contacts, at the last step
+  long long rebuilds = 0;          // neighbour-list rebuilds so far
+  long long escaped = 0;           // particles outside the drum by more than a diameter
+  int max_neighbours = 0;          // longest neighbour list at the last rebuild
+};
+
+struct SettleReport {
+  double simulated_time = 0.0;  // [s]
+  double wall_seconds = 0.0;
+  long long steps = 0;
+  double kinetic_energy_per_particle = 0.0;  // at the end [J]
+  bool reached_rest = false;  // false: stopped at settling.max_time
+};
+
+enum class Backend { Cpu, Cuda };
+const char* to_string(Backend b);
+
+class Simulation {
+ public:
+  explicit Simulation(const Scene& scene);
+  virtual ~Simulation() = default;
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  const Scene& scene() const { return scene_; }
+
+  // SPEC §3: particles are placed by engine::initial_packing at construction; this
+  // integrates with the drum at rest until the bed is at rest (or settling.max_time).
+  SettleReport settle();
+
+  // Assigns species by the scene's split rule, sets the mixing clock to 0 and starts the
+  // drum rotating at scene.drum.omega.
+  void start_mixing();
+
+  // Advances n steps, checking for instability every diagnostics.check_interval steps.
+  // Throws InstabilityError when the state blew up or drifted.
+  void advance(long long n);
+
+  // Checks the current state now; throws InstabilityError if it is unstable.
+  Diagnostics check_stability();
+
+  double time() const { return time_; }  // mixing clock [s]
+  long long step_count() const { return steps_; }
+  double drum_angle() const { return theta_; }
+  double omega() const { return omega_; }
+
+  virtual Snapshot snapshot(bool with_velocities) const = 0;
+  virtual Diagnostics diagnostics() = 0;
+  virtual std::int64_t particle_count() const = 0;
+  virtual std::string backend_name() const = 0;
+  // A description of the device the backend runs on (CPU model and threads, or GPU).
+  virtual std::string device_name() const = 0;
+
+  // For validation scenes: replace the whole particle state (positions, velocities,
+  // angular velocities, radii). Contact history is cleared.
+  virtual void set_state(const std::vector<Vec3>& position, const std::vector<Vec3>& velocity,
+                         const std::vector<Vec3>& angular_velocity,
+                         const std::vector<double>& radius) = 0;
+
+ protected:
+  // Advance n steps without checks; the backend updates positions, theta and the clock
+  // through integrate_bookkeeping().
+  virtual void step_n(long long n) = 0;
+  virtual void set_species(const std::vector<std::uint8_t>& species_by_index) = 0;
+
+  // Backends call this whenever the particle state is replaced: the energy budget of the
+  // blow-up check is taken again from the new state at the next advance().
+  void reset_energy_budget() { budget_set_ = false; }
+
+  Scene scene_;
+  double time_ = 0.0;
+  double theta_ = 0.0;
+  double omega_ = 0.0;
+  long long steps_ = 0;
+
+ private:
+  double energy_limit_ = 0.0;
+  bool budget_set_ = false;
+};
+
+std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend);
+
+}  // namespace engine

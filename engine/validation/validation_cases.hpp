@@ -1,0 +1,55 @@
+#pragma once
+// The physics validation cases behind `tumbler validate` and tests/test_validation_cases:
+// small scenes whose outcome is known from a closed form or from an independent
+// high-accuracy integration of the same contact ODE. Each case returns what it expected,
+// what the engine measured and the tolerance it is held to.
+#include <string>
+#include <vector>
+
+#include "engine/simulation.hpp"
+
+namespace engine::validation {
+
+struct CaseResult {
+  std::string name;
+  std::string quantity;  // what was measured, with its unit
+  double expected = 0.0;
+  double measured = 0.0;
+  double tolerance = 0.0;
+  bool relative = true;  // tolerance relative to |expected|, else absolute
+  bool pass = false;
+  std::string reference;  // where the expected number comes from
+};
+
+CaseResult judge(CaseResult c);  // fills pass from expected/measured/tolerance
+
+// Head-on impact at `speed` [m/s] (relative speed for two particles).
+double restitution_particle_particle(Backend b, double speed, double damping, double dt);
+double restitution_particle_wall(Backend b, double speed, double dt);
+// The same impact integrated independently: RK4 on the normal-force ODE at a tiny step.
+double restitution_reference(double youngs, double poisson, double damping, double rbar,
+                             double m_eff, double speed);
+
+// Relative kinetic-energy change of an undamped (gamma_n = 0) collision.
+double undamped_energy_error(Backend b, double speed, double dt);
+
+// Deceleration [m/s^2] of a sphere rolling on a horizontal baffle plate.
+double rolling_deceleration(Backend b);
+// Acceleration [m/s^2] down a plate inclined by `degrees` (gravity tilted), from rest;
+// `travel` receives the distance moved after `steps` steps.
+double incline_acceleration(Backend b, double degrees, long long steps, double* travel);
+
+struct RestingSphere {
+  double drift = 0.0;          // horizontal displacement after settling [m]
+  double overlap = 0.0;        // final overlap with the cylinder [m]
+  double expected_overlap = 0.0;  // Hertz static overlap (m g / ((2/3) E sqrt(a)))^(2/3)
+};
+RestingSphere resting_sphere(Backend b, long long steps);
+
+// Base-case scene quantities (particle count, dt criteria) against SPEC §5.
+std::vector<CaseResult> base_case_checks(const std::string& base_case_path);
+
+// Every case, judged; the backend selects the engine under test.
+std::vector<CaseResult> run_all(Backend b, const std::string& base_case_path);
+
+}  // namespace engine::validation

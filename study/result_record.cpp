@@ -1,0 +1,297 @@
+#include "study/result_record.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "study/hdf5_file.hpp"
+
+namespace study {
+namespace {
+
+using objectives::MixingTime;
+
+// One table per struct so the writer and the reader can never disagree on a name.
+struct MixingDouble {
+  const char* name;
+  double MixingTime::*member;
+};
+constexpr MixingDouble kMixingDoubles[] = {
+    {"target", &MixingTime::target},
+    {"t_raw", &MixingTime::t_raw},
+    {"t_fit", &MixingTime::t_fit},
+    {"k", &MixingTime::k},
+    {"m0", &MixingTime::m0},
+    {"t0", &MixingTime::t0},
+    {"fit_rms", &MixingTime::fit_rms},
+    {"t_raw_revolutions", &MixingTime::t_raw_revolutions},
+    {"t_fit_revolutions", &MixingTime::t_fit_revolutions},
+};
+struct MixingBool {
+  const char* name;
+  bool MixingTime::*member;
+};
+constexpr MixingBool kMixingBools[] = {
+    {"reached", &MixingTime::reached},
+    {"fit_ok", &MixingTime::fit_ok},
+    {"censored", &MixingTime::censored},
+};
+struct TimingDouble {
+  const char* name;
+  double Timings::*member;
+};
+constexpr TimingDouble kTimingDoubles[] = {
+    {"settle_simulated", &Timings::settle_simulated},
+    {"settle_wall", &Timings::settle_wall},
+    {"mixing_simulated", &Timings::mixing_simulated},
+    {"mixing_wall", &Timings::mixing_wall},
+    {"total_wall", &Timings::total_wall},
+    {"particle_steps_per_second", &Timings::particle_steps_per_second},
+};
+struct TimingCount {
+  const char* name;
+  long long Timings::*member;
+};
+constexpr TimingCount kTimingCounts[] = {
+    {"settle_steps", &Timings::settle_steps},
+    {"mixing_steps", &Timings::mixing_steps},
+};
+struct ProvenanceString {
+  const char* name;
+  std::string Provenance::*member;
+};
+constexpr ProvenanceString kProvenanceStrings[] = {
+    {"tumbler_version", &Provenance::tumbler_version},
+    {"git_commit", &Provenance::git_commit},
+    {"backend", &Provenance::backend},
+    {"device", &Provenance::device},
+    {"host", &Provenance::host},
+    {"started_utc", &Provenance::started_utc},
+    {"finished_utc", &Provenance::finished_utc},
+};
+
+void write_mixing(h5::Group g, const MixingTime& m) {
+  for (const auto& f : kMixingDoubles) g.write_double_attribute(f.name, m.*f.member);
+  for (const auto& f : kMixingBools) g.write_int64_attribute(f.name, m.*f.member ? 1 : 0);
+}
+
+MixingTime read_mixing(const h5::Group& g) {
+  MixingTime m;
+  for (const auto& f : kMixingDoubles) m.*f.member = g.read_double_attribute(f.name);
+  for (const auto& f : kMixingBools) m.*f.member = g.read_int64_attribute(f.name) != 0;
+  return m;
+}
+
+void check_curve(const objectives::MixingCurve& c) {
+  if (c.index.size() != c.time.size() ||
+      (!c.axial_index.empty() && c.axial_index.size() != c.time.size()))
+    throw std::invalid_argument("mixing curve lengths differ: time " +
+                                std::to_string(c.time.size()) + ", index " +
+                                std::to_string(c.index.size()) + ", axial_index " +
+                                std::to_string(c.axial_index.size()));
+}
+
+void write_all(h5::File& f, const RunResult& r) {
+  f.write_string_attribute("schema", kResultSchema);
+  f.write_int64_attribute("schema_version", kResultSchemaVersion);
+  f.write_string_attribute("scene_json", r.scene_json);
+  f.write_int64_attribute("particle_count", r.particle_count);
+  f.write_string_attribute("status", to_string(r.status));
+  f.write_string_attribute("message", r.message);
+  f.write_int64_attribute("neighbour_rebuilds", r.neighbour_rebuilds);
+  f.write_double_attribute("final_kinetic_energy", r.final_kinetic_energy);
+  for (const auto& p : kProvenanceStrings) f.write_string_attribute(p.name, r.provenance.*p.member);
+  f.write_int64_attribute("physics_version", r.provenance.physics_version);
+
+  h5::Group curve = f.create_group("curve");
+  curve.write_double_attribute("cell_size", r.curve.cell_size);
+  curve.write_int64_attribute("axial_slices", r.curve.axial_slices);
+  curve.write_doubles("time", r.curve.time);
+  curve.write_doubles("index", r.curve.index);
+  curve.write_doubles("axial_index", r.curve.axial_index);
+
+  h5::Group obj = f.create_group("objectives");
+  write_mixing(obj.create_group("target"), r.mixing);
+  write_mixing(obj.create_group("t95"), r.mixing95);
+
+  h5::Group t = f.create_group("timings");
+  for (const auto& d : kTimingDoubles) t.write_double_attribute(d.name, r.timings.*d.member);
+  for (const auto& c : kTimingCounts) t.write_int64_attribute(c.name, r.timings.*c.member);
+}
+
+RunResult read_all(const h5::File& f, const std::string& path) {
+  auto corrupt = [&](const std::string& what) {
+    return CorruptResult("result file '" + path + "': " + what);
+  };
+  // The schema first: a foreign HDF5 file is named as such, not as "missing curve".
+  if (!f.has_attribute("schema")) throw corrupt("no 'schema' attribute (not a tumbler result)");
+  const std::string schema = f.read_string_attribute("schema");
+  if (schema != kResultSchema)
+    throw corrupt("schema is '" + schema + "', expected '" + kResultSchema + "'");
+  if (!f.has_attribute("schema_version")) throw corrupt("no 'schema_version' attribute");
+  const std::int64_t version = f.read_int64_attribute("schema_version");
+  if (version != kResultSchemaVersion)
+    throw corrupt("schema_version " + std::to_string(version) + " is not supported (expected " +
+                  std::to_string(kResultSchemaVersion) + ")");
+
+  RunResult r;
+  r.scene_json = f.read_string_attribute("scene_json");
+  r.particle_count = f.read_int64_attribute("particle_count");
+  if (r.particle_count < 0) throw corrupt("negative particle_count");
+  const std::string status = f.read_string_attribute("status");
+  try {
+    r.status = run_status_from_string(status);
+  } catch (const std::invalid_argument&) {
+    throw corrupt("unknown status '" + status + "'");
+  }
+  r.message = f.read_string_attribute("message");
+  r.neighbour_rebuilds = f.read_int64_attribute("neighbour_rebuilds");
+  r.final_kinetic_energy = f.read_double_attribute("final_kinetic_energy");
+  for (const auto& p : kProvenanceStrings) r.provenance.*p.member = f.read_string_attribute(p.name);
+  r.provenance.physics_version = static_cast<int>(f.read_int64_attribute("physics_version"));
+
+  const h5::Group curve = f.open_group("curve");
+  r.curve.cell_size = curve.read_double_attribute("cell_size");
+  r.curve.axial_slices = static_cast<int>(curve.read_int64_attribute("axial_slices"));
+  r.curve.time = curve.read_doubles("time");
+  r.curve.index = curve.read_doubles("index");
+  r.curve.axial_index = curve.read_doubles("axial_index");
+  try {
+    check_curve(r.curve);
+  } catch (const std::invalid_argument& e) {
+    throw corrupt(e.what());
+  }
+
+  const h5::Group obj = f.open_group("objectives");
+  r.mixing = read_mixing(obj.open_group("target"));
+  r.mixing95 = read_mixing(obj.open_group("t95"));
+
+  const h5::Group t = f.open_group("timings");
+  for (const auto& d : kTimingDoubles) r.timings.*d.member = t.read_double_attribute(d.name);
+  for (const auto& c : kTimingCounts) r.timings.*c.member = t.read_int64_attribute(c.name);
+  return r;
+}
+
+// JSON has no NaN: a time that does not exist is null.
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+}  // namespace
+
+const char* to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::Ok: return "ok";
+    case RunStatus::Censored: return "censored";
+    case RunStatus::Unstable: return "unstable";
+    case RunStatus::Failed: return "failed";
+  }
+  return "failed";  // unreachable for valid enumerators
+}
+
+RunStatus run_status_from_string(const std::string& s) {
+  for (RunStatus v : {RunStatus::Ok, RunStatus::Censored, RunStatus::Unstable, RunStatus::Failed})
+    if (s == to_string(v)) return v;
+  throw std::invalid_argument("unknown run status '" + s + "'");
+}
+
+void write_result(const std::string& path, const RunResult& r) {
+  check_curve(r.curve);
+  auto held = h5::lock();
+  const std::string tmp = temp_sibling_path(path);
+  try {
+    {
+      h5::File f = h5::File::create(tmp);
+      write_all(f, r);
+      f.flush();
+      f.close();
+    }
+    fsync_file(tmp);  // data on disk before the name points at it
+    rename_file(tmp, path);
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  fsync_parent_dir(path);
+}
+
+RunResult read_result(const std::string& path) {
+  auto held = h5::lock();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    const bool exists = std::filesystem::exists(path, ec);
+    throw CorruptResult("result file '" + path + "': " +
+                        (exists ? "not a regular file" : "no such file"));
+  }
+  if (!h5::is_hdf5(path)) throw CorruptResult("result file '" + path + "': not an HDF5 file");
+  try {
+    h5::File f = h5::File::open_read_only(path);
+    RunResult r = read_all(f, path);
+    f.close();
+    return r;
+  } catch (const CorruptResult&) {
+    throw;
+  } catch (const std::exception& e) {
+    // Hdf5Error (truncated, missing dataset or attribute, wrong type), or bad_alloc from a
+    // damaged extent: all mean the file cannot be trusted.
+    throw CorruptResult("result file '" + path + "': " + e.what());
+  }
+}
+
+nlohmann::json summary_json(const RunResult& r) {
+  using nlohmann::json;
+  // t90 is the objective at the scene's target (0.9 unless the scene says otherwise; the
+  // "target" key tells which); the t95 block is the 0.95 objective.
+  const MixingTime& m = r.mixing;
+  const MixingTime& m95 = r.mixing95;
+  json objectives = {
+      {"target", m.target},
+      {"t90_raw_s", number(m.t_raw)},
+      {"t90_raw_revolutions", number(m.t_raw_revolutions)},
+      {"t90_fit_s", number(m.t_fit)},
+      {"t90_fit_revolutions", number(m.t_fit_revolutions)},
+      {"reached", m.reached},
+      {"fit_ok", m.fit_ok},
+      {"k", number(m.k)},
+      {"m0", number(m.m0)},
+      {"t0", number(m.t0)},
+      {"fit_rms", number(m.fit_rms)},
+      {"censored", m.censored},
+      {"t95_target", m95.target},
+      {"t95_raw_s", number(m95.t_raw)},
+      {"t95_raw_revolutions", number(m95.t_raw_revolutions)},
+      {"t95_fit_s", number(m95.t_fit)},
+      {"t95_fit_revolutions", number(m95.t_fit_revolutions)},
+      {"t95_reached", m95.reached},
+      {"t95_fit_ok", m95.fit_ok},
+      {"t95_censored", m95.censored},
+  };
+  const Timings& t = r.timings;
+  const Provenance& p = r.provenance;
+  return json{
+      {"status", to_string(r.status)},
+      {"message", r.message},
+      {"objectives", objectives},
+      {"particle_count", r.particle_count},
+      {"curve_points", r.curve.time.size()},
+      {"steps", {{"settle", t.settle_steps},
+                 {"mixing", t.mixing_steps},
+                 {"total", t.settle_steps + t.mixing_steps}}},
+      {"simulated_seconds", {{"settle", number(t.settle_simulated)},
+                             {"mixing", number(t.mixing_simulated)}}},
+      {"wall_seconds", {{"settle", number(t.settle_wall)},
+                        {"mixing", number(t.mixing_wall)},
+                        {"total", number(t.total_wall)}}},
+      {"particle_steps_per_second", number(t.particle_steps_per_second)},
+      {"neighbour_rebuilds", r.neighbour_rebuilds},
+      {"final_kinetic_energy", number(r.final_kinetic_energy)},
+      {"provenance", {{"tumbler_version", p.tumbler_version},
+                      {"git_commit", p.git_commit},
+                      {"physics_version", p.physics_version},
+                      {"backend", p.backend},
+                      {"device", p.device},
+                      {"host", p.host},
+                      {"started_utc", p.started_utc},
+                      {"finished_utc", p.finished_utc}}},
+  };
+}
+
+}  // namespace study

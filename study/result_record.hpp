@@ -1,0 +1,73 @@
+#pragma once
+// Result files: one RunResult per HDF5 file (DIR/result.h5 of `tumbler run`, and each entry
+// of the point cache results/cache/<hash>.h5), plus the summary.json digest.
+//
+// Layout, schema "tumbler-result" version 1 (bump kResultSchemaVersion on any change a
+// version-1 reader would misread; readers reject other versions):
+//
+//   /                      attributes
+//     schema               string  "tumbler-result"
+//     schema_version       int64   1
+//     scene_json           string  canonical resolved scene (the cache key's source)
+//     particle_count       int64
+//     status               string  "ok" | "censored" | "unstable" | "failed"
+//     message              string
+//     neighbour_rebuilds   int64
+//     final_kinetic_energy double  [J]
+//     tumbler_version, git_commit, backend, device, host,
+//     started_utc, finished_utc          string  (Provenance)
+//     physics_version      int64   (Provenance)
+//   /curve                 attributes cell_size (double [m]), axial_slices (int64)
+//     time, index, axial_index           1-D double datasets of equal length
+//                                        (axial_index may be empty)
+//   /objectives/target     MixingTime at the scene's target (RunResult::mixing)
+//   /objectives/t95        MixingTime at 0.95 (RunResult::mixing95)
+//                          attributes, one per field: target, t_raw, t_fit, k, m0, t0,
+//                          fit_rms, t_raw_revolutions, t_fit_revolutions (double);
+//                          reached, fit_ok, censored (int64 0/1)
+//   /timings               attributes, one per Timings field: settle_simulated,
+//                          settle_wall, mixing_simulated, mixing_wall, total_wall,
+//                          particle_steps_per_second (double); settle_steps,
+//                          mixing_steps (int64)
+//
+// NaN doubles (t_raw when never reached, a failed fit) are stored as IEEE NaN and read
+// back as NaN.
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "study/run_result.hpp"
+
+namespace study {
+
+inline constexpr const char* kResultSchema = "tumbler-result";
+inline constexpr int kResultSchemaVersion = 1;
+
+// A result file that cannot be trusted: missing, truncated, not HDF5, another schema or
+// version, or lacking a field. The message names the file and what is wrong; the cache
+// reports such a file and evaluates the point again.
+class CorruptResult : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Atomic: writes path + ".tmp.<pid>.<random>" in the same directory, flushes, closes and
+// fsyncs it, then renames it over `path`. A crash leaves either the old file or the new
+// one at `path` (at worst a stray temporary), never a half-written result. Throws
+// Hdf5Error / std::system_error (the temporary is removed) or std::invalid_argument for an
+// inconsistent curve.
+void write_result(const std::string& path, const RunResult& r);
+
+// Reads a whole record or throws CorruptResult; never returns a partial record.
+RunResult read_result(const std::string& path);
+
+// "ok", "censored", "unstable", "failed"; run_status_from_string throws
+// std::invalid_argument on anything else.
+RunStatus run_status_from_string(const std::string& s);
+
+// The content of summary.json: objectives, counts, speed, status and provenance.
+// Non-finite numbers (NaN times of a run that never mixed) become null.
+nlohmann::json summary_json(const RunResult& r);
+
+}  // namespace study

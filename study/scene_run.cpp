@@ -1,0 +1,165 @@
+#include "study/scene_run.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <limits>
+
+#include "engine/errors.hpp"
+#include "engine/scene_file.hpp"
+#include "engine/version.hpp"
+#include "objectives/lacey.hpp"
+
+namespace study {
+
+namespace {
+constexpr double kPi = 3.141592653589793238462643383279502884;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+}  // namespace
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string host_name() {
+  char buf[256] = {0};
+  if (gethostname(buf, sizeof buf - 1) != 0) return "unknown";
+  return buf;
+}
+
+RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
+  RunResult r;
+  r.scene_json = engine::scene_to_json(scene).dump();
+  r.particle_count = scene.particles.count;
+  r.provenance.tumbler_version = engine::kVersion;
+  r.provenance.git_commit = engine::kGitCommit;
+  r.provenance.physics_version = engine::kPhysicsVersion;
+  r.provenance.backend = engine::to_string(options.backend);
+  r.provenance.host = host_name();
+  r.provenance.started_utc = utc_now();
+  r.curve.cell_size = scene.mixing.cell_size;
+  r.curve.axial_slices = scene.mixing.axial_slices;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r.mixing.t_raw = r.mixing.t_fit = nan;
+  r.mixing95 = r.mixing;
+
+  const auto start = Clock::now();
+  auto sim = engine::make_simulation(scene, options.backend);
+  r.provenance.device = sim->device_name();
+  r.provenance.backend = sim->backend_name();
+  const double dt = scene.time.dt;
+  const long long sample_steps = std::llround(scene.mixing.sample_interval / dt);
+  const long long snapshot_steps =
+      scene.output.snapshot_interval > 0.0 ? std::llround(scene.output.snapshot_interval / dt) : 0;
+  const double revolution = scene.drum.omega != 0.0 ? 2.0 * kPi / std::abs(scene.drum.omega) : 0.0;
+  const double n = static_cast<double>(scene.particles.count);
+
+  auto sample = [&](const engine::Snapshot& s) {
+    const auto m3 = objectives::lacey_index_cells(s.position, s.species, scene.drum.radius,
+                                                  scene.drum.length, scene.mixing.cell_size,
+                                                  scene.mixing.n_min);
+    const auto mz = objectives::lacey_index_axial(s.position, s.species, scene.drum.length,
+                                                  scene.mixing.axial_slices, scene.mixing.n_min);
+    r.curve.time.push_back(s.time);
+    r.curve.index.push_back(m3.index);
+    r.curve.axial_index.push_back(mz.index);
+    return m3.index;
+  };
+
+  try {
+    // Settling, in pieces so that progress can be shown.
+    {
+      const auto t0 = Clock::now();
+      const engine::SettleReport settle = sim->settle();
+      r.timings.settle_simulated = settle.simulated_time;
+      r.timings.settle_steps = settle.steps;
+      r.timings.settle_wall = seconds_since(t0);
+      if (options.on_progress) {
+        RunProgress p;
+        p.phase = "settled";
+        p.simulated_time = settle.simulated_time;
+        p.phase_end = scene.settling.max_time;
+        p.steps = settle.steps;
+        p.steps_per_second = settle.steps / std::max(1e-9, r.timings.settle_wall);
+        options.on_progress(p);
+      }
+    }
+    sim->start_mixing();
+    const auto t_mix = Clock::now();
+    const long long s_mix = sim->step_count();
+    double above_since = nan;  // time M first stayed >= stop_level
+    double m = sample(sim->snapshot(false));
+    if (options.on_snapshot && snapshot_steps > 0) options.on_snapshot(sim->snapshot(true));
+    long long next_snapshot = snapshot_steps;
+    long long mixing_steps = 0;
+    for (;;) {
+      if (m >= scene.mixing.stop_level) {
+        if (std::isnan(above_since)) above_since = sim->time();
+      } else {
+        above_since = nan;
+      }
+      if (!std::isnan(above_since) && revolution > 0.0 &&
+          sim->time() - above_since >= revolution - 0.5 * dt) {
+        break;
+      }
+      if (sim->time() >= scene.time.t_max - 0.5 * dt) break;
+      // Advance to the next sample, stopping at snapshot times on the way.
+      long long left = sample_steps;
+      while (left > 0) {
+        long long chunk = left;
+        if (snapshot_steps > 0) chunk = std::min(chunk, next_snapshot - mixing_steps);
+        sim->advance(chunk);
+        mixing_steps += chunk;
+        left -= chunk;
+        if (snapshot_steps > 0 && mixing_steps == next_snapshot) {
+          if (options.on_snapshot) options.on_snapshot(sim->snapshot(true));
+          next_snapshot += snapshot_steps;
+        }
+      }
+      m = sample(sim->snapshot(false));
+      if (options.on_progress) {
+        const double wall = seconds_since(t_mix);
+        RunProgress p;
+        p.phase = "mixing";
+        p.simulated_time = sim->time();
+        p.phase_end = scene.time.t_max;
+        p.lacey = m;
+        p.steps = sim->step_count() - s_mix;
+        p.steps_per_second = p.steps / std::max(1e-9, wall);
+        p.eta_seconds = (scene.time.t_max - sim->time()) / dt / std::max(1e-9, p.steps_per_second);
+        options.on_progress(p);
+      }
+    }
+    r.timings.mixing_simulated = sim->time();
+    r.timings.mixing_steps = sim->step_count() - s_mix;
+    r.timings.mixing_wall = seconds_since(t_mix);
+    r.mixing = objectives::mixing_time(r.curve, scene.mixing.target, scene.drum.omega);
+    r.mixing95 = objectives::mixing_time(r.curve, 0.95, scene.drum.omega);
+    r.status = r.mixing.reached ? RunStatus::Ok : RunStatus::Censored;
+    const engine::Diagnostics d = sim->diagnostics();
+    r.neighbour_rebuilds = d.rebuilds;
+    r.final_kinetic_energy = d.kinetic_energy;
+  } catch (const engine::InstabilityError& e) {
+    r.status = RunStatus::Unstable;
+    r.message = e.what();
+  }
+  r.timings.total_wall = seconds_since(start);
+  const double steps = static_cast<double>(r.timings.settle_steps + r.timings.mixing_steps);
+  r.timings.particle_steps_per_second =
+      steps * n / std::max(1e-9, r.timings.settle_wall + r.timings.mixing_wall);
+  r.provenance.finished_utc = utc_now();
+  return r;
+}
+
+}  // namespace study

@@ -1,0 +1,38 @@
+#pragma once
+// study::run_scene: the evaluation protocol of one scene (SPEC §3, §6): settle with the
+// drum at rest, split the species, rotate while sampling the Lacey index every
+// delta_t_sample, stop when M stayed >= stop_level for one revolution or at t_max, then
+// compute the mixing times. Every driver (run, sweep, optimise, sample) goes through it.
+#include <functional>
+#include <string>
+
+#include "engine/simulation.hpp"
+#include "study/run_result.hpp"
+
+namespace study {
+
+struct RunProgress {
+  std::string phase;           // "settling" or "mixing"
+  double simulated_time = 0.0; // [s] within the phase
+  double phase_end = 0.0;      // [s] the phase's limit (settling.max_time or t_max)
+  double lacey = 0.0;          // current M (mixing)
+  double steps_per_second = 0.0;
+  double eta_seconds = 0.0;    // wall time left at the current rate, to the phase's limit
+  long long steps = 0;
+};
+
+struct RunOptions {
+  engine::Backend backend = engine::Backend::Cpu;
+  std::function<void(const RunProgress&)> on_progress;         // after every sample
+  std::function<void(const engine::Snapshot&)> on_snapshot;    // every snapshot_interval
+};
+
+// Runs the scene; an instability ends the run with status Unstable and the message (the
+// curve up to that point is kept, the objectives are left unset).
+RunResult run_scene(const engine::Scene& scene, const RunOptions& options);
+
+// ISO 8601 UTC time now, and the host name: provenance.
+std::string utc_now();
+std::string host_name();
+
+}  // namespace study

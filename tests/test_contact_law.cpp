@@ -1,0 +1,153 @@
+// The contact law against its closed forms (SPEC §4), and the exact antisymmetry that
+// lets both sides of a pair keep their own history.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "engine/physics/contact_kinematics.hpp"
+#include "engine/physics/contact_law.hpp"
+
+using namespace engine;
+
+namespace {
+const ContactParams kBase = make_contact_params(2e7, 0.3, 0.3, 5e-5, 1e-5);
+constexpr double kR = 0.0015;
+}  // namespace
+
+TEST(ContactLaw, HertzNormalForceFollowsThreeHalvesPower) {
+  const double e = 2e7 / (1.0 - 0.09);
+  const double rbar = 0.5 * kR;
+  for (double delta : {1e-8, 1e-7, 1e-6, 1e-5, 4e-5}) {
+    const double expected = 2.0 / 3.0 * e * std::sqrt(rbar) * std::pow(delta, 1.5);
+    EXPECT_NEAR(normal_force(kBase, delta, rbar, 0.0), expected, 1e-12 * expected) << delta;
+  }
+  // Doubling the overlap multiplies the elastic force by 2^1.5.
+  EXPECT_NEAR(normal_force(kBase, 2e-6, rbar, 0.0) / normal_force(kBase, 1e-6, rbar, 0.0),
+              std::pow(2.0, 1.5), 1e-12);
+}
+
+TEST(ContactLaw, DampingResistsApproachAndSeparation) {
+  const double rbar = 0.5 * kR, delta = 1e-6;
+  const double elastic = normal_force(kBase, delta, rbar, 0.0);
+  // v.n < 0: approaching (n points from j to i); the damping adds to the repulsion.
+  const double approaching = normal_force(kBase, delta, rbar, -0.01);
+  const double separating = normal_force(kBase, delta, rbar, +0.01);
+  const double e = 2e7 / 0.91;
+  const double damping = 1e-5 * e * std::sqrt(rbar) * std::sqrt(delta) * 0.01;
+  ASSERT_LT(damping, elastic);  // so that the separating force is not clipped
+  EXPECT_NEAR(approaching - elastic, damping, 1e-9 * damping);
+  EXPECT_NEAR(elastic - separating, damping, 1e-9 * damping);
+}
+
+TEST(ContactLaw, NormalForceIsClippedAtZero) {
+  // Separating fast at a small overlap: the damped force would pull; it is zero instead.
+  EXPECT_EQ(normal_force(kBase, 1e-9, 0.5 * kR, 10.0), 0.0);
+  ContactKinematics k;
+  k.n = {0, 0, 1};
+  k.overlap = 1e-9;
+  k.rbar = 0.5 * kR;
+  k.arm = kR;
+  k.v_rel = {0, 0, 10.0};
+  k.inv_inertia_sum = 1.0;
+  Vec3 hist{};
+  const ContactForce f = contact_force(kBase, k, 1e-6, hist);
+  EXPECT_EQ(f.force.z, 0.0);
+  EXPECT_EQ(f.normal, 0.0);
+}
+
+TEST(ContactLaw, TangentialForceRisesPerFormulaAndSaturates) {
+  const double delta = 2e-6, rbar = 0.5 * kR, dt = 1e-6, vt = 1e-2;
+  ContactKinematics k;
+  k.n = {0, 0, 1};
+  k.overlap = delta;
+  k.rbar = rbar;
+  k.arm = kR;
+  k.v_rel = {vt, 0, 0};
+  k.inv_inertia_sum = 1.0;
+  const double fn = normal_force(kBase, delta, rbar, 0.0);
+  const double s_max = 0.3 * delta * (2.0 - 0.3) / (2.0 * (1.0 - 0.3));
+  Vec3 hist{};
+  bool saturated = false;
+  for (int step = 1; step <= 400; ++step) {
+    const ContactForce f = contact_force(kBase, k, dt, hist);
+    const double s = std::min(step * vt * dt, s_max);
+    const double expected = 0.3 * fn * (1.0 - std::pow(1.0 - s / s_max, 1.5));
+    // The force opposes the slip (along -x) and follows the Mindlin-Deresiewicz curve.
+    ASSERT_NEAR(-f.force.x, expected, 1e-9 * fn) << step;
+    ASSERT_NEAR(hist.x, s, 1e-18) << step;
+    if (step * vt * dt >= s_max) saturated = true;
+  }
+  ASSERT_TRUE(saturated);
+  Vec3 h2 = hist;
+  const ContactForce f = contact_force(kBase, k, dt, h2);
+  EXPECT_NEAR(-f.force.x, 0.3 * fn, 1e-12 * fn);  // sliding: exactly mu_s |F_n|
+  EXPECT_NEAR(norm(h2), s_max, 1e-18);            // history capped at delta_s_max
+}
+
+TEST(ContactLaw, HistoryTurnsOntoTheNewTangentPlaneKeepingItsLength) {
+  const Vec3 hist{1e-6, 0, 0};
+  const double a = 0.1;  // the normal tilts by 0.1 rad towards +x
+  const Vec3 n{std::sin(a), 0, std::cos(a)};
+  const Vec3 out = advance_tangential_history(hist, n, Vec3{}, 1e-6);
+  EXPECT_NEAR(dot(out, n), 0.0, 1e-20);
+  EXPECT_NEAR(norm(out), 1e-6, 1e-18);
+  EXPECT_GT(out.x, 0.0);
+}
+
+TEST(ContactLaw, RollingTorqueOpposesRelativeRotationWithoutReversingIt) {
+  ContactKinematics k;
+  k.n = {0, 1, 0};
+  k.overlap = 1e-6;
+  k.rbar = kR;
+  k.arm = kR;
+  k.inv_inertia_sum = 1.0 / (0.4 * 3.5e-5 * kR * kR);
+  const double fn = normal_force(kBase, k.overlap, k.rbar, 0.0);
+  const double dt = 1e-6;
+  // Fast relative rotation: full mu_r |F_n|, opposite to w_rel.
+  k.w_rel = {10.0, 0, 0};
+  Vec3 hist{};
+  ContactForce f = contact_force(kBase, k, dt, hist);
+  EXPECT_NEAR(f.torque.x, -5e-5 * fn, 1e-12 * fn);
+  // Slow relative rotation: capped so that one step at most stops it.
+  k.w_rel = {1e-9, 0, 0};
+  hist = Vec3{};
+  f = contact_force(kBase, k, dt, hist);
+  const double dw = f.torque.x * dt * k.inv_inertia_sum;
+  EXPECT_LT(f.torque.x, 0.0);
+  EXPECT_LE(-dw, 1e-9 * (1 + 1e-12));
+  EXPECT_NEAR(-dw, 1e-9, 1e-21);
+}
+
+// Evaluating a contact from either side gives exactly opposite forces and histories,
+// step after step, for random states (bit for bit, so the copies never drift apart).
+TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetric) {
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const double inv_i = 1.0 / (0.4 * 3.5e-5 * kR * kR);
+  for (int trial = 0; trial < 200; ++trial) {
+    ParticleState a{{0, 0, 0}, {u(rng) * 0.1, u(rng) * 0.1, u(rng) * 0.1},
+                    {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR * (1 + 0.2 * u(rng)), inv_i};
+    const Vec3 dir{u(rng), u(rng), u(rng)};
+    ParticleState b{(a.radius + kR * 0.98) * (1.0 / norm(dir)) * dir,
+                    {u(rng) * 0.1, u(rng) * 0.1, u(rng) * 0.1},
+                    {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR, 1.3 * inv_i};
+    Vec3 hist_ab{}, hist_ba{};
+    for (int step = 0; step < 50; ++step) {
+      ContactKinematics kab, kba;
+      ASSERT_TRUE(pair_kinematics(a, b, kab));
+      ASSERT_TRUE(pair_kinematics(b, a, kba));
+      const ContactForce fab = contact_force(kBase, kab, 1e-6, hist_ab);
+      const ContactForce fba = contact_force(kBase, kba, 1e-6, hist_ba);
+      ASSERT_EQ(fab.force.x, -fba.force.x);
+      ASSERT_EQ(fab.force.y, -fba.force.y);
+      ASSERT_EQ(fab.force.z, -fba.force.z);
+      ASSERT_EQ(hist_ab.x, -hist_ba.x);
+      ASSERT_EQ(hist_ab.y, -hist_ba.y);
+      ASSERT_EQ(hist_ab.z, -hist_ba.z);
+      // Move the pair a little so the contact frame turns.
+      a.x += 1e-6 * a.v;
+      b.x += 1e-6 * b.v;
+    }
+  }
+}

@@ -1,0 +1,361 @@
+// Result files (study/result_record.hpp): exact round trip, and every way a file can be
+// untrustworthy ends in CorruptResult naming the file.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "study/hdf5_file.hpp"
+#include "study/result_record.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using study::CorruptResult;
+using study::RunResult;
+using study::RunStatus;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A fresh directory per test, removed afterwards.
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    static int counter = 0;
+    std::random_device rd;
+    path = fs::temp_directory_path() /
+           ("tumbler_result_test_" + std::to_string(::getpid()) + "_" +
+            std::to_string(counter++) + "_" + std::to_string(rd()));
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+  std::vector<std::string> entries() const {
+    std::vector<std::string> out;
+    for (const auto& e : fs::directory_iterator(path)) out.push_back(e.path().filename().string());
+    return out;
+  }
+};
+
+objectives::MixingTime mixing(double target, double base) {
+  objectives::MixingTime m;
+  m.target = target;
+  m.t_raw = base + 0.125;
+  m.reached = true;
+  m.t_fit = base + 0.25;
+  m.k = 1.0 / 3.0;
+  m.m0 = 0.0123;
+  m.t0 = 0.05;
+  m.fit_rms = 1e-3;
+  m.fit_ok = true;
+  m.censored = false;
+  m.t_raw_revolutions = base * 0.5;
+  m.t_fit_revolutions = base * 0.75;
+  return m;
+}
+
+RunResult filled() {
+  RunResult r;
+  r.scene_json = R"({"drum":{"radius":0.05},"name":"unicode \u00e9 ok"})";
+  r.particle_count = 12345;
+  r.status = RunStatus::Censored;
+  r.message = "ran out of time";
+  r.curve.cell_size = 0.0075;
+  r.curve.axial_slices = 8;
+  for (int i = 0; i < 100; ++i) {
+    r.curve.time.push_back(0.01 * i);
+    r.curve.index.push_back(1.0 - std::exp(-0.1 * i));
+    r.curve.axial_index.push_back(i == 50 ? kNaN : 0.5 + 0.001 * i);
+  }
+  r.mixing = mixing(0.9, 4.0);
+  r.mixing95 = mixing(0.95, 6.0);
+  // A run that never reached 0.95 and whose fit failed: NaN must survive.
+  r.mixing95.t_raw = kNaN;
+  r.mixing95.reached = false;
+  r.mixing95.t_fit = kNaN;
+  r.mixing95.t_fit_revolutions = kNaN;
+  r.mixing95.fit_ok = false;
+  r.mixing95.censored = true;
+  r.neighbour_rebuilds = 987654321012LL;
+  r.final_kinetic_energy = 2.5e-7;
+  r.timings = {1.5, 10.25, 150000, 8.0, 60.5, 800000, 71.0, 1.234e8};
+  r.provenance = {"0.1.0", "abcdef123456", 3, "cuda", "NVIDIA H100", "node17",
+                  "2024-01-02T03:04:05Z", "2024-01-02T03:05:16Z"};
+  return r;
+}
+
+// Exact equality, NaN equal to NaN.
+void expect_same(double a, double b, const char* what) {
+  if (std::isnan(a) || std::isnan(b)) {
+    EXPECT_TRUE(std::isnan(a) && std::isnan(b)) << what << ": " << a << " vs " << b;
+  } else {
+    EXPECT_EQ(a, b) << what;
+  }
+}
+
+void expect_same(const objectives::MixingTime& a, const objectives::MixingTime& b) {
+  expect_same(a.target, b.target, "target");
+  expect_same(a.t_raw, b.t_raw, "t_raw");
+  EXPECT_EQ(a.reached, b.reached);
+  expect_same(a.t_fit, b.t_fit, "t_fit");
+  expect_same(a.k, b.k, "k");
+  expect_same(a.m0, b.m0, "m0");
+  expect_same(a.t0, b.t0, "t0");
+  expect_same(a.fit_rms, b.fit_rms, "fit_rms");
+  EXPECT_EQ(a.fit_ok, b.fit_ok);
+  EXPECT_EQ(a.censored, b.censored);
+  expect_same(a.t_raw_revolutions, b.t_raw_revolutions, "t_raw_revolutions");
+  expect_same(a.t_fit_revolutions, b.t_fit_revolutions, "t_fit_revolutions");
+}
+
+void expect_same(const std::vector<double>& a, const std::vector<double>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (std::size_t i = 0; i < a.size(); ++i) expect_same(a[i], b[i], what);
+}
+
+void expect_same(const RunResult& a, const RunResult& b) {
+  EXPECT_EQ(a.scene_json, b.scene_json);
+  EXPECT_EQ(a.particle_count, b.particle_count);
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.message, b.message);
+  expect_same(a.curve.cell_size, b.curve.cell_size, "cell_size");
+  EXPECT_EQ(a.curve.axial_slices, b.curve.axial_slices);
+  expect_same(a.curve.time, b.curve.time, "time");
+  expect_same(a.curve.index, b.curve.index, "index");
+  expect_same(a.curve.axial_index, b.curve.axial_index, "axial_index");
+  expect_same(a.mixing, b.mixing);
+  expect_same(a.mixing95, b.mixing95);
+  EXPECT_EQ(a.neighbour_rebuilds, b.neighbour_rebuilds);
+  expect_same(a.final_kinetic_energy, b.final_kinetic_energy, "final_kinetic_energy");
+  expect_same(a.timings.settle_simulated, b.timings.settle_simulated, "settle_simulated");
+  expect_same(a.timings.settle_wall, b.timings.settle_wall, "settle_wall");
+  EXPECT_EQ(a.timings.settle_steps, b.timings.settle_steps);
+  expect_same(a.timings.mixing_simulated, b.timings.mixing_simulated, "mixing_simulated");
+  expect_same(a.timings.mixing_wall, b.timings.mixing_wall, "mixing_wall");
+  EXPECT_EQ(a.timings.mixing_steps, b.timings.mixing_steps);
+  expect_same(a.timings.total_wall, b.timings.total_wall, "total_wall");
+  expect_same(a.timings.particle_steps_per_second, b.timings.particle_steps_per_second, "psps");
+  EXPECT_EQ(a.provenance.tumbler_version, b.provenance.tumbler_version);
+  EXPECT_EQ(a.provenance.git_commit, b.provenance.git_commit);
+  EXPECT_EQ(a.provenance.physics_version, b.provenance.physics_version);
+  EXPECT_EQ(a.provenance.backend, b.provenance.backend);
+  EXPECT_EQ(a.provenance.device, b.provenance.device);
+  EXPECT_EQ(a.provenance.host, b.provenance.host);
+  EXPECT_EQ(a.provenance.started_utc, b.provenance.started_utc);
+  EXPECT_EQ(a.provenance.finished_utc, b.provenance.finished_utc);
+}
+
+// read_result must throw CorruptResult, and its message must name the file.
+void expect_corrupt(const std::string& path, const std::string& also = "") {
+  try {
+    study::read_result(path);
+    ADD_FAILURE() << "read_result accepted " << path;
+  } catch (const CorruptResult& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    if (!also.empty()) {
+      EXPECT_NE(msg.find(also), std::string::npos) << msg;
+    }
+  }
+}
+
+std::vector<char> bytes_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(ResultRecord, RoundTripsEveryField) {
+  TempDir dir;
+  const RunResult r = filled();
+  study::write_result(dir.file("result.h5"), r);
+  expect_same(study::read_result(dir.file("result.h5")), r);
+}
+
+TEST(ResultRecord, RoundTripsAnEmptyFailedRun) {
+  TempDir dir;
+  RunResult r;
+  r.status = RunStatus::Failed;
+  r.message = "out of memory";
+  study::write_result(dir.file("failed.h5"), r);
+  expect_same(study::read_result(dir.file("failed.h5")), r);
+}
+
+TEST(ResultRecord, TruncatedFileIsCorrupt) {
+  TempDir dir;
+  const std::string path = dir.file("result.h5");
+  study::write_result(path, filled());
+  fs::resize_file(path, fs::file_size(path) / 2);
+  expect_corrupt(path);
+}
+
+TEST(ResultRecord, RandomBytesAreCorrupt) {
+  TempDir dir;
+  const std::string path = dir.file("random.h5");
+  std::mt19937 rng(42);
+  std::ofstream out(path, std::ios::binary);
+  for (int i = 0; i < 8192; ++i) out.put(static_cast<char>(rng() & 0xff));
+  out.close();
+  expect_corrupt(path, "not an HDF5 file");
+}
+
+TEST(ResultRecord, ForeignHdf5FileIsCorrupt) {
+  TempDir dir;
+  const std::string path = dir.file("foreign.h5");
+  {
+    study::h5::File f = study::h5::File::create(path);
+    f.write_string_attribute("creator", "someone else");
+    f.create_group("curve").write_doubles("time", {1.0, 2.0});
+    f.close();
+  }
+  expect_corrupt(path, "schema");
+}
+
+TEST(ResultRecord, WrongSchemaOrVersionIsCorrupt) {
+  TempDir dir;
+  const std::string other = dir.file("other.h5");
+  {
+    study::h5::File f = study::h5::File::create(other);
+    f.write_string_attribute("schema", "tumbler-something-else");
+    f.write_int64_attribute("schema_version", 1);
+    f.close();
+  }
+  expect_corrupt(other, "tumbler-something-else");
+
+  const std::string newer = dir.file("newer.h5");
+  study::write_result(newer, filled());
+  {
+    study::h5::File f = study::h5::File::open_read_write(newer);
+    f.write_int64_attribute("schema_version", 2);
+    f.close();
+  }
+  expect_corrupt(newer, "schema_version 2");
+}
+
+TEST(ResultRecord, MissingFieldsAreCorrupt) {
+  TempDir dir;
+  // The right schema but nothing else: a writer that died after the first attributes.
+  const std::string path = dir.file("bare.h5");
+  {
+    study::h5::File f = study::h5::File::create(path);
+    f.write_string_attribute("schema", study::kResultSchema);
+    f.write_int64_attribute("schema_version", study::kResultSchemaVersion);
+    f.close();
+  }
+  expect_corrupt(path, "scene_json");
+
+  // Everything but a dataset.
+  const std::string no_curve = dir.file("no_axial.h5");
+  {
+    study::h5::File f = study::h5::File::create(no_curve);
+    f.write_string_attribute("schema", study::kResultSchema);
+    f.write_int64_attribute("schema_version", study::kResultSchemaVersion);
+    for (const char* s : {"scene_json", "message", "tumbler_version", "git_commit", "backend",
+                          "device", "host", "started_utc", "finished_utc"})
+      f.write_string_attribute(s, "x");
+    f.write_string_attribute("status", "ok");
+    for (const char* s : {"particle_count", "neighbour_rebuilds", "physics_version"})
+      f.write_int64_attribute(s, 1);
+    f.write_double_attribute("final_kinetic_energy", 0.0);
+    {
+      study::h5::Group c = f.create_group("curve");
+      c.write_double_attribute("cell_size", 0.01);
+      c.write_int64_attribute("axial_slices", 4);
+      c.write_doubles("time", {0.0});
+      c.write_doubles("index", {0.0});
+    }
+    f.close();
+  }
+  expect_corrupt(no_curve, "axial_index");
+}
+
+TEST(ResultRecord, MissingFileIsCorrupt) {
+  TempDir dir;
+  expect_corrupt(dir.file("nothing_here.h5"), "no such file");
+}
+
+TEST(ResultRecord, LeavesNoTemporaryFiles) {
+  TempDir dir;
+  study::write_result(dir.file("a.h5"), filled());
+  study::write_result(dir.file("b.h5"), RunResult{});
+  std::vector<std::string> names = dir.entries();
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"a.h5", "b.h5"}));
+}
+
+TEST(ResultRecord, FailedWriteLeavesNoTemporaryFiles) {
+  TempDir dir;
+  RunResult bad = filled();
+  bad.curve.index.pop_back();  // inconsistent curve: refused before any file is made
+  EXPECT_THROW(study::write_result(dir.file("bad.h5"), bad), std::invalid_argument);
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+TEST(ResultRecord, OverwriteReplacesAtomically) {
+  TempDir dir;
+  const std::string path = dir.file("result.h5");
+  RunResult first = filled();
+  study::write_result(path, first);
+  const std::vector<char> old_bytes = bytes_of(path);
+  struct stat before {};
+  ASSERT_EQ(::stat(path.c_str(), &before), 0);
+  std::ifstream old_reader(path, std::ios::binary);  // holds the old inode open
+
+  RunResult second = filled();
+  second.status = RunStatus::Ok;
+  second.message.clear();
+  second.curve.time.resize(10);
+  second.curve.index.resize(10);
+  second.curve.axial_index.resize(10);
+  second.particle_count = 7;
+  study::write_result(path, second);
+
+  // rename(2) gave `path` a new inode; the old file was never written to in place.
+  struct stat after {};
+  ASSERT_EQ(::stat(path.c_str(), &after), 0);
+  EXPECT_NE(before.st_ino, after.st_ino);
+  const std::vector<char> still_old{std::istreambuf_iterator<char>(old_reader),
+                                    std::istreambuf_iterator<char>()};
+  EXPECT_EQ(still_old, old_bytes);
+  expect_same(study::read_result(path), second);
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"result.h5"});
+}
+
+TEST(ResultRecord, StatusStrings) {
+  for (RunStatus s : {RunStatus::Ok, RunStatus::Censored, RunStatus::Unstable, RunStatus::Failed})
+    EXPECT_EQ(study::run_status_from_string(study::to_string(s)), s);
+  EXPECT_STREQ(study::to_string(RunStatus::Unstable), "unstable");
+  EXPECT_THROW(study::run_status_from_string("OK"), std::invalid_argument);
+}
+
+TEST(ResultRecord, SummaryJson) {
+  const RunResult r = filled();
+  const nlohmann::json j = study::summary_json(r);
+  EXPECT_EQ(j.at("status"), "censored");
+  EXPECT_EQ(j.at("particle_count"), 12345);
+  EXPECT_EQ(j.at("objectives").at("t90_raw_s"), r.mixing.t_raw);
+  EXPECT_EQ(j.at("objectives").at("t90_fit_revolutions"), r.mixing.t_fit_revolutions);
+  EXPECT_EQ(j.at("objectives").at("k"), r.mixing.k);
+  EXPECT_TRUE(j.at("objectives").at("t95_raw_s").is_null());  // NaN: never reached
+  EXPECT_TRUE(j.at("objectives").at("t95_censored").get<bool>());
+  EXPECT_EQ(j.at("steps").at("total"), 950000);
+  EXPECT_EQ(j.at("wall_seconds").at("total"), 71.0);
+  EXPECT_EQ(j.at("particle_steps_per_second"), 1.234e8);
+  EXPECT_EQ(j.at("provenance").at("backend"), "cuda");
+  EXPECT_EQ(j.at("provenance").at("physics_version"), 3);
+  // Valid JSON text (NaN would not be).
+  EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
+}
+
+}  // namespace
