@@ -58,6 +58,8 @@ int run(const RunArgs& a) {
   const engine::Backend backend = resolve_backend(a.backend);
   const std::filesystem::path out =
       a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
+  // The directory is made only for what is written; an unstable run leaves none behind.
+  const bool out_existed = std::filesystem::exists(out);
   std::filesystem::create_directories(out);
 
   std::unique_ptr<study::SnapshotWriter> snapshots;
@@ -78,6 +80,8 @@ int run(const RunArgs& a) {
   progress.finish();
   if (r.status == study::RunStatus::Unstable) {
     std::cerr << "tumbler: " << r.message << "\n";
+    snapshots.reset();
+    if (!out_existed && std::filesystem::is_empty(out)) std::filesystem::remove(out);
     return kExitUnstable;
   }
   study::write_result((out / "result.h5").string(), r);
@@ -92,7 +96,8 @@ int run(const RunArgs& a) {
 Command add_run_command(CLI::App& root) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = root.add_subcommand("run", "Simulate one scene: settle, rotate, measure mixing");
-  cmd->add_option("scene", args->scene, "scene file (JSON)")->required()->check(CLI::ExistingFile);
+  // No CLI11 file check: the scene reader reports a missing file as FILE: /: ... (exit 2).
+  cmd->add_option("scene", args->scene, "scene file (JSON)")->required();
   cmd->add_option("--out", args->out, "output directory (default results/<scene name>)");
   cmd->add_flag("--dry-run", args->dry_run, "print the resolved scene as JSON and exit");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");

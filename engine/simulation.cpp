@@ -42,7 +42,8 @@ SettleReport Simulation::settle() {
   const double n = static_cast<double>(std::max<std::int64_t>(1, particle_count()));
   for (;;) {
     const double elapsed = time_ - t0;
-    if (elapsed >= scene_.settling.min_time) {
+    const double eps = 0.5 * dt;
+    if (elapsed >= scene_.settling.min_time - eps) {
       const double ke = diagnostics().kinetic_energy / n;
       report.kinetic_energy_per_particle = ke;
       if (ke < rest_energy) {
@@ -50,8 +51,11 @@ SettleReport Simulation::settle() {
         break;
       }
     }
-    if (elapsed >= scene_.settling.max_time) break;
-    advance(chunk);
+    if (elapsed >= scene_.settling.max_time - eps) break;
+    // Never step past min_time (first look at rest) or max_time (the limit).
+    const double next = elapsed < scene_.settling.min_time - eps ? scene_.settling.min_time
+                                                                 : scene_.settling.max_time;
+    advance(std::max(1LL, std::min(chunk, std::llround((next - elapsed) / dt))));
   }
   report.simulated_time = time_ - t0;
   report.steps = steps_ - s0;

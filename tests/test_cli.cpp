@@ -1,1 +1,482 @@
-// placeholder: filled in by its owner
+// The `tumbler` executable, driven as a user drives it: through a shell, with stdout and
+// stderr captured separately and the exit status checked against the contract
+//   0 success, 1 other failure, 2 bad input ("FILE: /json/pointer: what was expected"),
+//   3 instability.
+// Every test works in a fresh temporary directory (also the working directory of the
+// commands, so a stray default output under results/ would be seen) removed afterwards.
+#include <gtest/gtest.h>
+#include <stdlib.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "engine/errors.hpp"
+#include "engine/scene_file.hpp"
+#include "study/result_record.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::string kTumbler = TUMBLER_EXECUTABLE;
+const std::string kSourceDir = TUMBLER_SOURCE_DIR;
+const std::string kBaseCase = kSourceDir + "/studies/base_case.json";
+const fs::path kBadScenes = kSourceDir + "/tests/bad_scenes";
+
+// A fresh directory under the system temp directory, removed with everything in it.
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (fs::temp_directory_path() / "tumbler_cli_XXXXXX").string();
+    std::vector<char> buf(pattern.begin(), pattern.end());
+    buf.push_back('\0');
+    if (mkdtemp(buf.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
+    path_ = buf.data();
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const fs::path& path() const { return path_; }
+  std::string str() const { return path_.string(); }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  fs::path path_;
+};
+
+std::string shell_quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) {
+    if (c == '\'')
+      q += "'\\''";
+    else
+      q += c;
+  }
+  return q + "'";
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  std::ofstream f(p, std::ios::binary | std::ios::trunc);
+  f << text;
+  ASSERT_TRUE(f.good()) << "cannot write " << p;
+}
+
+struct Outcome {
+  int code = -1;  // exit status; -1 if the process did not exit normally
+  std::string out;
+  std::string err;
+  std::string command;
+};
+
+std::ostream& operator<<(std::ostream& os, const Outcome& o) {
+  return os << "command: " << o.command << "\nexit: " << o.code << "\nstdout:\n"
+            << o.out.substr(0, 2000) << "\nstderr:\n"
+            << o.err.substr(0, 2000);
+}
+
+// Runs `tumbler ARGS` with the working directory cwd; stdout and stderr go to files in
+// capture_dir (not inside cwd, so that cwd's contents stay the command's own).
+Outcome tumbler(const std::vector<std::string>& args, const fs::path& cwd) {
+  static TempDir capture;
+  static int counter = 0;
+  const int k = counter++;
+  const fs::path out = capture / ("out" + std::to_string(k));
+  const fs::path err = capture / ("err" + std::to_string(k));
+  std::string cmd = shell_quote(kTumbler);
+  for (const auto& a : args) cmd += " " + shell_quote(a);
+  Outcome o;
+  o.command = "cd " + shell_quote(cwd.string()) + " && " + cmd;
+  const std::string full = o.command + " >" + shell_quote(out.string()) + " 2>" +
+                           shell_quote(err.string()) + " </dev/null";
+  const int status = std::system(full.c_str());
+  if (status != -1 && WIFEXITED(status)) o.code = WEXITSTATUS(status);
+  o.out = slurp(out);
+  o.err = slurp(err);
+  fs::remove(out);
+  fs::remove(err);
+  return o;
+}
+
+bool contains(const std::string& haystack, const std::string& needle) {
+  return haystack.find(needle) != std::string::npos;
+}
+
+bool dir_is_empty(const fs::path& p) { return fs::directory_iterator(p) == fs::directory_iterator(); }
+
+std::vector<std::string> dir_listing(const fs::path& p) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(p)) names.push_back(e.path().filename().string());
+  return names;
+}
+
+std::vector<fs::path> bad_scene_files() {
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(kBadScenes))
+    if (e.is_regular_file()) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// The tiny scene: a small unbaffled drum of a few dozen soft grains, a fraction of a
+// second of mixing, two snapshot intervals.
+json tiny_scene() {
+  return json::parse(R"({
+    "name": "tiny",
+    "drum": {"radius": 0.012, "length": 0.012},
+    "baffles": {"arrangement": "none"},
+    "particles": {"diameter": 0.003, "fill": 0.3, "youngs_modulus": 2e6},
+    "time": {"dt": 1e-5, "t_max": 0.2},
+    "settling": {"min_time": 0.05, "max_time": 0.1},
+    "mixing": {"sample_interval": 0.05, "cell_size_d": 2, "n_min": 2},
+    "output": {"snapshot_interval": 0.1}
+  })");
+}
+
+// The tiny scene at another time step. sample_interval and snapshot_interval must be a
+// whole number of steps (the reader enforces it), so they are rounded to the nearest
+// whole number of the new steps; t_max stays 0.2 s.
+json tiny_scene_with_dt(double dt, bool allow_unstable_dt) {
+  json s = tiny_scene();
+  s["time"]["dt"] = dt;
+  if (allow_unstable_dt) s["time"]["allow_unstable_dt"] = true;
+  const double steps = std::max(1.0, std::round(0.05 / dt));
+  s["mixing"]["sample_interval"] = steps * dt;
+  s["output"]["snapshot_interval"] = 2.0 * steps * dt;
+  return s;
+}
+
+// `tumbler run --dry-run FILE`, parsed; fails the test if it does not succeed.
+json dry_run(const fs::path& scene, const fs::path& cwd) {
+  const Outcome o = tumbler({"run", "--dry-run", scene.string()}, cwd);
+  EXPECT_EQ(o.code, 0) << o;
+  try {
+    return json::parse(o.out);
+  } catch (const json::exception& e) {
+    ADD_FAILURE() << "dry run output is not JSON: " << e.what() << "\n" << o;
+    return json::object();
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// 1. Bad scene files: exit 2, the same "FILE: /pointer: message" the reader produces,
+//    nothing written.
+
+TEST(CliBadScenes, EveryBadSceneIsRejectedWithItsPointerAndWritesNothing) {
+  const std::vector<fs::path> files = bad_scene_files();
+  ASSERT_GE(files.size(), 18u);  // the directory is really there
+  for (const fs::path& file : files) {
+    const std::string path = file.string();
+    SCOPED_TRACE(path);
+    // The in-process reader is the one source of truth for what must be printed.
+    std::string expected_what, expected_prefix;
+    try {
+      engine::read_scene_file(path);
+      ADD_FAILURE() << "the reader accepts " << path;
+      continue;
+    } catch (const engine::InputError& e) {
+      expected_what = e.what();
+      expected_prefix =
+          e.file() + ": " + (e.json_path().empty() ? std::string("/") : e.json_path()) + ": ";
+      EXPECT_EQ(e.file(), path);
+    }
+    TempDir tmp;
+    const fs::path out = tmp / "x";
+    const Outcome o = tumbler({"run", path, "--out", out.string()}, tmp.path());
+    EXPECT_EQ(o.code, 2) << o;
+    EXPECT_TRUE(contains(o.err, file.filename().string())) << o;
+    EXPECT_TRUE(contains(o.err, expected_prefix)) << "expected " << expected_prefix << "\n" << o;
+    EXPECT_TRUE(contains(o.err, expected_what)) << "expected " << expected_what << "\n" << o;
+    EXPECT_EQ(o.out, "") << o;
+    EXPECT_FALSE(fs::exists(out)) << o;
+    EXPECT_FALSE(fs::exists(tmp / "results")) << o;
+    EXPECT_EQ(dir_listing(tmp.path()), std::vector<std::string>{}) << o;
+
+    const Outcome d = tumbler({"run", "--dry-run", path}, tmp.path());
+    EXPECT_EQ(d.code, 2) << d;
+    EXPECT_TRUE(contains(d.err, expected_what)) << d;
+    EXPECT_EQ(d.out, "") << d;
+    EXPECT_TRUE(dir_is_empty(tmp.path())) << d;
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// 2. The dry run of the base case: the resolved scene as JSON, nothing written.
+
+TEST(CliDryRun, BaseCaseResolvesAndWritesNothing) {
+  TempDir cwd;
+  const Outcome o = tumbler({"run", "--dry-run", kBaseCase}, cwd.path());
+  ASSERT_EQ(o.code, 0) << o;
+  json j;
+  ASSERT_NO_THROW(j = json::parse(o.out)) << o;
+  ASSERT_TRUE(j.contains("derived")) << o;
+  const json& d = j["derived"];
+  EXPECT_EQ(d.at("particle_count").get<long long>(), 14030);
+  EXPECT_NEAR(d.at("dt_rayleigh").get<double>(), 9.18e-5, 1e-3 * 9.18e-5);
+  EXPECT_NEAR(d.at("dt_hertz").get<double>(), 1.27e-5, 2e-3 * 1.27e-5);
+  EXPECT_EQ(j.at("particles").at("count").get<long long>(), 14030);
+  EXPECT_TRUE(dir_is_empty(cwd.path())) << "written: " << ::testing::PrintToString(dir_listing(cwd.path()));
+}
+
+// The canonical form is a scene file too: dry-running it gives it back unchanged.
+TEST(CliDryRun, CanonicalOutputRoundTrips) {
+  TempDir cwd;
+  const json first = dry_run(kBaseCase, cwd.path());
+  write_text(cwd / "canonical.json", first.dump(2));
+  const json second = dry_run(cwd / "canonical.json", cwd.path());
+  EXPECT_EQ(first, second);
+}
+
+// ---------------------------------------------------------------------------------------
+// 3. A tiny end-to-end run.
+
+TEST(CliRun, TinySceneEndToEnd) {
+  TempDir tmp;
+  const fs::path scene = tmp / "tiny.json";
+  write_text(scene, tiny_scene().dump(2));
+  const json resolved = dry_run(scene, tmp.path());
+  ASSERT_TRUE(resolved.contains("derived"));
+  const long long count = resolved["derived"]["particle_count"].get<long long>();
+  EXPECT_GT(count, 10);
+  EXPECT_LT(count, 200);
+
+  const fs::path out = tmp / "out";
+  const Outcome o =
+      tumbler({"run", scene.string(), "--out", out.string(), "--quiet", "--threads", "2"}, tmp.path());
+  ASSERT_EQ(o.code, 0) << o;
+  EXPECT_EQ(o.err, "") << "--quiet run printed on stderr\n" << o;
+  EXPECT_FALSE(fs::exists(tmp / "results")) << "wrote to results/ despite --out";
+
+  ASSERT_TRUE(fs::exists(out / "result.h5")) << o;
+  ASSERT_TRUE(fs::exists(out / "summary.json")) << o;
+  EXPECT_FALSE(fs::exists(out / "summary.json.tmp"));
+  json summary;
+  ASSERT_NO_THROW(summary = json::parse(slurp(out / "summary.json")));
+  json printed;
+  ASSERT_NO_THROW(printed = json::parse(o.out)) << o;
+  EXPECT_EQ(printed, summary) << "stdout and summary.json differ";
+
+  EXPECT_EQ(summary.at("particle_count").get<long long>(), count);
+  const std::string status = summary.at("status").get<std::string>();
+  EXPECT_TRUE(status == "ok" || status == "censored") << "status " << status;
+  const double t_max = 0.2, sample_interval = 0.05;
+  const long long points = std::llround(t_max / sample_interval) + 1;
+  ASSERT_TRUE(summary.contains("curve_points"));
+  EXPECT_EQ(summary["curve_points"].get<long long>(), points);
+  // Mixing ran the whole t_max (0.2 s at dt 1e-5) unless the stop rule ended it early.
+  if (status == "censored") {
+    EXPECT_EQ(summary.at("steps").at("mixing").get<long long>(), 20000);
+  }
+
+  // The HDF5 record says the same.
+  const study::RunResult r = study::read_result((out / "result.h5").string());
+  EXPECT_EQ(r.particle_count, count);
+  EXPECT_EQ(static_cast<long long>(r.curve.time.size()), points);
+  EXPECT_EQ(study::to_string(r.status), status);
+
+  // Snapshots: one frame at the start of mixing and one every 0.1 s.
+  ASSERT_TRUE(fs::exists(out / "snapshots.h5"));
+  ASSERT_TRUE(fs::exists(out / "snapshots.xdmf"));
+  const std::string xdmf = slurp(out / "snapshots.xdmf");
+  const std::regex time_re("<Time Value=\"([^\"]+)\"");
+  std::vector<double> times;
+  for (auto it = std::sregex_iterator(xdmf.begin(), xdmf.end(), time_re); it != std::sregex_iterator();
+       ++it)
+    times.push_back(std::stod((*it)[1].str()));
+  ASSERT_EQ(times.size(), 3u) << xdmf;
+  EXPECT_NEAR(times[0], 0.0, 1e-9);
+  EXPECT_NEAR(times[1], 0.1, 1e-6);
+  EXPECT_NEAR(times[2], 0.2, 1e-6);
+}
+
+// ---------------------------------------------------------------------------------------
+// 4./5. Time steps above the stability criteria.
+
+double tiny_dt_hertz(const TempDir& tmp) {
+  const fs::path scene = tmp / "tiny.json";
+  write_text(scene, tiny_scene().dump(2));
+  const json resolved = dry_run(scene, tmp.path());
+  const double dt_hertz = resolved.at("derived").at("dt_hertz").get<double>();
+  EXPECT_GT(dt_hertz, 0.0);
+  return dt_hertz;
+}
+
+// dt_H keeps a safety factor of about 7-10 below the leap-frog limit of this scene's
+// contacts (3 and 6 dt_H still run; 7 dt_H blows up), so 8, 10 and 25 dt_H must each be
+// reported as unstable with exit code 3, whether the blow-up is caught at a regular
+// check or at a neighbour-list rebuild between two checks.
+TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
+  for (double factor : {8.0, 10.0, 25.0}) {
+  TempDir tmp;
+  const double dt_hertz = tiny_dt_hertz(tmp);
+  const fs::path scene = tmp / "unstable.json";
+  write_text(scene, tiny_scene_with_dt(factor * dt_hertz, true).dump(2));
+  const fs::path out = tmp / "out";
+  const Outcome o =
+      tumbler({"run", scene.string(), "--out", out.string(), "--quiet", "--threads", "2"}, tmp.path());
+  EXPECT_EQ(o.code, 3) << o;
+  EXPECT_TRUE(contains(o.err, "unstable")) << o;
+  EXPECT_TRUE(contains(o.err, "try dt")) << o;
+  EXPECT_FALSE(fs::exists(out / "result.h5")) << o;
+  EXPECT_FALSE(fs::exists(out / "summary.json")) << o;
+  }
+}
+
+TEST(CliInstability, TenthOfHertzStepRuns) {
+  TempDir tmp;
+  const double dt_hertz = tiny_dt_hertz(tmp);
+  const fs::path scene = tmp / "stable.json";
+  write_text(scene, tiny_scene_with_dt(dt_hertz / 10.0, false).dump(2));
+  const fs::path out = tmp / "out";
+  const Outcome o =
+      tumbler({"run", scene.string(), "--out", out.string(), "--quiet", "--threads", "2"}, tmp.path());
+  EXPECT_EQ(o.code, 0) << o;
+  EXPECT_TRUE(fs::exists(out / "result.h5")) << o;
+  json summary;
+  ASSERT_NO_THROW(summary = json::parse(slurp(out / "summary.json"))) << o;
+  const std::string status = summary.at("status").get<std::string>();
+  EXPECT_TRUE(status == "ok" || status == "censored") << status;
+}
+
+TEST(CliInstability, StepAboveCriteriaIsRefusedWithoutAllowUnstable) {
+  TempDir tmp;
+  const double dt_hertz = tiny_dt_hertz(tmp);
+  const fs::path scene = tmp / "refused.json";
+  write_text(scene, tiny_scene_with_dt(3.0 * dt_hertz, false).dump(2));
+  const fs::path out = tmp / "out";
+  const Outcome o = tumbler({"run", scene.string(), "--out", out.string(), "--quiet"}, tmp.path());
+  EXPECT_EQ(o.code, 2) << o;
+  EXPECT_TRUE(contains(o.err, scene.string() + ": /time/dt: ")) << o;
+  EXPECT_TRUE(contains(o.err, "allow_unstable_dt")) << o;
+  EXPECT_FALSE(fs::exists(out)) << o;
+  const Outcome d = tumbler({"run", "--dry-run", scene.string()}, tmp.path());
+  EXPECT_EQ(d.code, 2) << d;
+  EXPECT_TRUE(contains(d.err, "/time/dt")) << d;
+}
+
+// ---------------------------------------------------------------------------------------
+// 6. tumbler validate --json
+
+TEST(CliValidate, JsonTableAllPass) {
+  TempDir cwd;
+  const Outcome o = tumbler({"validate", "--json", "--threads", "2"}, cwd.path());
+  EXPECT_EQ(o.code, 0) << o;
+  json j;
+  ASSERT_NO_THROW(j = json::parse(o.out)) << o;
+  ASSERT_TRUE(j.is_array()) << o;
+  ASSERT_FALSE(j.empty()) << o;
+  std::set<std::string> names;
+  for (const json& c : j) {
+    SCOPED_TRACE(c.dump());
+    ASSERT_TRUE(c.is_object());
+    ASSERT_TRUE(c.contains("name") && c["name"].is_string());
+    EXPECT_TRUE(names.insert(c["name"].get<std::string>()).second) << "duplicate case name";
+    for (const char* key : {"expected", "measured", "tolerance"})
+      EXPECT_TRUE(c.contains(key) && c[key].is_number()) << key;
+    ASSERT_TRUE(c.contains("pass") && c["pass"].is_boolean());
+    EXPECT_TRUE(c["pass"].get<bool>());
+  }
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+// ---------------------------------------------------------------------------------------
+// 7. Help, version and bad command lines.
+
+TEST(CliCommandLine, HelpExitsZero) {
+  TempDir cwd;
+  for (const std::vector<std::string>& args :
+       std::vector<std::vector<std::string>>{{"--help"}, {"run", "--help"}, {"validate", "--help"},
+                                             {"bench", "--help"}, {"--version"}}) {
+    const Outcome o = tumbler(args, cwd.path());
+    EXPECT_EQ(o.code, 0) << o;
+    EXPECT_FALSE(o.out.empty()) << o;
+  }
+  const Outcome run_help = tumbler({"run", "--help"}, cwd.path());
+  EXPECT_TRUE(contains(run_help.out, "--dry-run")) << run_help;
+  EXPECT_TRUE(contains(run_help.out, "--out")) << run_help;
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+TEST(CliCommandLine, BadCommandLinesExitTwo) {
+  TempDir cwd;
+  const std::vector<std::vector<std::string>> bad = {
+      {},                                                  // no subcommand
+      {"frobnicate"},                                      // unknown subcommand
+      {"--frobnicate"},                                    // unknown root option
+      {"run", "--frobnicate", "--dry-run", kBaseCase},     // unknown run option
+      {"run"},                                             // no scene
+      {"run", "--dry-run", kBaseCase, "--threads", "-1"},  // invalid value
+      {"run", "--dry-run", kBaseCase, "--backend", "abacus"},
+      {"validate", "--frobnicate"},
+      {"bench", "--steps", "0"},
+  };
+  for (const auto& args : bad) {
+    const Outcome o = tumbler(args, cwd.path());
+    EXPECT_EQ(o.code, 2) << o;
+    EXPECT_FALSE(o.err.empty()) << o;
+  }
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+TEST(CliCommandLine, MissingSceneFileExitsTwo) {
+  TempDir cwd;
+  const std::string missing = (cwd / "no_such_scene.json").string();
+  for (const std::vector<std::string>& args :
+       std::vector<std::vector<std::string>>{{"run", missing}, {"run", "--dry-run", missing}}) {
+    const Outcome o = tumbler(args, cwd.path());
+    EXPECT_EQ(o.code, 2) << o;
+    EXPECT_TRUE(contains(o.err, "no_such_scene.json")) << o;
+  }
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+// ---------------------------------------------------------------------------------------
+// 8. tumbler bench: the full benchmark settles 14,030 particles (tens of seconds on two
+// cores), so it runs only when TUMBLER_CLI_BENCH is set; `bench --help` is covered above.
+
+TEST(CliBench, ShortJsonBenchmark) {
+  if (std::getenv("TUMBLER_CLI_BENCH") == nullptr)
+    GTEST_SKIP() << "set TUMBLER_CLI_BENCH=1 to run the (slow) base-case benchmark";
+  TempDir cwd;
+  const Outcome o = tumbler({"bench", "--steps", "20", "--repeats", "1", "--json",
+                             "--settle-time", "0.001", "--threads", "2"},
+                            cwd.path());
+  ASSERT_EQ(o.code, 0) << o;
+  json j;
+  ASSERT_NO_THROW(j = json::parse(o.out)) << o;
+  EXPECT_EQ(j.at("steps_per_repeat").get<long long>(), 20);
+  EXPECT_EQ(j.at("repeats").get<int>(), 1);
+  EXPECT_EQ(j.at("threads").get<int>(), 2);
+  ASSERT_TRUE(j.at("cases").is_array());
+  ASSERT_EQ(j["cases"].size(), 2u);
+  EXPECT_EQ(j["cases"][0].at("particles").get<long long>(), 14030);
+  EXPECT_EQ(j["cases"][1].at("particles").get<long long>(), 1754);
+  for (const json& c : j["cases"]) {
+    EXPECT_GT(c.at("us_per_step_median").get<double>(), 0.0);
+    EXPECT_GT(c.at("particle_steps_per_second").get<double>(), 0.0);
+  }
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+}  // namespace

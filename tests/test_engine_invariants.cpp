@@ -1,1 +1,219 @@
-// placeholder: filled in by its owner
+// Invariants of the CPU engine that follow from the physics and the gather formulation:
+// exact action = reaction and agreeing history copies, momentum conservation, results
+// independent of rebuild frequency, particle order and thread count, seeded determinism,
+// and run-time instability detection.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "engine/cpu/cpu_simulation.hpp"
+#include "engine/errors.hpp"
+#include "engine/scene_file.hpp"
+
+using namespace engine;
+
+namespace {
+constexpr double kR = 0.0015;
+
+Scene free_space(int count) {
+  Scene s;
+  s.drum.radius = 0.5;
+  s.drum.length = 0.5;
+  s.drum.omega = 0.0;
+  s.baffles.arrangement = Arrangement::None;
+  s.baffles.plates.clear();
+  s.particles.count = count;
+  s.gravity[1] = 0.0;
+  s.neighbours.reorder_every = 0;
+  return s;
+}
+
+// A small baffled drum (about 300 particles) with softened grains and a coarse step.
+Scene small_drum() {
+  nlohmann::json j = {
+      {"name", "invariants"},
+      {"drum", {{"radius", 0.02}, {"length", 0.03}, {"rpm", 60}}},
+      {"baffles", {{"arrangement", "alternate"}, {"count", 4}, {"length_ratio", 0.75},
+                   {"width_ratio", 0.5}}},
+      {"particles", {{"diameter", 0.003}, {"fill", 0.35}, {"youngs_modulus", 2e6}}},
+      {"time", {{"dt", 1e-5}}},
+  };
+  return scene_from_json(j, "small_drum");
+}
+
+std::map<std::uint32_t, Vec3> positions_by_id(const Simulation& sim) {
+  const Snapshot s = sim.snapshot(false);
+  std::map<std::uint32_t, Vec3> out;
+  for (std::size_t i = 0; i < s.id.size(); ++i) out[s.id[i]] = s.position[i];
+  return out;
+}
+
+void run_protocol(Simulation& sim) {
+  sim.advance(3000);  // the lattice falls and collides
+  sim.start_mixing();
+  sim.advance(3000);  // the drum turns and the baffles lift
+}
+
+void expect_identical(const std::map<std::uint32_t, Vec3>& a, const std::map<std::uint32_t, Vec3>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [id, x] : a) {
+    const Vec3 y = b.at(id);
+    ASSERT_EQ(x.x, y.x) << "particle " << id;
+    ASSERT_EQ(x.y, y.y) << "particle " << id;
+    ASSERT_EQ(x.z, y.z) << "particle " << id;
+  }
+}
+}  // namespace
+
+// Through a long oblique, spinning contact: F_01 = -F_10 and the two history copies are
+// exact negatives at every step.
+TEST(EngineInvariants, ActionEqualsReactionAndHistoryCopiesAgree) {
+  CpuSimulation sim(free_space(2));
+  const double z = 0.25, gap = 0.02 * kR;
+  sim.set_state({{-kR - gap, 0, z}, {kR + gap, 0.3 * kR, z}},
+                {{0.005, 0.04, 0.0}, {-0.005, -0.04, 0.01}}, {{0, 0, 30.0}, {10.0, -5.0, 0}},
+                {kR, kR});
+  int steps_in_contact = 0;
+  for (int step = 0; step < 20000; ++step) {
+    sim.advance(1);
+    const auto& f = sim.last_force();
+    const NeighbourList& nl = sim.neighbours();
+    if (f[0].x == 0.0 && f[0].y == 0.0 && f[0].z == 0.0) continue;
+    ++steps_in_contact;
+    ASSERT_EQ(f[0].x, -f[1].x);
+    ASSERT_EQ(f[0].y, -f[1].y);
+    ASSERT_EQ(f[0].z, -f[1].z);
+    ASSERT_EQ(nl.count(0), 1);
+    ASSERT_EQ(nl.count(1), 1);
+    const Vec3 h0 = nl.history_row(0)[0], h1 = nl.history_row(1)[0];
+    ASSERT_EQ(h0.x, -h1.x);
+    ASSERT_EQ(h0.y, -h1.y);
+    ASSERT_EQ(h0.z, -h1.z);
+  }
+  EXPECT_GT(steps_in_contact, 100);  // it really was a long contact
+}
+
+TEST(EngineInvariants, CollisionsInFreeSpaceConserveMomentum) {
+  // A 6 x 6 x 6 block of spheres in the middle of a big empty drum (far from every wall),
+  // thrown together with random velocities and spins.
+  CpuSimulation sim(free_space(216));
+  std::vector<Vec3> x, v, w;
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5;
+  };
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      for (int k = 0; k < 6; ++k) {
+        x.push_back(Vec3{(i - 2.5) * 2.05 * kR, (j - 2.5) * 2.05 * kR, 0.25 + (k - 2.5) * 2.05 * kR});
+        v.push_back(Vec3{0.2 * next(), 0.2 * next(), 0.2 * next()});
+        w.push_back(Vec3{100 * next(), 100 * next(), 100 * next()});
+      }
+    }
+  }
+  sim.set_state(x, v, w, std::vector<double>(x.size(), kR));
+  auto momentum = [&] {
+    const Snapshot sn = sim.snapshot(true);
+    Vec3 p{};
+    for (const Vec3& vi : sn.velocity) p += vi;  // equal masses
+    return p;
+  };
+  const Vec3 p0 = momentum();
+  sim.advance(5000);
+  const Vec3 p1 = momentum();
+  const Diagnostics d = sim.diagnostics();
+  EXPECT_GT(d.rebuilds, 1);
+  EXPECT_GT(d.contacts, 5);  // the block is still colliding
+  EXPECT_NEAR(p1.x, p0.x, 1e-12);
+  EXPECT_NEAR(p1.y, p0.y, 1e-12);
+  EXPECT_NEAR(p1.z, p0.z, 1e-12);
+}
+
+TEST(EngineInvariants, ResultsIndependentOfRebuildFrequencyAndParticleOrder) {
+  Scene on_demand = small_drum();
+  on_demand.neighbours.rebuild_every = 0;
+  on_demand.neighbours.reorder_every = 0;
+  Scene every_step = on_demand;
+  every_step.neighbours.rebuild_every = 1;
+  every_step.neighbours.reorder_every = 1;  // and re-sorted in memory at every rebuild
+  CpuSimulation a(on_demand), b(every_step);
+  run_protocol(a);
+  run_protocol(b);
+  EXPECT_GT(b.diagnostics().rebuilds, 5000);
+  EXPECT_LT(a.diagnostics().rebuilds, 1000);
+  expect_identical(positions_by_id(a), positions_by_id(b));
+}
+
+TEST(EngineInvariants, ResultsIndependentOfThreadCount) {
+  const Scene s = small_drum();
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  CpuSimulation a(s);
+  run_protocol(a);
+  omp_set_num_threads(std::max(2, threads));
+  CpuSimulation b(s);
+  run_protocol(b);
+  omp_set_num_threads(threads);
+  expect_identical(positions_by_id(a), positions_by_id(b));
+}
+
+TEST(EngineInvariants, SameSeedSameRunOtherSeedOtherRun) {
+  Scene s = small_drum();
+  CpuSimulation a(s), b(s);
+  a.advance(500);
+  b.advance(500);
+  expect_identical(positions_by_id(a), positions_by_id(b));
+  s.seed = 2;
+  CpuSimulation c(s);
+  c.advance(500);
+  EXPECT_NE(positions_by_id(a).at(0).x, positions_by_id(c).at(0).x);
+}
+
+TEST(EngineInvariants, SettledBedIsAtRestInsideTheDrumAndSplitsAxially) {
+  Scene s = small_drum();
+  s.settling.velocity = 0.02;  // a few rattlers on the curved wall take long to stop
+  s.settling.max_time = 0.5;
+  CpuSimulation sim(s);
+  const SettleReport r = sim.settle();
+  EXPECT_TRUE(r.reached_rest);
+  const double m = 2500.0 * 4.0 / 3.0 * 3.141592653589793 * kR * kR * kR;
+  EXPECT_LT(r.kinetic_energy_per_particle, 0.5 * m * s.settling.velocity * s.settling.velocity);
+  const Diagnostics d = sim.check_stability();
+  EXPECT_EQ(d.escaped, 0);
+  sim.start_mixing();
+  const Snapshot snap = sim.snapshot(false);
+  for (std::size_t i = 0; i < snap.species.size(); ++i) {
+    ASSERT_EQ(snap.species[i], snap.position[i].z < 0.5 * s.drum.length ? 0 : 1);
+  }
+  EXPECT_EQ(sim.time(), 0.0);
+  EXPECT_EQ(sim.omega(), s.drum.omega);
+}
+
+// A step far past the leap-frog limit of the stiffest contacts (25 dt_H: the Hertz
+// criterion keeps a safety factor of about 10 below that limit, so 3 dt_H still runs for
+// small loads) is caught by the run-time checks within a bounded number of steps, with a
+// message that names the cause and a step to try; dt_H / 10 runs clean.
+TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
+  Scene s = small_drum();
+  const double dt_h = time_step_criteria(s).hertz;
+  s.time.allow_unstable_dt = true;
+  s.time.dt = 25.0 * dt_h;
+  {
+    CpuSimulation sim(s);
+    try {
+      sim.advance(20000);
+      FAIL() << "dt = 25 dt_H was not detected";
+    } catch (const InstabilityError& e) {
+      EXPECT_LT(e.step(), 20000);
+      EXPECT_LE(e.suggested_dt(), dt_h);
+      EXPECT_NE(std::string(e.what()).find("try dt <="), std::string::npos);
+    }
+  }
+  s.time.dt = dt_h / 10.0;
+  CpuSimulation sim(s);
+  EXPECT_NO_THROW(sim.advance(20000));
+}

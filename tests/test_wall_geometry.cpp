@@ -95,7 +95,8 @@ TEST(WallGeometry, RotatedPlateMatchesDrumFrame) {
                         0.03 * std::sin(0.3) + (a - 5e-6) * std::cos(0.3), 0.04};
   const double c = std::cos(theta), s = std::sin(theta);
   const Vec3 lab{c * drum_frame.x - s * drum_frame.y, s * drum_frame.x + c * drum_frame.y, 0.04};
-  const WallContact w = wall_contact(walls, 3, lab, a, theta);
+  turn_walls(walls, theta);
+  const WallContact w = wall_contact(walls, 3, lab, a);
   ASSERT_TRUE(w.touching);
   EXPECT_NEAR(w.overlap, 5e-6, 1e-14);
   const double ang = 0.3 + theta;

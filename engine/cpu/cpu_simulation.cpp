@@ -110,7 +110,12 @@ void CpuSimulation::step_n(long long n) {
 
 void CpuSimulation::step_once() {
   const int every = scene_.neighbours.rebuild_every;
-  if (need_rebuild_ || (every > 0 && steps_since_build_ >= every)) rebuild();
+  if (need_rebuild_ || (every > 0 && steps_since_build_ >= every)) {
+    // A state that blew up between two regular checks must stop here, before the grid
+    // is built over it.
+    if (rebuilds_ > 0 && need_rebuild_) check_stability();
+    rebuild();
+  }
   compute_forces();
   integrate();
   theta_ += omega_ * dt_;
@@ -162,7 +167,7 @@ void CpuSimulation::reorder() {
 void CpuSimulation::compute_forces() {
   const std::size_t n = x_.size();
   const int nw = walls_.count();
-  const double theta = theta_;
+  turn_walls(walls_, theta_);
   const double omega = omega_;
   double max_ratio = max_overlap_ratio_;
   long long pair_entries = 0, wall_contacts = 0;
@@ -191,7 +196,7 @@ void CpuSimulation::compute_forces() {
     }
     Vec3* wh = &wall_history_[i * nw];
     for (int w = 0; w < nw; ++w) {
-      const WallContact wc = wall_contact(walls_, w, si.x, si.radius, theta);
+      const WallContact wc = wall_contact(walls_, w, si.x, si.radius);
       if (!wc.touching) {
         wh[w] = Vec3{};
         continue;

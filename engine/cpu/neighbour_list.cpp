@@ -7,10 +7,13 @@
 namespace engine {
 
 int CellGrid::cell_coord(double v, int axis) const {
-  const int c = static_cast<int>(std::floor((v - origin[axis]) / cell));
+  const double c = std::floor((v - origin[axis]) / cell);
   // Clamping keeps runaway particles in the border cells; it is monotone and moves no two
-  // points further than one cell apart, so no pair within the cut-off is missed.
-  return std::clamp(c, 0, dims[axis] - 1);
+  // points further than one cell apart, so no pair within the cut-off is missed. It is
+  // done in double so a NaN or huge coordinate never reaches an int conversion.
+  if (!(c >= 0.0)) return 0;
+  if (c >= dims[axis] - 1) return dims[axis] - 1;
+  return static_cast<int>(c);
 }
 
 void CellGrid::build(const std::vector<Vec3>& x, double min_cell) {
@@ -29,18 +32,19 @@ void CellGrid::build(const std::vector<Vec3>& x, double min_cell) {
   }
   // Never more than about 4 cells per particle: a sparse scene (a validation case in a
   // big drum) gets larger cells instead of a huge empty grid.
+  // Counted in doubles: a blown-up state (caught by the stability check a few steps
+  // later) may have absurd extents that would overflow an int.
   cell = min_cell;
   const double max_cells = 4.0 * static_cast<double>(n) + 64.0;
+  double extent[3];
+  for (int a = 0; a < 3; ++a) extent[a] = n && hi[a] >= lo[a] ? hi[a] - lo[a] : 0.0;
   for (;;) {
     double total = 1.0;
-    for (int a = 0; a < 3; ++a) {
-      const double extent = n ? std::max(hi[a] - lo[a], 0.0) : 0.0;
-      dims[a] = static_cast<int>(std::floor(extent / cell)) + 1;
-      total *= dims[a];
-    }
+    for (int a = 0; a < 3; ++a) total *= std::floor(extent[a] / cell) + 1.0;
     if (total <= max_cells) break;
     cell *= 1.25;
   }
+  for (int a = 0; a < 3; ++a) dims[a] = static_cast<int>(std::floor(extent[a] / cell)) + 1;
   for (int a = 0; a < 3; ++a) origin[a] = n ? lo[a] : 0.0;
 
   const std::size_t cells = static_cast<std::size_t>(dims[0]) * dims[1] * dims[2];

@@ -22,19 +22,31 @@ struct WallSet {
   double plate_thickness = 0.0;
   int plate_count = 0;
   WallPlate plates[kMaxPlates] = {};
+  // Lab-frame direction of each plate at the current drum angle (see turn_walls): the
+  // trigonometry is done once per step, not once per particle.
+  double cos_a[kMaxPlates] = {};
+  double sin_a[kMaxPlates] = {};
   TUMBLER_HD int count() const { return kFixedWalls + plate_count; }
 };
 
-// Contact of a sphere (centre x, radius a) with wall w when the drum has turned by theta.
-TUMBLER_HD WallContact wall_contact(const WallSet& walls, int w, Vec3 x, double a,
-                                    double theta) {
+// Points every plate of the set at its lab angle phi + theta.
+TUMBLER_HD void turn_walls(WallSet& walls, double theta) {
+  for (int k = 0; k < walls.plate_count; ++k) {
+    const double angle = walls.plates[k].phi + theta;
+    walls.cos_a[k] = cos(angle);
+    walls.sin_a[k] = sin(angle);
+  }
+}
+
+// Contact of a sphere (centre x, radius a) with wall w, the plates as last turned.
+TUMBLER_HD WallContact wall_contact(const WallSet& walls, int w, Vec3 x, double a) {
   if (w == 0) return cylinder_contact(x, a, walls.drum_radius);
   if (w == 1) return cap_contact(x, a, 0.0, true);
   if (w == 2) return cap_contact(x, a, walls.drum_length, false);
-  const WallPlate& p = walls.plates[w - kFixedWalls];
-  const double angle = p.phi + theta;
-  return plate_contact(x, a, cos(angle), sin(angle), p.r_inner, p.r_outer, p.z_begin, p.z_end,
-                       walls.plate_thickness);
+  const int k = w - kFixedWalls;
+  const WallPlate& p = walls.plates[k];
+  return plate_contact(x, a, walls.cos_a[k], walls.sin_a[k], p.r_inner, p.r_outer, p.z_begin,
+                       p.z_end, walls.plate_thickness);
 }
 
 }  // namespace engine
