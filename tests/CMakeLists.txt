@@ -36,3 +36,11 @@ tumbler_test(cli_tests cli
   test_cli.cpp
 )
 add_dependencies(cli_tests tumbler)
+
+# GPU tests: built wherever the CUDA targets are, skipped at run time without a device.
+if(TUMBLER_WITH_CUDA)
+  tumbler_test(cuda_tests gpu
+    test_cuda_contact_law.cpp
+  )
+  target_link_libraries(cuda_tests PRIVATE tumbler_cuda_physics)
+endif()
