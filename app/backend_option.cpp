@@ -4,9 +4,7 @@
 
 #include <stdexcept>
 
-#ifdef TUMBLER_HAVE_CUDA
-#include "engine/cuda/cuda_simulation.hpp"
-#endif
+#include "engine/backends.hpp"
 
 namespace app {
 
@@ -23,13 +21,10 @@ void add_threads_option(CLI::App& cmd, int& value) {
 
 engine::Backend resolve_backend(const std::string& value) {
   if (value == "cpu") return engine::Backend::Cpu;
-#ifdef TUMBLER_HAVE_CUDA
-  if (value == "cuda") return engine::Backend::Cuda;
-  return engine::cuda_device_available() ? engine::Backend::Cuda : engine::Backend::Cpu;
-#else
-  if (value == "cuda") throw std::runtime_error("this tumbler was built without the CUDA backend");
-  return engine::Backend::Cpu;
-#endif
+  std::string why;
+  const bool cuda = engine::cuda_backend_available(&why);
+  if (value == "cuda" && !cuda) throw std::runtime_error("--backend cuda: " + why);
+  return cuda ? engine::Backend::Cuda : engine::Backend::Cpu;
 }
 
 void apply_threads(int threads) {

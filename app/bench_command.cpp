@@ -12,7 +12,7 @@
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
 #include "engine/scene_file.hpp"
-#include "engine/simulation.hpp"
+#include "engine/backends.hpp"
 
 namespace app {
 
@@ -37,6 +37,7 @@ struct Figure {
   double particle_steps_per_second = 0.0;
   long long rebuilds = 0;
   int max_neighbours = 0;
+  double device_bytes_per_particle = 0.0;
 };
 
 // The bed is settled only briefly (settle_time, default 30 ms: the loose lattice has
@@ -68,6 +69,8 @@ Figure bench_scene(const std::string& name, engine::Scene scene, engine::Backend
   const engine::Diagnostics d = sim->diagnostics();
   f.rebuilds = d.rebuilds;
   f.max_neighbours = d.max_neighbours;
+  f.device_bytes_per_particle =
+      static_cast<double>(sim->device_memory_bytes()) / static_cast<double>(f.particles);
   return f;
 }
 
@@ -103,18 +106,19 @@ int bench(const BenchArgs& a) {
                             {"us_per_step_max", f.us_per_step_max},
                             {"particle_steps_per_second", f.particle_steps_per_second},
                             {"rebuilds", f.rebuilds},
-                            {"max_neighbours", f.max_neighbours}});
+                            {"max_neighbours", f.max_neighbours},
+                            {"device_bytes_per_particle", f.device_bytes_per_particle}});
     }
     std::cout << j.dump(2) << "\n";
   } else {
     std::printf("backend %s, %d threads, %lld steps x %d repeats (median)\n",
                 engine::to_string(backend), threads, a.steps, a.repeats);
-    std::printf("%-22s %10s %12s %12s %12s %16s\n", "case", "particles", "us/step", "min",
-                "max", "particle-steps/s");
+    std::printf("%-22s %10s %12s %12s %12s %16s %10s\n", "case", "particles", "us/step", "min",
+                "max", "particle-steps/s", "dev B/p");
     for (const Figure& f : figures) {
-      std::printf("%-22s %10lld %12.1f %12.1f %12.1f %16.3e\n", f.name.c_str(), f.particles,
-                  f.us_per_step, f.us_per_step_min, f.us_per_step_max,
-                  f.particle_steps_per_second);
+      std::printf("%-22s %10lld %12.1f %12.1f %12.1f %16.3e %10.0f\n", f.name.c_str(),
+                  f.particles, f.us_per_step, f.us_per_step_min, f.us_per_step_max,
+                  f.particle_steps_per_second, f.device_bytes_per_particle);
     }
   }
   return kExitOk;

@@ -1,5 +1,6 @@
 #include "engine/scene.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace engine {
@@ -19,7 +20,12 @@ TimeStepCriteria time_step_criteria(const Scene& scene) {
   const double mass = rho * 4.0 / 3.0 * kPi * radius * radius * radius;
   TimeStepCriteria out;
   out.rayleigh = kPi * radius / (0.8766 + 0.163 * nu) * std::sqrt(rho / shear_modulus);
-  out.hertz = 0.1 * std::sqrt(mass / ((2.0 / 3.0) * e * (0.1 * radius)));
+  // The Hertz step of the stiffer contact type: a wall stiffer than the grains makes the
+  // particle-wall contact the binding one (composite modulus, see physics_setup.hpp).
+  const ContactSpec& w = scene.particle_wall;
+  const double e_wall = 2.0 / ((1.0 - nu * nu) / c.youngs_modulus +
+                               (1.0 - w.poisson_ratio * w.poisson_ratio) / w.youngs_modulus);
+  out.hertz = 0.1 * std::sqrt(mass / ((2.0 / 3.0) * std::max(e, e_wall) * (0.1 * radius)));
   return out;
 }
 

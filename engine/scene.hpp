@@ -115,7 +115,8 @@ struct Scene {
   std::uint64_t seed = 1;
 };
 
-// The two time-step criteria of SPEC §4, for the smallest particle of the scene.
+// The two time-step criteria of SPEC §4, for the smallest particle of the scene; dt_H is
+// that of the stiffer contact type (particle-particle or particle-wall).
 struct TimeStepCriteria {
   double rayleigh = 0.0;  // dt_R [s]
   double hertz = 0.0;     // dt_H [s]

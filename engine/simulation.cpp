@@ -5,12 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "engine/cpu/cpu_simulation.hpp"
 #include "engine/errors.hpp"
-
-#ifdef TUMBLER_HAVE_CUDA
-#include "engine/cuda/cuda_simulation.hpp"
-#endif
 
 namespace engine {
 
@@ -40,19 +35,23 @@ SettleReport Simulation::settle() {
   const long long chunk = std::max(1LL, std::llround(0.01 / dt));
   SettleReport report;
   const double n = static_cast<double>(std::max<std::int64_t>(1, particle_count()));
+  // Rest counts only once the bed has moved: the lattice starts at rest, so "no kinetic
+  // energy" at the start means "not yet fallen", not "settled".
+  bool moved = false;
   for (;;) {
     const double elapsed = time_ - t0;
     const double eps = 0.5 * dt;
-    if (elapsed >= scene_.settling.min_time - eps) {
+    if (steps_ > s0) {
       const double ke = diagnostics().kinetic_energy / n;
       report.kinetic_energy_per_particle = ke;
-      if (ke < rest_energy) {
+      moved = moved || ke >= rest_energy;
+      if (moved && elapsed >= scene_.settling.min_time - eps && ke < rest_energy) {
         report.reached_rest = true;
         break;
       }
     }
     if (elapsed >= scene_.settling.max_time - eps) break;
-    // Never step past min_time (first look at rest) or max_time (the limit).
+    // Look at least every 10 ms and never step past min_time or max_time.
     const double next = elapsed < scene_.settling.min_time - eps ? scene_.settling.min_time
                                                                  : scene_.settling.max_time;
     advance(std::max(1LL, std::min(chunk, std::llround((next - elapsed) / dt))));
@@ -134,16 +133,8 @@ Diagnostics Simulation::check_stability() {
     std::snprintf(buf, sizeof buf, "%lld particle(s) left the drum", d.escaped);
     fail("escape", buf);
   }
+  reset_overlap_record();
   return d;
-}
-
-std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend) {
-  if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
-#ifdef TUMBLER_HAVE_CUDA
-  return make_cuda_simulation(scene);
-#else
-  throw std::runtime_error("this tumbler was built without the CUDA backend");
-#endif
 }
 
 }  // namespace engine

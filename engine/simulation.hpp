@@ -30,7 +30,7 @@ struct Diagnostics {
   long long step = 0;
   double time = 0.0;
   double kinetic_energy = 0.0;     // translational + rotational [J]
-  double max_overlap_ratio = 0.0;  // largest overlap / d since the previous diagnostics call
+  double max_overlap_ratio = 0.0;  // largest overlap / d since the previous stability check
   double max_speed = 0.0;          // [m/s]
   long long contacts = 0;          // touching pairs + wall contacts, at the last step
   long long rebuilds = 0;          // neighbour-list rebuilds so far
@@ -79,11 +79,15 @@ class Simulation {
   double omega() const { return omega_; }
 
   virtual Snapshot snapshot(bool with_velocities) const = 0;
+  // The current diagnostics; max_overlap_ratio is the largest since the last stability
+  // check (only check_stability() starts a new record, so no query can hide a peak).
   virtual Diagnostics diagnostics() = 0;
   virtual std::int64_t particle_count() const = 0;
   virtual std::string backend_name() const = 0;
   // A description of the device the backend runs on (CPU model and threads, or GPU).
   virtual std::string device_name() const = 0;
+  // Bytes of accelerator memory the simulation holds (0 for the CPU backend).
+  virtual std::size_t device_memory_bytes() const { return 0; }
 
   // For validation scenes: replace the whole particle state (positions, velocities,
   // angular velocities, radii). Contact history is cleared.
@@ -96,6 +100,7 @@ class Simulation {
   // through integrate_bookkeeping().
   virtual void step_n(long long n) = 0;
   virtual void set_species(const std::vector<std::uint8_t>& species_by_index) = 0;
+  virtual void reset_overlap_record() = 0;
 
   // Backends call this whenever the particle state is replaced: the energy budget of the
   // blow-up check is taken again from the new state at the next advance().
@@ -111,7 +116,5 @@ class Simulation {
   double energy_limit_ = 0.0;
   bool budget_set_ = false;
 };
-
-std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend);
 
 }  // namespace engine

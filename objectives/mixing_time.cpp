@@ -145,7 +145,7 @@ MixingTime mixing_time(const MixingCurve& curve, double target, double omega) {
   }
 
   if (omega != 0.0) {
-    const double rev_per_s = omega / (2.0 * kPi);
+    const double rev_per_s = std::abs(omega) / (2.0 * kPi);  // either sense of rotation
     out.t_raw_revolutions = out.t_raw * rev_per_s;  // NaN stays NaN when never reached
     out.t_fit_revolutions = out.t_fit * rev_per_s;
   }

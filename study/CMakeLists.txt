@@ -5,7 +5,7 @@ add_library(tumbler_study
   scene_run.cpp
 )
 target_include_directories(tumbler_study PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(tumbler_study PUBLIC tumbler_engine tumbler_objectives ${HDF5_C_LIBRARIES}
+target_link_libraries(tumbler_study PUBLIC tumbler_backends tumbler_objectives ${HDF5_C_LIBRARIES}
   nlohmann_json::nlohmann_json
   ${TUMBLER_NLOPT_TARGET} PRIVATE tumbler_warnings)
 target_compile_definitions(tumbler_study PUBLIC ${HDF5_DEFINITIONS})

@@ -7,6 +7,7 @@
 #include <ctime>
 #include <limits>
 
+#include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/version.hpp"

@@ -6,11 +6,14 @@ find_package(GTest REQUIRED)
 function(tumbler_test name label)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE tumbler_study tumbler_validation tumbler_objectives
-    tumbler_engine GTest::gtest_main tumbler_warnings)
+    tumbler_backends tumbler_engine GTest::gtest_main tumbler_warnings)
   target_compile_definitions(${name} PRIVATE
     TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     TUMBLER_EXECUTABLE="$<TARGET_FILE:tumbler>")
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  # ctest runs the tests side by side (-j): one OpenMP thread each, and threads that sleep
+  # rather than spin while they wait, so parallel tests never oversubscribe the cores.
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60
+    ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
 endfunction()
 
 tumbler_test(unit_tests unit
@@ -41,6 +44,7 @@ add_dependencies(cli_tests tumbler)
 if(TUMBLER_WITH_CUDA)
   tumbler_test(cuda_tests gpu
     test_cuda_contact_law.cpp
+    test_cuda_backend.cpp
   )
-  target_link_libraries(cuda_tests PRIVATE tumbler_cuda_physics)
+  target_link_libraries(cuda_tests PRIVATE tumbler_cuda)
 endif()

@@ -127,11 +127,11 @@ TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetric) {
   const double inv_i = 1.0 / (0.4 * 3.5e-5 * kR * kR);
   for (int trial = 0; trial < 200; ++trial) {
     ParticleState a{{0, 0, 0}, {u(rng) * 0.1, u(rng) * 0.1, u(rng) * 0.1},
-                    {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR * (1 + 0.2 * u(rng)), inv_i};
+                    {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR * (1 + 0.2 * u(rng)), inv_i, 1};
     const Vec3 dir{u(rng), u(rng), u(rng)};
     ParticleState b{(a.radius + kR * 0.98) * (1.0 / norm(dir)) * dir,
                     {u(rng) * 0.1, u(rng) * 0.1, u(rng) * 0.1},
-                    {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR, 1.3 * inv_i};
+                    {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR, 1.3 * inv_i, 2};
     Vec3 hist_ab{}, hist_ba{};
     for (int step = 0; step < 50; ++step) {
       ContactKinematics kab, kba;

@@ -21,11 +21,11 @@ TEST(CudaContactLaw, DeviceEqualsHostBitForBit) {
   const double r = 0.0015, inv_i = 1.0 / (0.4 * 3.5e-5 * r * r);
   for (int c = 0; c < 4096; ++c) {
     ParticleState a{{0, 0, 0}, {0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)},
-                    {50 * u(rng), 50 * u(rng), 50 * u(rng)}, r, inv_i};
+                    {50 * u(rng), 50 * u(rng), 50 * u(rng)}, r, inv_i, 3};
     const Vec3 dir{u(rng), u(rng), u(rng)};
     ParticleState b{(2 * r * (1 - 0.01 * (u(rng) + 1))) * (1.0 / norm(dir)) * dir,
                     {0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)},
-                    {50 * u(rng), 50 * u(rng), 50 * u(rng)}, r, inv_i};
+                    {50 * u(rng), 50 * u(rng), 50 * u(rng)}, r, inv_i, 3};
     ContactKinematics kin;
     ASSERT_TRUE(pair_kinematics(a, b, kin));
     k.push_back(kin);

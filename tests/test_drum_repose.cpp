@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "engine/scene_file.hpp"
-#include "engine/simulation.hpp"
+#include "engine/backends.hpp"
 #include "objectives/angle_of_repose.hpp"
 
 using namespace engine;

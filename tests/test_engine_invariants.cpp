@@ -31,14 +31,15 @@ Scene free_space(int count) {
   return s;
 }
 
-// A small baffled drum (about 300 particles) with softened grains and a coarse step.
+// A small baffled drum (about 600 particles) with softened grains (Y = 5e6 Pa, dt_H =
+// 2.5e-5 s) and a coarse step.
 Scene small_drum() {
   nlohmann::json j = {
       {"name", "invariants"},
       {"drum", {{"radius", 0.02}, {"length", 0.03}, {"rpm", 60}}},
       {"baffles", {{"arrangement", "alternate"}, {"count", 4}, {"length_ratio", 0.75},
                    {"width_ratio", 0.5}}},
-      {"particles", {{"diameter", 0.003}, {"fill", 0.35}, {"youngs_modulus", 2e6}}},
+      {"particles", {{"diameter", 0.003}, {"fill", 0.35}, {"youngs_modulus", 5e6}}},
       {"time", {{"dt", 1e-5}}},
   };
   return scene_from_json(j, "small_drum");
@@ -52,9 +53,9 @@ std::map<std::uint32_t, Vec3> positions_by_id(const Simulation& sim) {
 }
 
 void run_protocol(Simulation& sim) {
-  sim.advance(3000);  // the lattice falls and collides
+  sim.advance(2000);  // the lattice falls and collides
   sim.start_mixing();
-  sim.advance(3000);  // the drum turns and the baffles lift
+  sim.advance(2000);  // the drum turns and the baffles lift
 }
 
 void expect_identical(const std::map<std::uint32_t, Vec3>& a, const std::map<std::uint32_t, Vec3>& b) {
@@ -143,8 +144,8 @@ TEST(EngineInvariants, ResultsIndependentOfRebuildFrequencyAndParticleOrder) {
   CpuSimulation a(on_demand), b(every_step);
   run_protocol(a);
   run_protocol(b);
-  EXPECT_GT(b.diagnostics().rebuilds, 5000);
-  EXPECT_LT(a.diagnostics().rebuilds, 1000);
+  EXPECT_GT(b.diagnostics().rebuilds, 3900);
+  EXPECT_LT(a.diagnostics().rebuilds, 400);
   expect_identical(positions_by_id(a), positions_by_id(b));
 }
 
@@ -216,4 +217,60 @@ TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
   s.time.dt = dt_h / 10.0;
   CpuSimulation sim(s);
   EXPECT_NO_THROW(sim.advance(20000));
+}
+
+// SPEC §4: the rolling torque must never reverse the relative rotation in one step, also
+// when several contacts act on the same spin (each takes a share of the cap). Rolling
+// friction alone (mu_s = 0): the spin may only shrink and never change sign.
+namespace {
+void expect_spin_decays_without_reversal(CpuSimulation& sim, std::size_t index, Vec3 w0) {
+  double last = norm(w0);
+  for (int step = 0; step < 30; ++step) {
+    sim.advance(1);
+    const Vec3 w = sim.snapshot(true).angular_velocity[index];
+    ASSERT_GE(dot(w, w0), 0.0) << "reversed at step " << step;
+    ASSERT_LE(norm(w), last * (1 + 1e-12)) << "grew at step " << step;
+    last = norm(w);
+  }
+}
+}  // namespace
+
+TEST(EngineInvariants, RollingFrictionNeverReversesSpinWithThreeWallContacts) {
+  Scene s = free_space(1);
+  s.drum.radius = 0.05;
+  s.drum.length = 0.1;
+  s.particle_wall.friction = 0.0;
+  const double delta = 1e-6;
+  const Vec3 x{0.0, -s.drum.radius + kR - delta, kR - delta};  // on the cylinder and the cap
+  Plate p;  // a plate whose face the sphere also touches
+  p.phi = -std::acos((kR - delta) / std::abs(x.y));
+  p.r_inner = s.drum.radius - 0.02;
+  p.r_outer = s.drum.radius;
+  p.z_begin = 0.0;
+  p.z_end = s.drum.length;
+  s.baffles.arrangement = Arrangement::Custom;
+  s.baffles.plates = {p};
+  CpuSimulation sim(s);
+  const Vec3 w0{0.3e-3, 0.5e-3, 1e-3};
+  sim.set_state({x}, {{}}, {w0}, {kR});
+  sim.advance(1);
+  ASSERT_EQ(sim.diagnostics().contacts, 3);
+  sim.set_state({x}, {{}}, {w0}, {kR});
+  expect_spin_decays_without_reversal(sim, 0, w0);
+}
+
+TEST(EngineInvariants, RollingFrictionNeverReversesSpinWithSixNeighbours) {
+  Scene s = free_space(7);
+  s.particle_particle.friction = 0.0;
+  const double c = 2.0 * kR - 1e-6;
+  const Vec3 o{0.0, 0.0, 0.25};
+  std::vector<Vec3> x = {o,
+                         o + Vec3{c, 0, 0}, o + Vec3{-c, 0, 0}, o + Vec3{0, c, 0},
+                         o + Vec3{0, -c, 0}, o + Vec3{0, 0, c}, o + Vec3{0, 0, -c}};
+  const Vec3 w0{0.2e-3, -0.4e-3, 1e-3};
+  std::vector<Vec3> w(7);
+  w[0] = w0;
+  CpuSimulation sim(s);
+  sim.set_state(x, std::vector<Vec3>(7), w, std::vector<double>(7, kR));
+  expect_spin_decays_without_reversal(sim, 0, w0);
 }

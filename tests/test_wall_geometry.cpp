@@ -109,7 +109,7 @@ TEST(WallGeometry, ParticleOnRotatingPlateSeesPlateVelocity) {
   const WallContact w = plate_contact({0.03, a - 1e-6, 0.02}, a, 1.0, 0.0, 0.01, 0.05, 0.0,
                                       0.075, 0.0);
   ASSERT_TRUE(w.touching);
-  const ParticleState p{{0.03, a - 1e-6, 0.02}, {}, {}, a, 1.0};
+  const ParticleState p{{0.03, a - 1e-6, 0.02}, {}, {}, a, 1.0, 1};
   const ContactKinematics k = wall_kinematics(p, w, omega);
   // Plate point (0.03, 0, 0.02) moves with (0, omega * 0.03, 0): the particle, at rest,
   // approaches it at that speed.

@@ -10,43 +10,23 @@
 #include <string>
 
 #include "engine/packing.hpp"
+#include "engine/physics_setup.hpp"
 #include "engine/physics/contact_kinematics.hpp"
 #include "engine/physics/leapfrog.hpp"
 
 namespace engine {
 
 namespace {
-constexpr double kPi = 3.141592653589793238462643383279502884;
 // Below this many particles the OpenMP fork costs more than the loop (validation cases).
 constexpr std::size_t kParallelMin = 512;
 
-WallSet make_walls(const Scene& s) {
-  WallSet w;
-  w.drum_radius = s.drum.radius;
-  w.drum_length = s.drum.length;
-  w.plate_thickness = s.baffles.thickness;
-  if (s.baffles.plates.size() > static_cast<std::size_t>(kMaxPlates)) {
-    throw std::invalid_argument("at most " + std::to_string(kMaxPlates) + " baffle plates");
-  }
-  w.plate_count = static_cast<int>(s.baffles.plates.size());
-  for (int k = 0; k < w.plate_count; ++k) {
-    const Plate& p = s.baffles.plates[k];
-    w.plates[k] = WallPlate{p.phi, p.r_inner, p.r_outer, p.z_begin, p.z_end};
-  }
-  return w;
-}
-
-ContactParams params_of(const ContactSpec& c) {
-  return make_contact_params(c.youngs_modulus, c.poisson_ratio, c.friction, c.rolling_friction,
-                             c.damping);
-}
 }  // namespace
 
 CpuSimulation::CpuSimulation(const Scene& scene)
     : Simulation(scene),
-      pp_(params_of(scene.particle_particle)),
-      pw_(params_of(scene.particle_wall)),
-      walls_(make_walls(scene)),
+      pp_(contact_params(scene.particle_particle)),
+      pw_(wall_contact_params(scene.particle_particle, scene.particle_wall)),
+      walls_(make_wall_set(scene)),
       gravity_{scene.gravity[0], scene.gravity[1], scene.gravity[2]},
       dt_(scene.time.dt),
       skin_(scene.neighbours.skin) {
@@ -69,6 +49,9 @@ void CpuSimulation::set_state(const std::vector<Vec3>& position, const std::vect
   force_.assign(n, Vec3{});
   torque_.assign(n, Vec3{});
   species_.assign(n, 0);
+  contacts_prev_.assign(n, 0);
+  contacts_now_.assign(n, 0);
+  contacts_known_ = false;
   id_.resize(n);
   std::iota(id_.begin(), id_.end(), 0u);
   wall_history_.assign(n * walls_.count(), Vec3{});
@@ -84,11 +67,13 @@ void CpuSimulation::set_masses() {
   inv_inertia_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const double r = radius_[i];
-    const double m = scene_.particles.density * 4.0 / 3.0 * kPi * r * r * r;
+    const double m = sphere_mass(scene_.particles.density, r);
     inv_mass_[i] = 1.0 / m;
     inv_inertia_[i] = 1.0 / (0.4 * m * r * r);
   }
 }
+
+void CpuSimulation::reset_overlap_record() { max_overlap_ratio_ = 0.0; }
 
 void CpuSimulation::set_species(const std::vector<std::uint8_t>& species) { species_ = species; }
 
@@ -116,6 +101,7 @@ void CpuSimulation::step_once() {
     if (rebuilds_ > 0 && need_rebuild_) check_stability();
     rebuild();
   }
+  if (!contacts_known_) count_contacts();
   compute_forces();
   integrate();
   theta_ += omega_ * dt_;
@@ -156,12 +142,35 @@ void CpuSimulation::reorder() {
   apply(inv_inertia_);
   apply(species_);
   apply(id_);
+  apply(contacts_prev_);
   std::vector<Vec3> wh(wall_history_.size());
   for (std::size_t p = 0; p < n; ++p) {
     std::copy_n(&wall_history_[perm[p] * nw], nw, &wh[p * nw]);
   }
   wall_history_ = std::move(wh);
   nlist_.permute_rows(perm);
+}
+
+// After a new state the previous step's contact counts do not exist: count the contacts
+// of the state as it is, so the first step's rolling cap is shared correctly too.
+void CpuSimulation::count_contacts() {
+  const std::size_t n = x_.size();
+  const int nw = walls_.count();
+  turn_walls(walls_, theta_);
+  for (std::size_t i = 0; i < n; ++i) {
+    const ParticleState si{x_[i], v_[i], w_[i], radius_[i], inv_inertia_[i], 0};
+    int touching = 0;
+    const std::uint32_t* nb = nlist_.index_row(i);
+    for (int k = 0; k < nlist_.count(i); ++k) {
+      const std::uint32_t j = nb[k];
+      ContactKinematics ck;
+      const ParticleState sj{x_[j], v_[j], w_[j], radius_[j], inv_inertia_[j], 0};
+      if (pair_kinematics(si, sj, ck)) ++touching;
+    }
+    for (int w = 0; w < nw; ++w) touching += wall_contact(walls_, w, si.x, si.radius).touching;
+    contacts_prev_[i] = touching;
+  }
+  contacts_known_ = true;
 }
 
 void CpuSimulation::compute_forces() {
@@ -174,15 +183,16 @@ void CpuSimulation::compute_forces() {
 #pragma omp parallel for schedule(static) if (n > kParallelMin) \
     reduction(max : max_ratio) reduction(+ : pair_entries, wall_contacts)
   for (std::size_t i = 0; i < n; ++i) {
-    const ParticleState si{x_[i], v_[i], w_[i], radius_[i], inv_inertia_[i]};
+    const ParticleState si{x_[i], v_[i], w_[i], radius_[i], inv_inertia_[i], contacts_prev_[i]};
     const double inv_d = 0.5 / radius_[i];
     Vec3 f{}, t{};
+    int touching = 0;
     const std::uint32_t* nb = nlist_.index_row(i);
     Vec3* hist = nlist_.history_row(i);
     const int count = nlist_.count(i);
     for (int k = 0; k < count; ++k) {
       const std::uint32_t j = nb[k];
-      const ParticleState sj{x_[j], v_[j], w_[j], radius_[j], inv_inertia_[j]};
+      const ParticleState sj{x_[j], v_[j], w_[j], radius_[j], inv_inertia_[j], contacts_prev_[j]};
       ContactKinematics ck;
       if (!pair_kinematics(si, sj, ck)) {
         hist[k] = Vec3{};  // the contact ended: its history goes with it
@@ -193,6 +203,7 @@ void CpuSimulation::compute_forces() {
       t += cf.torque;
       max_ratio = std::max(max_ratio, ck.overlap * inv_d);
       ++pair_entries;
+      ++touching;
     }
     Vec3* wh = &wall_history_[i * nw];
     for (int w = 0; w < nw; ++w) {
@@ -207,10 +218,13 @@ void CpuSimulation::compute_forces() {
       t += cf.torque;
       max_ratio = std::max(max_ratio, ck.overlap * inv_d);
       ++wall_contacts;
+      ++touching;
     }
     force_[i] = f;
     torque_[i] = t;
+    contacts_now_[i] = touching;
   }
+  contacts_prev_.swap(contacts_now_);
   max_overlap_ratio_ = max_ratio;
   last_contacts_ = pair_entries / 2 + wall_contacts;
 }
@@ -267,7 +281,6 @@ Diagnostics CpuSimulation::diagnostics() {
   d.rebuilds = rebuilds_;
   d.escaped = escaped;
   d.max_neighbours = nlist_.max_count();
-  max_overlap_ratio_ = 0.0;
   return d;
 }
 

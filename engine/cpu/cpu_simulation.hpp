@@ -32,12 +32,14 @@ class CpuSimulation final : public Simulation {
  protected:
   void step_n(long long n) override;
   void set_species(const std::vector<std::uint8_t>& species) override;
+  void reset_overlap_record() override;
 
  private:
   void step_once();
   void rebuild();
   void reorder();
   void compute_forces();
+  void count_contacts();
   void integrate();
   void set_masses();
 
@@ -51,6 +53,10 @@ class CpuSimulation final : public Simulation {
   std::vector<double> radius_, inv_mass_, inv_inertia_;
   std::vector<std::uint8_t> species_;
   std::vector<std::uint32_t> id_;
+  // Touching contacts of each particle at the previous step (read) and this step
+  // (written): the rolling-friction cap shares |w_rel| among a particle's contacts.
+  std::vector<int> contacts_prev_, contacts_now_;
+  bool contacts_known_ = false;
   std::vector<Vec3> wall_history_;  // [particle][wall]
   NeighbourList nlist_;
 

@@ -1,11 +1,12 @@
-# CUDA code. For now: the shared physics headers compiled for the device, with a kernel
-# that evaluates the contact law on the GPU so a test can hold it bit-equal to the host.
-# The full CUDA backend (issue 3) will live here too.
-add_library(tumbler_cuda_physics contact_law_device.cu)
-target_include_directories(tumbler_cuda_physics PUBLIC ${CMAKE_SOURCE_DIR})
-target_compile_options(tumbler_cuda_physics PRIVATE
-  $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xptxas=-v>)
-set_target_properties(tumbler_cuda_physics PROPERTIES CUDA_SEPARABLE_COMPILATION OFF
-  POSITION_INDEPENDENT_CODE ON)
+# The CUDA backend. Kernels include the same physics headers as the CPU backend
+# (engine/physics/); they are compiled without FMA contraction (--fmad=false) so that the
+# device does the same double arithmetic as the host, operation for operation.
 find_package(CUDAToolkit REQUIRED)
-target_link_libraries(tumbler_cuda_physics PUBLIC CUDA::cudart)
+add_library(tumbler_cuda
+  contact_law_device.cu
+  cuda_simulation.cu
+)
+target_link_libraries(tumbler_cuda PUBLIC tumbler_engine CUDA::cudart_static PRIVATE tumbler_warnings)
+target_compile_options(tumbler_cuda PRIVATE
+  $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xptxas=-v --expt-relaxed-constexpr>)
+set_target_properties(tumbler_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)

@@ -4,17 +4,11 @@
 #include <string>
 
 #include "engine/cuda/contact_law_device.hpp"
+#include "engine/cuda/cuda_check.hpp"
 
 namespace engine::cuda {
 
 namespace {
-
-void check(cudaError_t e, const char* call) {
-  if (e != cudaSuccess) {
-    throw std::runtime_error(std::string(call) + " failed: " + cudaGetErrorString(e));
-  }
-}
-#define TUMBLER_CUDA_CHECK(call) check((call), #call)
 
 __global__ void contact_kernel(ContactParams p, const ContactKinematics* k, double dt,
                                Vec3* history, ContactForce* out, int n) {
@@ -54,7 +48,7 @@ std::vector<ContactForce> contact_forces_on_device(const ContactParams& p,
   TUMBLER_CUDA_CHECK(cudaMemcpy(dk.ptr, k.data(), n * sizeof(ContactKinematics), cudaMemcpyHostToDevice));
   TUMBLER_CUDA_CHECK(cudaMemcpy(dh.ptr, history.data(), n * sizeof(Vec3), cudaMemcpyHostToDevice));
   contact_kernel<<<(n + 127) / 128, 128>>>(p, dk.ptr, dt, dh.ptr, df.ptr, n);
-  TUMBLER_CUDA_CHECK(cudaGetLastError());
+  TUMBLER_CUDA_LAUNCHED("contact_kernel");
   TUMBLER_CUDA_CHECK(cudaDeviceSynchronize());
   std::vector<ContactForce> out(n);
   TUMBLER_CUDA_CHECK(cudaMemcpy(out.data(), df.ptr, n * sizeof(ContactForce), cudaMemcpyDeviceToHost));

@@ -12,7 +12,13 @@ struct ParticleState {
   Vec3 x, v, w;
   double radius;
   double inv_inertia;
+  int contacts;  // touching contacts (particles + walls) at the previous step
 };
+
+// The particle's share of the rolling-friction cap (see contact_law.hpp).
+TUMBLER_HD double rolling_share(const ParticleState& p) {
+  return (p.contacts > 1 ? p.contacts : 1) * p.inv_inertia;
+}
 
 // Returns false when i and j do not touch. Written so that swapping i and j negates n,
 // v_rel and w_rel exactly (see contact_law.hpp).
@@ -32,7 +38,7 @@ TUMBLER_HD bool pair_kinematics(const ParticleState& i, const ParticleState& j,
   const Vec3 cj = j.v + cross(j.w, j.radius * k.n);
   k.v_rel = ci - cj;
   k.w_rel = i.w - j.w;
-  k.inv_inertia_sum = i.inv_inertia + j.inv_inertia;
+  k.inv_inertia_sum = rolling_share(i) + rolling_share(j);
   return true;
 }
 
@@ -48,7 +54,7 @@ TUMBLER_HD ContactKinematics wall_kinematics(const ParticleState& i, const WallC
   const Vec3 ci = i.v + cross(i.w, (-i.radius) * wc.n);
   k.v_rel = ci - drum_velocity(wc.point, omega);
   k.w_rel = i.w - Vec3{0.0, 0.0, omega};
-  k.inv_inertia_sum = i.inv_inertia;
+  k.inv_inertia_sum = rolling_share(i);
   return k;
 }
 

@@ -40,7 +40,10 @@ struct ContactKinematics {
   double arm = 0.0;        // R_i: centre of i to the contact point
   Vec3 v_rel;              // velocity of i's contact point minus j's (or the wall's)
   Vec3 w_rel;              // omega_i - omega_j (omega_j = the wall's rigid rotation)
-  double inv_inertia_sum = 0.0;  // 1/I_i + 1/I_j (1/I_i for a wall)
+  // c_i/I_i + c_j/I_j (c_i/I_i for a wall), c = the particle's contacts at the previous
+  // step (at least 1): the rolling torques of all c_i contacts together may at most stop
+  // particle i's relative rotation within a step.
+  double inv_inertia_sum = 0.0;
 };
 
 struct ContactForce {
@@ -96,9 +99,11 @@ TUMBLER_HD ContactForce contact_force(const ContactParams& p, const ContactKinem
   out.force += f_s;
   out.torque = cross((-c.arm) * c.n, f_s);
 
-  // Rolling friction M = -mu_r |F_n| w_rel/|w_rel|. Its magnitude is capped so that this
-  // contact alone can at most stop the relative rotation within the step, never reverse
-  // it: |M| dt (1/I_i + 1/I_j) <= |w_rel|. The cap is symmetric in i and j.
+  // Rolling friction M = -mu_r |F_n| w_rel/|w_rel|. Its magnitude is capped so that it can
+  // at most stop the relative rotation within the step, never reverse it: each of the c_i
+  // contacts of i takes a 1/c_i share, |M| dt (c_i/I_i + c_j/I_j) <= |w_rel|, so that k
+  // contacts acting on the same spin cannot add up to a reversal. The cap is symmetric in
+  // i and j.
   const double w = norm(c.w_rel);
   if (w > 0.0) {
     double m = p.rolling * fn;

@@ -38,15 +38,21 @@ TUMBLER_HD void turn_walls(WallSet& walls, double theta) {
   }
 }
 
+// Contact with plate k pointing along (cos_a, sin_a) in the lab frame.
+TUMBLER_HD WallContact plate_wall_contact(const WallSet& walls, int k, Vec3 x, double a,
+                                          double cos_a, double sin_a) {
+  const WallPlate& p = walls.plates[k];
+  return plate_contact(x, a, cos_a, sin_a, p.r_inner, p.r_outer, p.z_begin, p.z_end,
+                       walls.plate_thickness);
+}
+
 // Contact of a sphere (centre x, radius a) with wall w, the plates as last turned.
 TUMBLER_HD WallContact wall_contact(const WallSet& walls, int w, Vec3 x, double a) {
   if (w == 0) return cylinder_contact(x, a, walls.drum_radius);
   if (w == 1) return cap_contact(x, a, 0.0, true);
   if (w == 2) return cap_contact(x, a, walls.drum_length, false);
   const int k = w - kFixedWalls;
-  const WallPlate& p = walls.plates[k];
-  return plate_contact(x, a, walls.cos_a[k], walls.sin_a[k], p.r_inner, p.r_outer, p.z_begin,
-                       p.z_end, walls.plate_thickness);
+  return plate_wall_contact(walls, k, x, a, walls.cos_a[k], walls.sin_a[k]);
 }
 
 }  // namespace engine

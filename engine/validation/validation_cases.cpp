@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "engine/backends.hpp"
 #include "engine/scene_file.hpp"
 
 namespace engine::validation {

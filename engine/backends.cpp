@@ -1,0 +1,33 @@
+#include "engine/backends.hpp"
+
+#include <stdexcept>
+
+#include "engine/cpu/cpu_simulation.hpp"
+
+#ifdef TUMBLER_HAVE_CUDA
+#include "engine/cuda/cuda_simulation.hpp"
+#endif
+
+namespace engine {
+
+bool cuda_backend_available(std::string* why_not) {
+#ifdef TUMBLER_HAVE_CUDA
+  return cuda::device_available(why_not);
+#else
+  if (why_not) *why_not = "this tumbler was built without the CUDA backend";
+  return false;
+#endif
+}
+
+std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend) {
+  if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
+  std::string why;
+  if (!cuda_backend_available(&why)) throw std::runtime_error("CUDA backend unavailable: " + why);
+#ifdef TUMBLER_HAVE_CUDA
+  return cuda::make_cuda_simulation(scene);
+#else
+  return nullptr;
+#endif
+}
+
+}  // namespace engine

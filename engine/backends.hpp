@@ -1,0 +1,19 @@
+#pragma once
+// Choosing a backend. Kept apart from the Simulation base class so that the engine core
+// does not depend on the CUDA library; only this small library links both.
+#include <memory>
+#include <string>
+
+#include "engine/simulation.hpp"
+
+namespace engine {
+
+// Throws std::runtime_error for Backend::Cuda when this build has no CUDA backend or no
+// device is present.
+std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend);
+
+// True when this build has the CUDA backend and a CUDA device can be used; otherwise
+// false, with the reason in why_not.
+bool cuda_backend_available(std::string* why_not = nullptr);
+
+}  // namespace engine

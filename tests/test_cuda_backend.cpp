@@ -1,0 +1,102 @@
+// The CUDA backend against the CPU reference, on the device (skipped without one): the
+// same steps from the same settled start, the validation cases, and the angle of repose.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "engine/backends.hpp"
+#include "engine/scene_file.hpp"
+#include "engine/validation/validation_cases.hpp"
+#include "objectives/angle_of_repose.hpp"
+
+using namespace engine;
+
+namespace {
+
+#define REQUIRE_DEVICE()                                            \
+  do {                                                              \
+    std::string why;                                                \
+    if (!cuda_backend_available(&why)) GTEST_SKIP() << why;         \
+  } while (0)
+
+std::map<std::uint32_t, Vec3> by_id(const Snapshot& s) {
+  std::map<std::uint32_t, Vec3> m;
+  for (std::size_t i = 0; i < s.id.size(); ++i) m[s.id[i]] = s.position[i];
+  return m;
+}
+
+// Largest |x_gpu - x_cpu| / |x_cpu| over all particles.
+double max_relative_difference(const Snapshot& a, const Snapshot& b) {
+  const auto ma = by_id(a), mb = by_id(b);
+  double worst = 0.0;
+  for (const auto& [id, x] : ma) worst = std::max(worst, norm(x - mb.at(id)) / norm(x));
+  return worst;
+}
+
+}  // namespace
+
+// The first 1,000 steps of the base case after the same settled start agree with the CPU
+// backend. Both run the same double arithmetic in the same order, so they agree bit for
+// bit; the bound of the issue is 1e-9 relative.
+TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
+  REQUIRE_DEVICE();
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  auto gpu = make_simulation(s, Backend::Cuda);
+  gpu->settle();
+  const Snapshot settled = gpu->snapshot(true);
+  auto cpu = make_simulation(s, Backend::Cpu);
+  for (Simulation* sim : {gpu.get(), cpu.get()}) {
+    sim->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
+    sim->start_mixing();
+    sim->advance(1000);
+  }
+  const Snapshot a = cpu->snapshot(false), b = gpu->snapshot(false);
+  const double diff = max_relative_difference(a, b);
+  RecordProperty("max_relative_difference", std::to_string(diff));
+  std::printf("max relative position difference after 1000 steps: %.3e\n", diff);
+  EXPECT_LE(diff, 1e-9);
+  EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
+}
+
+TEST(CudaBackend, ValidationCasesPassOnTheDevice) {
+  REQUIRE_DEVICE();
+  const auto cases =
+      validation::run_all(Backend::Cuda, std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  for (const auto& c : cases) {
+    EXPECT_TRUE(c.pass) << c.name << ": expected " << c.expected << ", measured " << c.measured;
+  }
+}
+
+// A revolution of the 2,000-particle drum gives the same dynamic angle of repose on the
+// GPU as on the CPU, within 1 degree.
+TEST(CudaBackend, AngleOfReposeMatchesCpu) {
+  REQUIRE_DEVICE();
+  const nlohmann::json j = {
+      {"name", "repose"},
+      {"drum", {{"radius", 0.035}, {"length", 0.03}, {"rpm", 30}}},
+      {"baffles", {{"arrangement", "none"}}},
+      {"particles", {{"diameter", 0.003}, {"fill", 0.4}, {"youngs_modulus", 5e6}}},
+      {"time", {{"dt", 1.25e-5}}},
+      {"settling", {{"min_time", 0.15}, {"max_time", 0.4}}},
+  };
+  const Scene s = scene_from_json(j, "repose");
+  double angle[2] = {0, 0};
+  const Backend backends[2] = {Backend::Cpu, Backend::Cuda};
+  for (int b = 0; b < 2; ++b) {
+    auto sim = make_simulation(s, backends[b]);
+    sim->settle();
+    sim->start_mixing();
+    const long long steps = std::llround(2.0 * 3.141592653589793 / s.drum.omega / s.time.dt);
+    sim->advance(steps / 2);
+    for (int k = 0; k < 5; ++k) {
+      sim->advance(steps / 10);
+      const Snapshot snap = sim->snapshot(false);
+      angle[b] += objectives::dynamic_angle_of_repose(snap.position, snap.radius, s.drum.radius)
+                      .angle_degrees / 5.0;
+    }
+  }
+  std::printf("angle of repose: cpu %.2f deg, cuda %.2f deg\n", angle[0], angle[1]);
+  EXPECT_NEAR(angle[1], angle[0], 1.0);
+}
