@@ -86,16 +86,20 @@ LaceyResult lacey_index_cells(const std::vector<engine::Vec3>& position,
   check_sizes(position, species);
   if (!(cell_size > 0.0) || !(drum_radius > 0.0) || !(drum_length > 0.0))
     throw std::invalid_argument("lacey_index_cells: radius, length and cell size must be > 0");
-  // ceil so that the grid covers the whole box; the last cell in an axis may stick out past
-  // the box, which only matters for which particles share a cell, not for correctness.
-  const int nx = std::max(1, static_cast<int>(std::ceil(2.0 * drum_radius / cell_size)));
-  const int nz = std::max(1, static_cast<int>(std::ceil(drum_length / cell_size)));
+  // The grid is laid out symmetrically: cell faces lie on the planes x = 0, y = 0 and on
+  // the species split plane z = L/2, so no cell straddles the initial interface and the
+  // segregated start gives M = 0 whatever the cell size. It covers the drum box (the outer
+  // cells may stick out past it, which only matters for which particles share a cell).
+  const int hx = std::max(1, static_cast<int>(std::ceil(drum_radius / cell_size)));
+  const int hz = std::max(1, static_cast<int>(std::ceil(0.5 * drum_length / cell_size)));
+  const int nx = 2 * hx, nz = 2 * hz;
+  const double x0 = -hx * cell_size, z0 = 0.5 * drum_length - hz * cell_size;
   const std::size_t ncells = static_cast<std::size_t>(nx) * nx * nz;
   std::vector<int> count_a(ncells, 0), count_total(ncells, 0);
   for (std::size_t i = 0; i < position.size(); ++i) {
-    const int ix = cell_of(position[i].x, -drum_radius, cell_size, nx);
-    const int iy = cell_of(position[i].y, -drum_radius, cell_size, nx);
-    const int iz = cell_of(position[i].z, 0.0, cell_size, nz);
+    const int ix = cell_of(position[i].x, x0, cell_size, nx);
+    const int iy = cell_of(position[i].y, x0, cell_size, nx);
+    const int iz = cell_of(position[i].z, z0, cell_size, nz);
     const std::size_t c = (static_cast<std::size_t>(iz) * nx + iy) * nx + ix;
     ++count_total[c];
     count_a[c] += (species[i] == 0);

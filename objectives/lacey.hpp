@@ -28,7 +28,8 @@ struct LaceyResult {
 LaceyResult lacey_from_counts(const std::vector<int>& count_a, const std::vector<int>& count_total,
                               double p, int n_min);
 
-// Regular 3D grid of cubes of edge cell_size over the drum's box [-R, R]^2 x [0, L]; a
+// Regular 3D grid of cubes of edge cell_size covering the drum box [-R, R]^2 x [0, L], with
+// cell faces on x = 0, y = 0 and z = L/2 (the split plane); a
 // particle belongs to the cell holding its centre. species: 0 = A, 1 = B.
 LaceyResult lacey_index_cells(const std::vector<engine::Vec3>& position,
                               const std::vector<std::uint8_t>& species, double drum_radius,

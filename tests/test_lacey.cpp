@@ -140,3 +140,24 @@ TEST(Lacey, EdgeCasesAreDefined) {
   EXPECT_EQ(empty.counted_cells, 0);
   EXPECT_EQ(empty.index, 0.0);
 }
+
+// The grid puts a cell face on the split plane z = L/2 for any cell size, so the axially
+// segregated start reads M ~ 0 (before, a 15 mm cell straddling L/2 in the base drum read
+// M_0 = 0.15).
+TEST(LaceyCellsAlignment, SegregatedStartReadsZeroForAnyCellSize) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), uz(0.0, 1.0);
+  const double R = 0.05, L = 0.10;
+  std::vector<engine::Vec3> pos;
+  std::vector<std::uint8_t> species;
+  while (pos.size() < 14030) {
+    const double x = R * u(rng), y = R * u(rng), z = L * uz(rng);
+    if (x * x + y * y > R * R || y > 0.0) continue;  // a bed in the lower half of the drum
+    pos.push_back({x, y, z});
+    species.push_back(z < 0.5 * L ? 0 : 1);
+  }
+  for (double c : {0.007, 0.011, 0.015, 0.021}) {
+    const auto r = objectives::lacey_index_cells(pos, species, R, L, c, 10);
+    EXPECT_NEAR(r.index, 0.0, 0.02) << "cell " << c;
+  }
+}
