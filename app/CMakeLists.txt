@@ -5,6 +5,7 @@ add_executable(tumbler
   bench_command.cpp
   progress_printer.cpp
   backend_option.cpp
+  study_commands.cpp
 )
 target_link_libraries(tumbler PRIVATE tumbler_study tumbler_validation tumbler_objectives
   tumbler_engine CLI11::CLI11 tumbler_warnings)

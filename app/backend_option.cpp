@@ -20,11 +20,7 @@ void add_threads_option(CLI::App& cmd, int& value) {
 }
 
 engine::Backend resolve_backend(const std::string& value) {
-  if (value == "cpu") return engine::Backend::Cpu;
-  std::string why;
-  const bool cuda = engine::cuda_backend_available(&why);
-  if (value == "cuda" && !cuda) throw std::runtime_error("--backend cuda: " + why);
-  return cuda ? engine::Backend::Cuda : engine::Backend::Cpu;
+  return engine::backend_from_name(value);
 }
 
 void apply_threads(int threads) {

@@ -23,7 +23,7 @@ struct BenchArgs {
   std::string base_case = std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json";
   long long steps = 2000;
   int repeats = 5;
-  double settle_time = 0.03;
+  double settle_time = 0.1;
   bool json = false;
   int threads = 0;
 };
@@ -37,12 +37,14 @@ struct Figure {
   double particle_steps_per_second = 0.0;
   long long rebuilds = 0;
   int max_neighbours = 0;
+  double contacts_per_particle = 0.0;
   double device_bytes_per_particle = 0.0;
 };
 
-// The bed is settled only briefly (settle_time, default 30 ms: the loose lattice has
-// collapsed onto its contacts by then) so the benchmark measures a contact network like
-// the real one without minutes of settling; the drum then turns while it is timed.
+// The bed settles for settle_time (default 0.1 s, the scenes' minimum settling: the loose
+// lattice has collapsed into a dense bed by then, about 3 contacts per particle) so the
+// benchmark measures the contact network of a real run; the drum then turns while it is
+// timed.
 Figure bench_scene(const std::string& name, engine::Scene scene, engine::Backend backend,
                    const BenchArgs& a) {
   scene.settling.min_time = a.settle_time;
@@ -69,6 +71,7 @@ Figure bench_scene(const std::string& name, engine::Scene scene, engine::Backend
   const engine::Diagnostics d = sim->diagnostics();
   f.rebuilds = d.rebuilds;
   f.max_neighbours = d.max_neighbours;
+  f.contacts_per_particle = static_cast<double>(d.contacts) / static_cast<double>(f.particles);
   f.device_bytes_per_particle =
       static_cast<double>(sim->device_memory_bytes()) / static_cast<double>(f.particles);
   return f;
@@ -107,18 +110,19 @@ int bench(const BenchArgs& a) {
                             {"particle_steps_per_second", f.particle_steps_per_second},
                             {"rebuilds", f.rebuilds},
                             {"max_neighbours", f.max_neighbours},
+                            {"contacts_per_particle", f.contacts_per_particle},
                             {"device_bytes_per_particle", f.device_bytes_per_particle}});
     }
     std::cout << j.dump(2) << "\n";
   } else {
     std::printf("backend %s, %d threads, %lld steps x %d repeats (median)\n",
                 engine::to_string(backend), threads, a.steps, a.repeats);
-    std::printf("%-22s %10s %12s %12s %12s %16s %10s\n", "case", "particles", "us/step", "min",
-                "max", "particle-steps/s", "dev B/p");
+    std::printf("%-22s %10s %12s %12s %12s %16s %10s %10s\n", "case", "particles", "us/step",
+                "min", "max", "particle-steps/s", "contacts/p", "dev B/p");
     for (const Figure& f : figures) {
-      std::printf("%-22s %10lld %12.1f %12.1f %12.1f %16.3e %10.0f\n", f.name.c_str(),
+      std::printf("%-22s %10lld %12.2f %12.2f %12.2f %16.3e %10.2f %10.0f\n", f.name.c_str(),
                   f.particles, f.us_per_step, f.us_per_step_min, f.us_per_step_max,
-                  f.particle_steps_per_second, f.device_bytes_per_particle);
+                  f.particle_steps_per_second, f.contacts_per_particle, f.device_bytes_per_particle);
     }
   }
   return kExitOk;

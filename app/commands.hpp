@@ -11,6 +11,10 @@ using Command = std::function<int()>;
 Command add_run_command(CLI::App& root);
 Command add_validate_command(CLI::App& root);
 Command add_bench_command(CLI::App& root);
+Command add_optimise_command(CLI::App& root);
+Command add_sweep_command(CLI::App& root);
+Command add_sample_command(CLI::App& root);
+Command add_report_command(CLI::App& root);
 
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailed = 1;

@@ -13,6 +13,10 @@ int main(int argc, char** argv) {
   const app::Command run = app::add_run_command(root);
   const app::Command validate = app::add_validate_command(root);
   const app::Command bench = app::add_bench_command(root);
+  const app::Command optimise = app::add_optimise_command(root);
+  const app::Command sweep = app::add_sweep_command(root);
+  const app::Command sample = app::add_sample_command(root);
+  const app::Command report = app::add_report_command(root);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -30,6 +34,10 @@ int main(int argc, char** argv) {
       if (sub->get_name() == "run") return run();
       if (sub->get_name() == "validate") return validate();
       if (sub->get_name() == "bench") return bench();
+      if (sub->get_name() == "optimise") return optimise();
+      if (sub->get_name() == "sweep") return sweep();
+      if (sub->get_name() == "sample") return sample();
+      if (sub->get_name() == "report") return report();
     }
   } catch (const engine::InputError& e) {
     std::cerr << "tumbler: error: " << e.what() << "\n";

@@ -19,6 +19,15 @@ bool cuda_backend_available(std::string* why_not) {
 #endif
 }
 
+Backend backend_from_name(const std::string& name) {
+  if (name == "cpu") return Backend::Cpu;
+  std::string why;
+  const bool cuda = cuda_backend_available(&why);
+  if (name == "cuda" && !cuda) throw std::runtime_error("backend cuda: " + why);
+  if (name != "cuda" && name != "auto") throw std::invalid_argument("unknown backend " + name);
+  return cuda ? Backend::Cuda : Backend::Cpu;
+}
+
 std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend) {
   if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
   std::string why;

@@ -16,4 +16,8 @@ std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend)
 // false, with the reason in why_not.
 bool cuda_backend_available(std::string* why_not = nullptr);
 
+// "cpu", "cuda" (throws std::runtime_error when unavailable) or "auto" (CUDA where this
+// build has it and a device is present, else CPU).
+Backend backend_from_name(const std::string& name);
+
 }  // namespace engine

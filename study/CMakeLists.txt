@@ -3,6 +3,12 @@ add_library(tumbler_study
   result_record.cpp
   snapshot_writer.cpp
   scene_run.cpp
+  sampling.cpp
+  study_file.cpp
+  point_cache.cpp
+  evaluator.cpp
+  drivers.cpp
+  report.cpp
 )
 target_include_directories(tumbler_study PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(tumbler_study PUBLIC tumbler_backends tumbler_objectives ${HDF5_C_LIBRARIES}

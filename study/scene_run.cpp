@@ -12,6 +12,7 @@
 #include "engine/scene_file.hpp"
 #include "engine/version.hpp"
 #include "objectives/lacey.hpp"
+#include "study/point_cache.hpp"
 
 namespace study {
 
@@ -41,7 +42,7 @@ std::string host_name() {
 
 RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   RunResult r;
-  r.scene_json = engine::scene_to_json(scene).dump();
+  r.scene_json = canonical_scene_json(scene);
   r.particle_count = scene.particles.count;
   r.provenance.tumbler_version = engine::kVersion;
   r.provenance.git_commit = engine::kGitCommit;

@@ -27,6 +27,10 @@ tumbler_test(unit_tests unit
   test_result_record.cpp
   test_snapshot_writer.cpp
   test_neighbour_list.cpp
+  test_sampling.cpp
+  test_study_file.cpp
+  test_point_cache.cpp
+  test_drivers.cpp
 )
 
 tumbler_test(physics_tests physics
@@ -37,6 +41,7 @@ tumbler_test(physics_tests physics
 
 tumbler_test(cli_tests cli
   test_cli.cpp
+  test_study_cli.cpp
 )
 add_dependencies(cli_tests tumbler)
 

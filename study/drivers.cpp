@@ -1,0 +1,188 @@
+#include "study/drivers.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <nlopt.hpp>
+#include <stdexcept>
+
+#include "study/sampling.hpp"
+
+namespace study {
+
+namespace {
+
+std::vector<int> integer_indices(const Study& s) {
+  std::vector<int> out;
+  for (int i = 0; i < static_cast<int>(s.parameters.size()); ++i) {
+    if (s.parameters[i].integer) out.push_back(i);
+  }
+  return out;
+}
+
+std::vector<int> continuous_indices(const Study& s) {
+  std::vector<int> out;
+  for (int i = 0; i < static_cast<int>(s.parameters.size()); ++i) {
+    if (!s.parameters[i].integer) out.push_back(i);
+  }
+  return out;
+}
+
+// The values an integer (or swept) parameter takes: its list, or every integer in range.
+std::vector<double> levels_of(const Parameter& p) {
+  if (!p.values.empty()) return p.values;
+  std::vector<double> out;
+  for (double v = std::ceil(p.min); v <= p.max; v += 1.0) out.push_back(v);
+  return out;
+}
+
+// Cartesian product of the given parameters' levels, first parameter slowest.
+std::vector<std::vector<double>> product(const Study& s, const std::vector<int>& which) {
+  std::vector<std::vector<double>> rows = {{}};
+  for (int idx : which) {
+    std::vector<std::vector<double>> next;
+    for (const auto& row : rows) {
+      for (double v : levels_of(s.parameters[idx])) {
+        auto r = row;
+        r.push_back(v);
+        next.push_back(r);
+      }
+    }
+    rows = std::move(next);
+  }
+  return rows;
+}
+
+std::vector<PointRequest> with_replicates(const Study& s, const std::vector<std::vector<double>>& xs) {
+  std::vector<PointRequest> out;
+  for (const auto& x : xs) {
+    for (int r = 0; r < s.replicates; ++r) out.push_back({x, s.base_seed + static_cast<std::uint64_t>(r)});
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string describe(const Study& s, const std::vector<double>& values) {
+  std::string out;
+  char buf[64];
+  for (std::size_t i = 0; i < values.size() && i < s.parameters.size(); ++i) {
+    const Parameter& p = s.parameters[i];
+    std::snprintf(buf, sizeof buf, p.integer ? "%s=%.0f" : "%s=%.4g", p.name.c_str(), values[i]);
+    out += (i ? " " : "") + std::string(buf);
+  }
+  return out;
+}
+
+std::vector<PointRequest> sweep_points(const Study& s) {
+  std::vector<int> all(s.parameters.size());
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  return with_replicates(s, product(s, all));
+}
+
+std::vector<PointRequest> sample_points(const Study& s) {
+  const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
+  const std::vector<std::vector<double>> levels = product(s, ints);
+  const auto design = stratified(s.sample.method, static_cast<int>(levels.size()), s.sample.points,
+                                 static_cast<int>(conts.size()), s.sample.seed);
+  std::vector<double> lo, hi;
+  for (int c : conts) {
+    lo.push_back(s.parameters[c].min);
+    hi.push_back(s.parameters[c].max);
+  }
+  std::vector<std::vector<double>> xs;
+  for (const StratifiedPoint& p : design) {
+    std::vector<double> values(s.parameters.size());
+    const std::vector<double> x = scale_to_bounds(p.x, lo, hi);
+    for (std::size_t k = 0; k < conts.size(); ++k) values[conts[k]] = x[k];
+    for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = levels[p.level][k];
+    xs.push_back(values);
+  }
+  return with_replicates(s, xs);
+}
+
+std::vector<Evaluation> evaluate_points(const std::vector<PointRequest>& points, Evaluator& ev,
+                                        const PointReport& report) {
+  std::vector<Evaluation> out;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    out.push_back(ev.evaluate(points[i]));
+    if (report) report(static_cast<int>(i), static_cast<int>(points.size()), out.back());
+  }
+  return out;
+}
+
+OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report) {
+  const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
+  if (conts.empty()) throw std::invalid_argument("optimise needs a continuous parameter");
+  const auto algorithm = nlopt::opt(s.optimise.algorithm.c_str(), conts.size()).get_algorithm();
+  OptimiseResult out;
+  int counter = 0;
+  for (const std::vector<double>& level : product(s, ints)) {
+    SearchResult sr;
+    sr.level = level;
+    sr.best_objective = HUGE_VAL;
+    nlopt::opt opt(algorithm, static_cast<unsigned>(conts.size()));
+    std::vector<double> lo, hi, x0, step;
+    for (std::size_t k = 0; k < conts.size(); ++k) {
+      const Parameter& p = s.parameters[conts[k]];
+      lo.push_back(p.min);
+      hi.push_back(p.max);
+      x0.push_back(s.optimise.start.empty() ? 0.5 * (p.min + p.max) : s.optimise.start[k]);
+      step.push_back(s.optimise.initial_step.empty() ? 0.25 * (p.max - p.min)
+                                                     : s.optimise.initial_step[k]);
+    }
+    opt.set_lower_bounds(lo);
+    opt.set_upper_bounds(hi);
+    opt.set_maxeval(s.optimise.maxeval);
+    if (s.optimise.ftol_abs > 0.0) opt.set_ftol_abs(s.optimise.ftol_abs);
+    if (s.optimise.xtol_abs > 0.0) opt.set_xtol_abs(s.optimise.xtol_abs);
+    if (algorithm != nlopt::GN_DIRECT_L) opt.set_initial_step(step);
+
+    auto objective = [&](const std::vector<double>& x) {
+      std::vector<double> values(s.parameters.size());
+      for (std::size_t k = 0; k < conts.size(); ++k) {
+        values[conts[k]] = std::clamp(x[k], lo[k], hi[k]);  // NLopt may step a hair outside
+      }
+      for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = level[k];
+      double sum = 0.0;
+      int finite = 0;
+      for (int r = 0; r < s.replicates; ++r) {
+        const Evaluation e = ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r)});
+        if (report) report(counter, 0, e);
+        ++counter;
+        if (std::isfinite(e.objective)) {
+          sum += e.objective;
+          ++finite;
+        }
+      }
+      const double f = finite == s.replicates ? sum / finite : kFailedObjective;
+      ++sr.evaluations;
+      if (f < sr.best_objective) {
+        sr.best_objective = f;
+        sr.best_values = values;
+      }
+      return f;
+    };
+    std::function<double(const std::vector<double>&)> fn = objective;
+    opt.set_min_objective(
+        [](const std::vector<double>& x, std::vector<double>&, void* data) {
+          return (*static_cast<std::function<double(const std::vector<double>&)>*>(data))(x);
+        },
+        &fn);
+    double minf = 0.0;
+    try {
+      const nlopt::result r = opt.optimize(x0, minf);
+      sr.stop_reason = nlopt_result_to_string(static_cast<nlopt_result>(r));
+    } catch (const std::exception& e) {
+      // roundoff_limited, forced stops, ...: the best point so far still stands.
+      sr.stop_reason = std::string("stopped: ") + e.what();
+    }
+    out.searches.push_back(sr);
+    if (out.best < 0 || sr.best_objective < out.searches[out.best].best_objective) {
+      out.best = static_cast<int>(out.searches.size()) - 1;
+    }
+  }
+  return out;
+}
+
+}  // namespace study

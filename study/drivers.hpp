@@ -1,0 +1,49 @@
+#pragma once
+// The three study drivers (SPEC §7). Each hands its design points to the Evaluator, so
+// every point of every study lands in the same cache and is reused.
+//  - sweep: the full-factorial table over every parameter's values, x replicates.
+//  - sample: a Latin hypercube or scrambled Sobol design over the continuous parameters,
+//    stratified by the integer ones (N_b), x replicates.
+//  - optimise: NLopt over the continuous parameters (L_b/L, W_b/R, ...) for each level of
+//    the integer ones (N_b): an outer loop of independent searches.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "study/evaluator.hpp"
+
+namespace study {
+
+// Called after every evaluation: (index, total or 0 if open-ended, evaluation).
+using PointReport = std::function<void(int, int, const Evaluation&)>;
+
+std::vector<PointRequest> sweep_points(const Study& s);
+std::vector<PointRequest> sample_points(const Study& s);
+
+// Evaluates the points in order.
+std::vector<Evaluation> evaluate_points(const std::vector<PointRequest>& points, Evaluator& ev,
+                                        const PointReport& report);
+
+struct SearchResult {
+  std::vector<double> level;  // values of the integer parameters of this search
+  std::vector<double> best_values;  // full parameter vector of the best point
+  double best_objective = 0.0;      // mean over replicates
+  int evaluations = 0;              // design points (each with all its replicates)
+  std::string stop_reason;          // NLopt's result code, or the exception it raised
+};
+
+struct OptimiseResult {
+  std::vector<SearchResult> searches;  // one per level of the integer parameters
+  int best = -1;                       // index of the overall best search
+};
+
+// A failed point (unstable, failed, no objective) counts as this to NLopt, so the search
+// moves away from it; it is recorded in the cache with its real status.
+inline constexpr double kFailedObjective = 1e6;
+
+OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report);
+
+// The parameter values of a point as "name=value" pairs, for progress lines.
+std::string describe(const Study& s, const std::vector<double>& values);
+
+}  // namespace study

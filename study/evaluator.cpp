@@ -1,0 +1,83 @@
+#include "study/evaluator.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <limits>
+
+#include "engine/backends.hpp"
+#include "engine/errors.hpp"
+#include "study/scene_run.hpp"
+
+namespace study {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+}  // namespace
+
+double objective_value(const RunResult& r, const std::string& objective) {
+  if (r.status == RunStatus::Unstable || r.status == RunStatus::Failed) return kNaN;
+  if (objective == "t90_fit") return r.mixing.fit_ok ? r.mixing.t_fit : kNaN;
+  if (objective == "t90_raw") return r.mixing.reached ? r.mixing.t_raw : kNaN;
+  if (objective == "t95_fit") return r.mixing95.fit_ok ? r.mixing95.t_fit : kNaN;
+  if (objective == "t95_raw") return r.mixing95.reached ? r.mixing95.t_raw : kNaN;
+  if (objective == "k") return r.mixing.fit_ok ? -r.mixing.k : kNaN;
+  return kNaN;
+}
+
+Evaluator::Evaluator(const Study& study, Runner runner)
+    : study_(study), cache_(study.cache_dir), runner_(std::move(runner)) {
+  if (!runner_) {
+    const engine::Backend backend = engine::backend_from_name(study.backend);
+    runner_ = [backend](const engine::Scene& scene) {
+      RunOptions options;
+      options.backend = backend;
+      return run_scene(scene, options);
+    };
+  }
+}
+
+Evaluation Evaluator::evaluate(const PointRequest& p) {
+  Evaluation e;
+  e.request = p;
+  const engine::Scene scene = scene_for_point(study_, p.values, p.seed);
+  e.cache_key = cache_key(scene);
+  const CacheLookup found = cache_.lookup(scene);
+  if (found.kind == CacheLookup::Kind::Corrupt && !quiet_) {
+    std::fprintf(stderr, "cache: %s (evaluating again)\n", found.message.c_str());
+  }
+  if (found.kind == CacheLookup::Kind::Hit) {
+    e.cache_hit = true;
+    e.evaluated = true;
+    e.result = *found.result;
+    ++hits_;
+  } else if (cache_only_) {
+    e.evaluated = false;
+  } else {
+    ++misses_;
+    try {
+      e.result = runner_(scene);
+    } catch (const engine::InputError&) {
+      throw;  // bad input is the user's to fix, not a failed point
+    } catch (const std::exception& ex) {
+      // Recorded, not lost: the failure is stored like any other result.
+      e.result = RunResult{};
+      e.result.status = RunStatus::Failed;
+      e.result.message = ex.what();
+      e.result.particle_count = scene.particles.count;
+      e.result.mixing.t_raw = e.result.mixing.t_fit = kNaN;
+      e.result.mixing95 = e.result.mixing;
+      e.result.provenance.started_utc = e.result.provenance.finished_utc = utc_now();
+      e.result.provenance.host = host_name();
+    }
+    cache_.store(scene, e.result);
+    e.evaluated = true;
+  }
+  e.objective = e.evaluated ? objective_value(e.result, study_.objective) : kNaN;
+  history_.push_back(e);
+  return e;
+}
+
+}  // namespace study

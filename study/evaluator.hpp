@@ -1,0 +1,65 @@
+#pragma once
+// study::Evaluator: the one way every driver (optimise, sweep, sample, report) turns a
+// design point into a result. A point is looked up in the cache first; a hit costs
+// nothing; a miss is simulated (or, in tests, computed by a plugged-in runner), stored
+// with its status whatever it is (ok, censored, unstable, failed), and returned.
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "engine/scene.hpp"
+#include "study/point_cache.hpp"
+#include "study/run_result.hpp"
+#include "study/study_file.hpp"
+
+namespace study {
+
+struct PointRequest {
+  std::vector<double> values;  // one per study parameter, in the study's order
+  std::uint64_t seed = 1;
+};
+
+struct Evaluation {
+  PointRequest request;
+  std::string cache_key;
+  bool cache_hit = false;
+  bool evaluated = false;  // false only in cache-only mode for a point not in the cache
+  RunResult result;
+  double objective = 0.0;  // the study's objective; NaN when the run gives none
+};
+
+// The study objective of a result: t90_fit (default), t90_raw, t95_fit, t95_raw, or k
+// (maximised, so the value is -k). NaN for unstable or failed runs and missing values.
+double objective_value(const RunResult& r, const std::string& objective);
+
+class Evaluator {
+ public:
+  using Runner = std::function<RunResult(const engine::Scene&)>;
+
+  // runner: how a miss is computed (default: study::run_scene with the study's backend).
+  Evaluator(const Study& study, Runner runner = {});
+
+  // Cache-only mode (`tumbler report`): misses are returned with evaluated = false.
+  void set_cache_only(bool on) { cache_only_ = on; }
+  void set_quiet(bool on) { quiet_ = on; }
+
+  Evaluation evaluate(const PointRequest& p);
+
+  // Every evaluation made so far, in order (the history the drivers report).
+  const std::vector<Evaluation>& history() const { return history_; }
+  const Study& study() const { return study_; }
+  int hits() const { return hits_; }
+  int misses() const { return misses_; }
+
+ private:
+  const Study& study_;
+  PointCache cache_;
+  Runner runner_;
+  bool cache_only_ = false;
+  bool quiet_ = false;
+  int hits_ = 0, misses_ = 0;
+  std::vector<Evaluation> history_;
+};
+
+}  // namespace study

@@ -1,0 +1,265 @@
+#include "study/point_cache.hpp"
+
+#include <fcntl.h>  // AT_FDCWD
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>  // renameat2, RENAME_NOREPLACE
+#include <ctime>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <system_error>
+#include <utility>
+
+#include "engine/scene_file.hpp"
+#include "engine/version.hpp"
+#include "study/hdf5_file.hpp"
+#include "study/result_record.hpp"
+
+namespace study {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string key_of_canonical(const std::string& canonical) {
+  const std::uint64_t h =
+      fnv1a_64("tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical);
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string key(16, '0');
+  for (int i = 15; i >= 0; --i) key[static_cast<std::size_t>(15 - i)] = kHex[(h >> (4 * i)) & 0xf];
+  return key;
+}
+
+bool is_key_file_name(const std::string& name) {
+  if (name.size() != 16 + 3 || name.compare(16, 3, ".h5") != 0) return false;
+  return std::all_of(name.begin(), name.begin() + 16,
+                     [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+}
+
+// Why a readable result may not be used for the scene whose canonical JSON is given;
+// empty if it may.
+std::string mismatch(const RunResult& r, const std::string& canonical) {
+  if (r.provenance.physics_version != engine::kPhysicsVersion)
+    return "physics_version " + std::to_string(r.provenance.physics_version) + ", expected " +
+           std::to_string(engine::kPhysicsVersion);
+  if (r.scene_json != canonical)
+    return "it holds a different scene under this key (hash collision or misplaced file)";
+  return {};
+}
+
+// Identity of the file a name points at, to notice a writer renaming a new file over it.
+struct FileId {
+  dev_t dev = 0;
+  ino_t ino = 0;
+  off_t size = 0;
+  long long mtime_ns = 0;
+  bool operator==(const FileId& o) const {
+    return dev == o.dev && ino == o.ino && size == o.size && mtime_ns == o.mtime_ns;
+  }
+};
+
+std::optional<FileId> identify(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return std::nullopt;
+  return FileId{st.st_dev, st.st_ino, st.st_size,
+                static_cast<long long>(st.st_mtim.tv_sec) * 1000000000LL + st.st_mtim.tv_nsec};
+}
+
+// 20250101T120000.123456Z: sortable, and fine enough that one process rarely repeats it.
+std::string utc_stamp() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t secs = std::chrono::system_clock::to_time_t(now);
+  const auto micros =
+      std::chrono::duration_cast<std::chrono::microseconds>(now.time_since_epoch()).count() %
+      1000000;
+  std::tm tm{};
+  ::gmtime_r(&secs, &tm);
+  char buf[80];  // ample for any int fields, so the format can never truncate
+  std::snprintf(buf, sizeof buf, "%04d%02d%02dT%02d%02d%02d.%06lldZ", tm.tm_year + 1900,
+                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
+                static_cast<long long>(micros));
+  return buf;
+}
+
+// Best effort: if the rename is lost in a crash the bad file is simply back under its key
+// and gets quarantined again, so a failed fsync must not turn a done move into an error.
+void sync_dirs(const std::string& moved_to, const std::string& moved_from) {
+  try {
+    fsync_parent_dir(moved_to);
+    fsync_parent_dir(moved_from);
+  } catch (const std::system_error&) {
+  }
+}
+
+// Renames `path` into dir/quarantine without ever replacing an earlier quarantined file
+// (RENAME_NOREPLACE; on EEXIST the clock has moved on by the next try). rename, not
+// copy + unlink: it moves exactly the inode at `path`, so a valid file a writer renames
+// into place meanwhile is either moved aside whole or left alone, never destroyed.
+std::string move_to_quarantine(const std::string& dir, const std::string& key,
+                               const std::string& path) {
+  const fs::path qdir = fs::path(dir) / "quarantine";
+  fs::create_directories(qdir);
+  for (int attempt = 0; attempt < 1000; ++attempt) {
+    const std::string dest =
+        (qdir / (key + "." + utc_stamp() + "." + std::to_string(::getpid()) + ".h5")).string();
+    if (::renameat2(AT_FDCWD, path.c_str(), AT_FDCWD, dest.c_str(), RENAME_NOREPLACE) == 0) {
+      sync_dirs(dest, path);
+      return dest;
+    }
+    const int err = errno;
+    if (err == EEXIST) continue;
+    if (err == EINVAL || err == ENOSYS) {
+      // A file system without RENAME_NOREPLACE: the pid in the name keeps other processes
+      // out, and a clash within this one needs the same microsecond, so checking suffices.
+      std::error_code ec;
+      if (fs::exists(dest, ec)) continue;
+      rename_file(path, dest);
+      sync_dirs(dest, path);
+      return dest;
+    }
+    throw std::system_error(err, std::generic_category(),
+                            "cannot move '" + path + "' to '" + dest + "'");
+  }
+  throw std::runtime_error("cannot find a free quarantine name for '" + path + "'");
+}
+
+// True if `stored` is some JSON dump of the scene whose canonical JSON is `canonical`
+// (run_scene's scene_to_json(scene).dump() carries "derived").
+bool describes_scene(const std::string& stored, const std::string& canonical) {
+  nlohmann::json j = nlohmann::json::parse(stored, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_object()) return false;
+  j.erase("derived");
+  j.erase("name");
+  return j.dump() == canonical;
+}
+
+}  // namespace
+
+std::uint64_t fnv1a_64(std::string_view bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (const char c : bytes) {
+    h ^= static_cast<unsigned char>(c);
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+// The scene's name is a label, not physics: leaving it out lets the same design point,
+// reached from two studies whose base scenes are named differently, share one entry.
+std::string canonical_scene_json(const engine::Scene& scene) {
+  nlohmann::json j = engine::scene_to_json(scene);
+  j.erase("derived");
+  j.erase("name");
+  return j.dump();
+}
+
+std::string cache_key(const engine::Scene& scene) {
+  return key_of_canonical(canonical_scene_json(scene));
+}
+
+PointCache::PointCache(std::string dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
+
+std::string PointCache::path_for(const engine::Scene& scene) const {
+  return (fs::path(dir_) / (cache_key(scene) + ".h5")).string();
+}
+
+CacheLookup PointCache::lookup(const engine::Scene& scene) const {
+  const std::string canonical = canonical_scene_json(scene);
+  const std::string key = key_of_canonical(canonical);
+  const std::string path = (fs::path(dir_) / (key + ".h5")).string();
+
+  // A bad file may be replaced by a writer (or quarantined by another reader) while we
+  // read it. Only the file we actually judged is moved aside: if the name now points
+  // elsewhere, judge again. The retry bound only guards against a pathological writer.
+  for (int attempt = 0;; ++attempt) {
+    const std::optional<FileId> before = identify(path);
+    if (!before) {
+      std::error_code ec;
+      if (!fs::exists(fs::symlink_status(path, ec))) return {CacheLookup::Kind::Miss, {}, {}};
+    }
+    std::string why;
+    try {
+      RunResult r = read_result(path);
+      why = mismatch(r, canonical);
+      if (why.empty()) return {CacheLookup::Kind::Hit, std::move(r), {}};
+      why = "cache file '" + path + "': " + why;
+    } catch (const CorruptResult& e) {
+      why = e.what();
+    }
+    const std::optional<FileId> after = identify(path);
+    if (attempt < 3 && (!before || !after || !(*before == *after))) continue;
+
+    CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
+    try {
+      const std::string dest = move_to_quarantine(dir_, key, path);
+      out.message = why + "; moved to '" + dest + "'; the point will be evaluated again";
+    } catch (const std::exception& e) {
+      out.message = why + "; could not move it aside (" + e.what() + ")";
+    }
+    return out;
+  }
+}
+
+void PointCache::store(const engine::Scene& scene, RunResult r) const {
+  const std::string canonical = canonical_scene_json(scene);
+  if (!r.scene_json.empty() && r.scene_json != canonical &&
+      !describes_scene(r.scene_json, canonical))
+    throw std::invalid_argument(
+        "PointCache::store: the result's scene_json describes another scene");
+  r.scene_json = canonical;
+  // A result of other physics stored under this key would be rejected by every lookup.
+  if (r.provenance.physics_version == 0) r.provenance.physics_version = engine::kPhysicsVersion;
+  if (r.provenance.physics_version != engine::kPhysicsVersion)
+    throw std::invalid_argument("PointCache::store: the result has physics_version " +
+                                std::to_string(r.provenance.physics_version) + ", expected " +
+                                std::to_string(engine::kPhysicsVersion));
+  write_result((fs::path(dir_) / (key_of_canonical(canonical) + ".h5")).string(), r);
+}
+
+std::vector<RunResult> PointCache::all(
+    std::function<void(const std::string& path, const std::string& why)> on_corrupt) const {
+  auto report = [&](const std::string& path, const std::string& why) {
+    if (on_corrupt) on_corrupt(path, why);
+  };
+  // Temporaries end in ".tmp.<pid>.<hex>" and the quarantine is a directory, so only
+  // regular *.h5 files are entries.
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir_)) {
+    std::error_code ec;
+    if (e.path().extension() == ".h5" && !e.is_directory(ec)) files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+
+  std::vector<RunResult> out;
+  for (const fs::path& p : files) {
+    const std::string path = p.string();
+    const std::string name = p.filename().string();
+    if (!is_key_file_name(name)) {
+      report(path, "not a cache entry name (expected 16 hex digits + .h5)");
+      continue;
+    }
+    try {
+      RunResult r = read_result(path);
+      if (r.provenance.physics_version != engine::kPhysicsVersion) {
+        report(path, "physics_version " + std::to_string(r.provenance.physics_version) +
+                         ", expected " + std::to_string(engine::kPhysicsVersion));
+        continue;
+      }
+      // The stored scene_json is canonical, so its key follows without parsing it.
+      if (key_of_canonical(r.scene_json) + ".h5" != name) {
+        report(path, "its scene does not hash to its file name (misplaced file)");
+        continue;
+      }
+      out.push_back(std::move(r));
+    } catch (const CorruptResult& e) {
+      report(path, e.what());
+    }
+  }
+  return out;
+}
+
+}  // namespace study

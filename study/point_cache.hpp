@@ -1,0 +1,97 @@
+#pragma once
+// study::PointCache: one result file per evaluated design point (SPEC §7 "Cache", DESIGN
+// "Study layer"), DIR/<key>.h5, so a second request for the same point costs nothing and an
+// interrupted study resumes from whatever was stored.
+//
+// Key: the 64-bit FNV-1a hash (fnv1a_64 below) of
+//     "tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical_scene_json
+// written as 16 lowercase hex digits. The canonical JSON is that of the *resolved* scene, so
+// two scene files that differ only in key order, whitespace, number spelling (30 vs 30.0)
+// or defaults given explicitly share one key. The physics version is in the hashed text so
+// that bumping it invalidates every old point without touching the files.
+//
+// A 64-bit hash can collide, and a file can be copied or renamed by hand, so the key only
+// says where to look: a file is a hit only if its stored scene_json equals the requested
+// scene's canonical JSON and its physics_version is the current one. Anything else at that
+// path is Corrupt.
+//
+// Corrupt files are never trusted and never deleted: lookup() renames them to
+//     DIR/quarantine/<key>.<UTC timestamp, microseconds>.<pid>.h5
+// (e.g. quarantine/0123456789abcdef.20250101T120000.123456Z.4711.h5), so nothing that was
+// ever cached is lost and a person can inspect it, and the caller evaluates the point again.
+//
+// Concurrency without locks: several processes (shards of a study) may evaluate and store
+// the same point at once. write_result writes a complete file under a unique temporary name
+// in DIR, fsyncs it and rename()s it over DIR/<key>.h5. rename is atomic, so a reader always
+// opens either no file, the previous complete file or a new complete file; when two writers
+// race, the last rename wins and both files were valid results for that scene, so either
+// outcome is correct. Readers keep the file they opened even if it is renamed over. HDF5
+// itself is serialised within one process by result_record's lock.
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/scene.hpp"
+#include "study/run_result.hpp"
+
+namespace study {
+
+// FNV-1a, 64-bit: offset basis 0xcbf29ce484222325, prime 0x100000001b3, one byte at a time
+// (http://www.isthe.com/chongo/tech/comp/fnv/). Chosen because it is tiny, specified and
+// stable across platforms and library versions; it is not cryptographic, hence the
+// scene_json comparison on every hit.
+std::uint64_t fnv1a_64(std::string_view bytes);
+
+// engine::scene_to_json(scene) without its informational "derived" block (recomputed from
+// the rest, so it adds nothing but would tie keys to the formulas) and without its "name"
+// (a label, not physics), dumped compactly with sorted keys. This is the scene_json every
+// cached RunResult carries.
+std::string canonical_scene_json(const engine::Scene& scene);
+
+// 16 lowercase hex digits; see the file comment.
+std::string cache_key(const engine::Scene& scene);
+
+struct CacheLookup {
+  enum class Kind { Hit, Miss, Corrupt } kind = Kind::Miss;
+  std::optional<RunResult> result;  // set on Hit only
+  std::string message;              // on Corrupt: what was wrong and where the file went
+};
+
+class PointCache {
+ public:
+  // Creates the directory (and its parents) if needed.
+  explicit PointCache(std::string dir);
+
+  // dir/<cache_key(scene)>.h5
+  std::string path_for(const engine::Scene& scene) const;
+
+  // Hit: the stored result. Miss: no file. Corrupt (truncated, foreign, unreadable, another
+  // physics version, or another scene under this key): the file has been moved to the
+  // quarantine and message says why and where; the caller re-evaluates the point.
+  CacheLookup lookup(const engine::Scene& scene) const;
+
+  // Stores atomically under path_for(scene), replacing any file there. result.scene_json
+  // may be empty or describe this scene (canonically, or as scene_to_json(scene).dump()
+  // with "derived"); it is stored as canonical_scene_json(scene). A zero
+  // provenance.physics_version is set to engine::kPhysicsVersion. Throws
+  // std::invalid_argument if the result names another scene or physics version, and
+  // whatever write_result throws.
+  void store(const engine::Scene& scene, RunResult result) const;
+
+  // Every valid result file directly in dir, in file-name order. Temporaries and the
+  // quarantine are skipped; a *.h5 that does not read, is of another physics version, or
+  // whose scene does not hash to its file name is reported through on_corrupt and
+  // skipped, but left in place (reporting must not change the cache).
+  std::vector<RunResult> all(
+      std::function<void(const std::string& path, const std::string& why)> on_corrupt = {}) const;
+
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_;
+};
+
+}  // namespace study

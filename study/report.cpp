@@ -1,0 +1,166 @@
+#include "study/report.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "study/hdf5_file.hpp"
+#include "study/result_record.hpp"
+
+namespace study {
+
+namespace {
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string csv_quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += (c == '\n' || c == '\r') ? ' ' : c;
+  }
+  return out + "\"";
+}
+
+// A table built column by column: numeric columns also go to HDF5 as datasets, text
+// columns as one JSON attribute each.
+struct Table {
+  std::vector<std::string> names;
+  std::vector<bool> numeric;
+  std::vector<std::vector<double>> numbers;
+  std::vector<std::vector<std::string>> texts;
+  int column(const std::string& name, bool is_numeric) {
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (names[i] == name) return static_cast<int>(i);
+    }
+    names.push_back(name);
+    numeric.push_back(is_numeric);
+    numbers.emplace_back();
+    texts.emplace_back();
+    return static_cast<int>(names.size()) - 1;
+  }
+  void put(const std::string& name, double v) { numbers[column(name, true)].push_back(v); }
+  void put(const std::string& name, const std::string& v) { texts[column(name, false)].push_back(v); }
+};
+
+void write_text_atomically(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << text;
+    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+double scene_number(const nlohmann::json& scene, const char* pointer) {
+  const nlohmann::json::json_pointer p(pointer);
+  return scene.contains(p) && scene.at(p).is_number() ? scene.at(p).get<double>() : NAN;
+}
+
+}  // namespace
+
+ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluations,
+                         const std::vector<int>& search, const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  Table t;
+  std::ostringstream curves;
+  curves << "index,seed,time_s,lacey,lacey_axial\n";
+  for (std::size_t i = 0; i < evaluations.size(); ++i) {
+    const Evaluation& e = evaluations[i];
+    const RunResult& r = e.result;
+    const nlohmann::json scene = r.scene_json.empty() ? nlohmann::json::object()
+                                                      : nlohmann::json::parse(r.scene_json, nullptr, false);
+    t.put("index", static_cast<double>(i));
+    t.put("search", i < search.size() ? static_cast<double>(search[i]) : -1.0);
+    for (std::size_t p = 0; p < s.parameters.size(); ++p) {
+      t.put(s.parameters[p].name, e.request.values[p]);
+    }
+    t.put("seed", static_cast<double>(e.request.seed));
+    t.put("status", e.evaluated ? to_string(r.status) : "not_evaluated");
+    t.put("objective_name", s.objective);
+    t.put("objective", e.objective);
+    t.put("t90_raw_s", r.mixing.t_raw);
+    t.put("t90_fit_s", r.mixing.t_fit);
+    t.put("t90_fit_revolutions", r.mixing.t_fit_revolutions);
+    t.put("t95_raw_s", r.mixing95.t_raw);
+    t.put("t95_fit_s", r.mixing95.t_fit);
+    t.put("k_per_s", r.mixing.k);
+    t.put("m0", r.mixing.m0);
+    t.put("fit_rms", r.mixing.fit_rms);
+    t.put("censored", r.mixing.censored ? 1.0 : 0.0);
+    t.put("particle_count", static_cast<double>(r.particle_count));
+    t.put("dt_s", scene_number(scene, "/time/dt"));
+    t.put("youngs_modulus_pa", scene_number(scene, "/particles/youngs_modulus"));
+    t.put("cell_size_m", r.curve.cell_size);
+    t.put("mixing_simulated_s", r.timings.mixing_simulated);
+    t.put("settle_wall_s", r.timings.settle_wall);
+    t.put("mixing_wall_s", r.timings.mixing_wall);
+    t.put("total_wall_s", r.timings.total_wall);
+    t.put("particle_steps_per_s", r.timings.particle_steps_per_second);
+    t.put("cache_hit", e.cache_hit ? 1.0 : 0.0);
+    t.put("cache_key", e.cache_key);
+    t.put("backend", r.provenance.backend);
+    t.put("device", r.provenance.device);
+    t.put("host", r.provenance.host);
+    t.put("git_commit", r.provenance.git_commit);
+    t.put("tumbler_version", r.provenance.tumbler_version);
+    t.put("physics_version", static_cast<double>(r.provenance.physics_version));
+    t.put("finished_utc", r.provenance.finished_utc);
+    t.put("message", r.message);
+    for (std::size_t k = 0; k < r.curve.time.size(); ++k) {
+      curves << i << "," << e.request.seed << "," << num(r.curve.time[k]) << ","
+             << num(r.curve.index[k]) << ","
+             << num(k < r.curve.axial_index.size() ? r.curve.axial_index[k] : NAN) << "\n";
+    }
+  }
+
+  std::ostringstream csv;
+  for (std::size_t c = 0; c < t.names.size(); ++c) csv << (c ? "," : "") << csv_quoted(t.names[c]);
+  csv << "\n";
+  for (std::size_t i = 0; i < evaluations.size(); ++i) {
+    for (std::size_t c = 0; c < t.names.size(); ++c) {
+      csv << (c ? "," : "") << (t.numeric[c] ? num(t.numbers[c][i]) : csv_quoted(t.texts[c][i]));
+    }
+    csv << "\n";
+  }
+  const std::filesystem::path d(dir);
+  ReportFiles files{(d / "evaluations.csv").string(), (d / "evaluations.h5").string(),
+                    (d / "curves.csv").string()};
+  write_text_atomically(files.evaluations_csv, csv.str());
+  write_text_atomically(files.curves_csv, curves.str());
+
+  const std::string tmp = files.evaluations_h5 + ".tmp";
+  std::filesystem::remove(tmp);
+  {
+    const auto guard = h5::lock();
+    h5::File f = h5::File::create(tmp);
+    f.write_string_attribute("schema", "tumbler-evaluations");
+    f.write_string_attribute("study", s.name);
+    f.write_string_attribute("columns", nlohmann::json(t.names).dump());
+    h5::Group g = f.create_group("table");
+    for (std::size_t c = 0; c < t.names.size(); ++c) {
+      // Column names such as "L_b/L" hold a slash, which HDF5 reads as a path.
+      std::string name = t.names[c];
+      for (char& ch : name) ch = ch == '/' ? '_' : ch;
+      if (t.numeric[c]) {
+        g.write_doubles(name, t.numbers[c]);
+      } else {
+        g.write_string_attribute(name, nlohmann::json(t.texts[c]).dump());
+      }
+    }
+    f.close();
+  }
+  std::filesystem::rename(tmp, files.evaluations_h5);
+  return files;
+}
+
+}  // namespace study

@@ -1,0 +1,23 @@
+#pragma once
+// Tidy exports of a study's evaluations (SPEC §7): one row per evaluation with full double
+// precision, parameters, objectives, status, seed, fidelity, wall time and provenance, as
+// CSV and as an HDF5 table, plus the mixing curves as a long CSV for the plots.
+#include <string>
+#include <vector>
+
+#include "study/evaluator.hpp"
+
+namespace study {
+
+struct ReportFiles {
+  std::string evaluations_csv;
+  std::string evaluations_h5;
+  std::string curves_csv;
+};
+
+// Writes DIR/evaluations.csv, DIR/evaluations.h5 and DIR/curves.csv (each atomically).
+// `search` gives the optimisation search index of each evaluation (-1 for none).
+ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluations,
+                         const std::vector<int>& search, const std::string& dir);
+
+}  // namespace study

@@ -1,0 +1,175 @@
+// The study drivers with an analytic objective plugged into the Evaluator in place of the
+// engine: the optimiser must find the known minimum per baffle count (the integer outer
+// loop) and overall; every point goes through the cache (a second run costs nothing).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "study/drivers.hpp"
+
+namespace fs = std::filesystem;
+using namespace study;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("tumbler_drivers_" + std::to_string(std::random_device{}()));
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+// Known minima: for N_b = n the best design is L* = 0.3 + 0.1 n, W* = 0.9 - 0.1 n, with
+// the value 5 + (n - 3)^2, so N_b = 3 is the optimum overall.
+double analytic(double l, double w, int n) {
+  const double dl = l - (0.3 + 0.1 * n), dw = w - (0.9 - 0.1 * n);
+  return 5.0 + (n - 3) * (n - 3) + 4.0 * dl * dl + 2.0 * dw * dw + 1.5 * dl * dw;
+}
+
+RunResult analytic_runner(const engine::Scene& s, int* calls) {
+  ++*calls;
+  RunResult r;
+  r.status = RunStatus::Ok;
+  r.particle_count = s.particles.count;
+  r.mixing.fit_ok = r.mixing.reached = true;
+  r.mixing.t_fit = analytic(s.baffles.length_ratio, s.baffles.width_ratio, s.baffles.count);
+  r.mixing.t_raw = r.mixing.t_fit;
+  r.mixing95 = r.mixing;
+  r.curve.time = {0.0, 1.0};
+  r.curve.index = {0.0, 0.9};
+  r.curve.axial_index = {0.0, 0.9};
+  return r;
+}
+
+std::string write_study(const fs::path& dir, const std::string& driver_block) {
+  const fs::path p = dir / "study.json";
+  std::ofstream(p) << R"({
+    "name": "analytic",
+    "base_scene": {"drum": {"radius": 0.02, "length": 0.03}, "particles": {"fill": 0.3},
+                   "baffles": {"arrangement": "alternate"}},
+    "parameters": [{"name": "L_b/L", "min": 0.2, "max": 1.0},
+                   {"name": "W_b/R", "min": 0.1, "max": 0.9},
+                   {"name": "N_b", "values": [2, 3, 4]}],
+    "cache_dir": ")" + (dir / "cache").string() + R"(",
+    )" + driver_block + "}";
+  return p.string();
+}
+
+}  // namespace
+
+TEST(Optimise, FindsTheKnownMinimumPerBaffleCountAndOverall) {
+  TempDir tmp;
+  const Study s = read_study_file(write_study(
+      tmp.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 80,
+                   "xtol_abs": 1e-6})"));
+  int calls = 0;
+  Evaluator ev(s, [&](const engine::Scene& sc) { return analytic_runner(sc, &calls); });
+  ev.set_quiet(true);
+  const OptimiseResult r = run_optimise(s, ev, {});
+  ASSERT_EQ(r.searches.size(), 3u);
+  for (const SearchResult& sr : r.searches) {
+    const int n = static_cast<int>(sr.level.at(0));
+    EXPECT_NEAR(sr.best_values[0], 0.3 + 0.1 * n, 1e-3) << "N_b = " << n;
+    EXPECT_NEAR(sr.best_values[1], 0.9 - 0.1 * n, 1e-3) << "N_b = " << n;
+    EXPECT_NEAR(sr.best_objective, 5.0 + (n - 3) * (n - 3), 1e-5);
+    EXPECT_LE(sr.evaluations, 80);
+  }
+  ASSERT_GE(r.best, 0);
+  EXPECT_EQ(r.searches[r.best].level.at(0), 3.0);
+
+  // The same study again: every point is a cache hit, the runner is never called.
+  const int first = calls;
+  Evaluator again(s, [&](const engine::Scene& sc) { return analytic_runner(sc, &calls); });
+  again.set_quiet(true);
+  const OptimiseResult r2 = run_optimise(s, again, {});
+  EXPECT_EQ(calls, first);
+  EXPECT_EQ(again.misses(), 0);
+  EXPECT_EQ(r2.searches[r2.best].best_objective, r.searches[r.best].best_objective);
+}
+
+TEST(Optimise, PointsOutsideTheBoundsAreClampedAndFailuresRecorded) {
+  TempDir tmp;
+  const Study s = read_study_file(write_study(
+      tmp.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_SBPLX", "maxeval": 15,
+                   "start": [0.5, 0.8]})"));
+  int calls = 0;
+  // A runner that fails for wide baffles: the failure is stored, not lost, and NLopt sees
+  // the penalty.
+  Evaluator ev(s, [&](const engine::Scene& sc) -> RunResult {
+    ++calls;
+    if (sc.baffles.width_ratio > 0.7) throw std::runtime_error("synthetic failure");
+    return analytic_runner(sc, &calls);
+  });
+  ev.set_quiet(true);
+  run_optimise(s, ev, {});
+  bool failed_seen = false;
+  for (const Evaluation& e : ev.history()) {
+    const Parameter& l = s.parameters[0];
+    EXPECT_GE(e.request.values[0], l.min);
+    EXPECT_LE(e.request.values[0], l.max);
+    if (e.result.status == RunStatus::Failed) {
+      failed_seen = true;
+      EXPECT_NE(e.result.message.find("synthetic failure"), std::string::npos);
+      EXPECT_TRUE(std::isnan(e.objective));
+    }
+  }
+  // The failed points are in the cache with their status.
+  Evaluator replay(s, [&](const engine::Scene&) -> RunResult { throw std::logic_error("no"); });
+  replay.set_cache_only(true);
+  replay.set_quiet(true);
+  for (const Evaluation& e : ev.history()) {
+    const Evaluation h = replay.evaluate(e.request);
+    EXPECT_TRUE(h.cache_hit);
+    EXPECT_EQ(h.result.status, e.result.status);
+  }
+  EXPECT_TRUE(failed_seen);  // the start point itself fails
+}
+
+TEST(Sweep, FullFactorialTimesReplicates) {
+  TempDir tmp;
+  const fs::path p = tmp.path / "sweep.json";
+  std::ofstream(p) << R"({"name": "sweep", "base_scene": {"drum": {"radius": 0.02, "length": 0.03},
+     "particles": {"fill": 0.3}}, "cache_dir": ")" + (tmp.path / "cache").string() + R"(",
+     "parameters": [{"name": "L_b/L", "values": [0.5, 0.75, 1.0]}, {"name": "N_b", "values": [2, 4]}],
+     "replicates": 2, "base_seed": 5, "driver": "sweep", "sweep": {}})";
+  const Study s = read_study_file(p.string());
+  const auto points = sweep_points(s);
+  ASSERT_EQ(points.size(), 12u);
+  EXPECT_EQ(points[0].seed, 5u);
+  EXPECT_EQ(points[1].seed, 6u);
+  EXPECT_EQ(points[0].values, points[1].values);
+  int calls = 0;
+  Evaluator ev(s, [&](const engine::Scene& sc) { return analytic_runner(sc, &calls); });
+  ev.set_quiet(true);
+  const auto evals = evaluate_points(points, ev, {});
+  EXPECT_EQ(calls, 12);
+  EXPECT_EQ(evals.size(), 12u);
+}
+
+TEST(Sample, StratifiedByBaffleCountWithReplicates) {
+  TempDir tmp;
+  const fs::path p = tmp.path / "sample.json";
+  std::ofstream(p) << R"({"name": "sample", "base_scene": {"drum": {"radius": 0.02, "length": 0.03},
+     "particles": {"fill": 0.3}}, "cache_dir": ")" + (tmp.path / "cache").string() + R"(",
+     "parameters": [{"name": "L_b/L", "min": 0.2, "max": 1.0}, {"name": "W_b/R", "min": 0.1, "max": 0.9},
+                    {"name": "N_b", "values": [2, 4]}],
+     "replicates": 2, "driver": "sample", "sample": {"method": "lhs", "points": 5, "seed": 3}})";
+  const Study s = read_study_file(p.string());
+  const auto points = sample_points(s);
+  ASSERT_EQ(points.size(), 2u * 5u * 2u);
+  int per_level[5] = {0, 0, 0, 0, 0};
+  for (const PointRequest& q : points) {
+    ++per_level[static_cast<int>(q.values[2])];
+    EXPECT_GE(q.values[0], 0.2);
+    EXPECT_LE(q.values[0], 1.0);
+    EXPECT_GE(q.values[1], 0.1);
+    EXPECT_LE(q.values[1], 0.9);
+  }
+  EXPECT_EQ(per_level[2], 10);
+  EXPECT_EQ(per_level[4], 10);
+}

@@ -1,0 +1,386 @@
+// The point cache (study/point_cache.hpp): keys follow the resolved scene, not its
+// spelling; a bad file is never trusted and never lost; concurrent writers need no lock.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "engine/scene_file.hpp"
+#include "engine/version.hpp"
+#include "study/hdf5_file.hpp"
+#include "study/point_cache.hpp"
+#include "study/result_record.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using study::CacheLookup;
+using study::PointCache;
+using study::RunResult;
+using Kind = CacheLookup::Kind;
+
+// A fresh directory per test, removed afterwards.
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    static int counter = 0;
+    std::random_device rd;
+    path = fs::temp_directory_path() / ("tumbler_cache_test_" + std::to_string(::getpid()) + "_" +
+                                        std::to_string(counter++) + "_" + std::to_string(rd()));
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  std::string file(const std::string& name) const { return (path / name).string(); }
+};
+
+engine::Scene scene(std::uint64_t seed = 1, double dt = 1e-6) {
+  nlohmann::json j = nlohmann::json::parse(
+      R"({"name":"t","drum":{"radius":0.02,"length":0.03},"particles":{"fill":0.3}})");
+  j["seed"] = seed;
+  j["time"] = {{"dt", dt}};
+  return engine::scene_from_json(j, "inline");
+}
+
+// A synthetic result: the cache only stores it, so no simulation is needed.
+RunResult result(double scale = 1.0) {
+  RunResult r;
+  r.particle_count = 321;
+  r.status = study::RunStatus::Ok;
+  r.curve.cell_size = 0.006;
+  r.curve.axial_slices = 4;
+  for (int i = 0; i < 5; ++i) {
+    r.curve.time.push_back(0.05 * i);
+    r.curve.index.push_back(scale * (1.0 - std::exp(-0.7 * i)));
+    r.curve.axial_index.push_back(scale * 0.2 * i);
+  }
+  r.mixing.target = 0.9;
+  r.mixing.t_raw = 0.2;
+  r.mixing.reached = true;
+  r.mixing.t_fit = 0.19 * scale;
+  r.mixing.fit_ok = true;
+  r.mixing95.target = 0.95;
+  r.mixing95.t_raw = std::nan("");
+  r.neighbour_rebuilds = 17;
+  r.final_kinetic_energy = 1.5e-6;
+  r.timings.mixing_steps = 200000;
+  r.timings.total_wall = 3.25;
+  r.provenance.backend = "cpu";
+  r.provenance.host = "test";
+  return r;
+}
+
+void expect_same(const RunResult& a, const RunResult& b) {
+  EXPECT_EQ(a.scene_json, b.scene_json);
+  EXPECT_EQ(a.particle_count, b.particle_count);
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.message, b.message);
+  EXPECT_EQ(a.curve.cell_size, b.curve.cell_size);
+  EXPECT_EQ(a.curve.axial_slices, b.curve.axial_slices);
+  EXPECT_EQ(a.curve.time, b.curve.time);
+  EXPECT_EQ(a.curve.index, b.curve.index);
+  EXPECT_EQ(a.curve.axial_index, b.curve.axial_index);
+  EXPECT_EQ(a.mixing.t_fit, b.mixing.t_fit);
+  EXPECT_EQ(a.mixing.reached, b.mixing.reached);
+  EXPECT_TRUE(std::isnan(b.mixing95.t_raw));
+  EXPECT_EQ(a.neighbour_rebuilds, b.neighbour_rebuilds);
+  EXPECT_EQ(a.final_kinetic_energy, b.final_kinetic_energy);
+  EXPECT_EQ(a.timings.mixing_steps, b.timings.mixing_steps);
+  EXPECT_EQ(a.timings.total_wall, b.timings.total_wall);
+  EXPECT_EQ(a.provenance.backend, b.provenance.backend);
+  EXPECT_EQ(a.provenance.physics_version, b.provenance.physics_version);
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void spit(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+}
+
+std::vector<fs::path> quarantined(const PointCache& c) {
+  std::vector<fs::path> out;
+  const fs::path q = fs::path(c.dir()) / "quarantine";
+  if (fs::exists(q))
+    for (const auto& e : fs::directory_iterator(q)) out.push_back(e.path());
+  return out;
+}
+
+TEST(PointCache, Fnv1aMatchesPublishedVectors) {
+  EXPECT_EQ(study::fnv1a_64(""), 0xcbf29ce484222325ULL);
+  EXPECT_EQ(study::fnv1a_64("a"), 0xaf63dc4c8601ec8cULL);
+  EXPECT_EQ(study::fnv1a_64("foobar"), 0x85944171f73967e8ULL);
+}
+
+TEST(PointCache, KeyIsTheDocumentedHashOfTheCanonicalScene) {
+  const engine::Scene s = scene();
+  const std::string canonical = study::canonical_scene_json(s);
+  EXPECT_EQ(canonical.find("derived"), std::string::npos);
+  EXPECT_EQ(canonical.find('\n'), std::string::npos);
+  char hex[17];
+  std::snprintf(
+      hex, sizeof hex, "%016llx",
+      static_cast<unsigned long long>(study::fnv1a_64(
+          "tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical)));
+  EXPECT_EQ(study::cache_key(s), hex);
+}
+
+TEST(PointCache, MissThenStoreThenHit) {
+  TempDir tmp;
+  const PointCache cache(tmp.file("cache/nested"));  // created on construction
+  ASSERT_TRUE(fs::is_directory(cache.dir()));
+  const engine::Scene s = scene();
+  EXPECT_EQ(cache.lookup(s).kind, Kind::Miss);
+
+  RunResult r = result();
+  cache.store(s, r);
+  EXPECT_EQ(cache.path_for(s), tmp.file("cache/nested/" + study::cache_key(s) + ".h5"));
+  ASSERT_TRUE(fs::is_regular_file(cache.path_for(s)));
+
+  const CacheLookup hit = cache.lookup(s);
+  ASSERT_EQ(hit.kind, Kind::Hit) << hit.message;
+  ASSERT_TRUE(hit.result);
+  r.scene_json = study::canonical_scene_json(s);
+  r.provenance.physics_version = engine::kPhysicsVersion;
+  expect_same(r, *hit.result);
+}
+
+TEST(PointCache, StoreAcceptsRunSceneJsonAndRejectsAnotherScene) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  RunResult r = result();
+  r.scene_json = engine::scene_to_json(s).dump(2);  // with "derived", as run_scene writes it
+  cache.store(s, r);
+  const CacheLookup hit = cache.lookup(s);
+  ASSERT_EQ(hit.kind, Kind::Hit) << hit.message;
+  EXPECT_EQ(hit.result->scene_json, study::canonical_scene_json(s));
+
+  r.scene_json = study::canonical_scene_json(scene(2));
+  EXPECT_THROW(cache.store(s, r), std::invalid_argument);
+  r.scene_json.clear();
+  r.provenance.physics_version = engine::kPhysicsVersion + 1;
+  EXPECT_THROW(cache.store(s, r), std::invalid_argument);
+}
+
+TEST(PointCache, KeyIgnoresTheSpellingOfTheSceneFile) {
+  TempDir tmp;
+  spit(tmp.file("a.json"), R"({"name":"t","seed":7,"drum":{"radius":0.02,"length":0.03,"rpm":30},)"
+                           R"("particles":{"fill":0.3},"time":{"dt":1e-6}})");
+  spit(tmp.file("b.json"), R"({
+    "time" : { "dt" : 0.000001 },
+    "particles": {"fill": 3.0e-1},
+    "drum": {"rpm": 30.0, "length": 3e-2, "radius": 0.020},
+    "seed": 7,
+    "name": "t"
+  })");
+  const engine::Scene a = engine::read_scene_file(tmp.file("a.json"));
+  const engine::Scene b = engine::read_scene_file(tmp.file("b.json"));
+  EXPECT_EQ(study::cache_key(a), study::cache_key(b));
+
+  const PointCache cache(tmp.file("cache"));
+  EXPECT_EQ(cache.path_for(a), cache.path_for(b));
+  cache.store(a, result());
+  EXPECT_EQ(cache.lookup(a).kind, Kind::Hit);
+  EXPECT_EQ(cache.lookup(b).kind, Kind::Hit);
+}
+
+TEST(PointCache, SeedAndDtChangeTheKey) {
+  const std::string base = study::cache_key(scene(1, 1e-6));
+  EXPECT_EQ(base.size(), 16u);
+  EXPECT_NE(base, study::cache_key(scene(2, 1e-6)));
+  EXPECT_NE(base, study::cache_key(scene(1, 5e-7)));
+}
+
+// Each way a file can be bad: lookup says Corrupt, moves it aside unchanged, and the
+// point can be stored and found again.
+class CorruptFile : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(CorruptFile, IsQuarantinedNotTrusted) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  const std::string path = cache.path_for(s);
+  const std::string kind = GetParam();
+  if (kind == "truncated") {
+    cache.store(s, result());
+    const std::string bytes = slurp(path);
+    spit(path, bytes.substr(0, bytes.size() / 2));
+  } else if (kind == "random") {
+    std::mt19937 rng(42);
+    std::string bytes(4096, '\0');
+    for (char& c : bytes) c = static_cast<char>(rng());
+    spit(path, bytes);
+  } else if (kind == "foreign_hdf5") {
+    study::h5::File f = study::h5::File::create(path);
+    f.write_string_attribute("creator", "someone else");
+    f.write_doubles("data", {1.0, 2.0});
+    f.close();
+  } else if (kind == "other_physics") {
+    RunResult r = result();
+    r.scene_json = study::canonical_scene_json(s);
+    r.provenance.physics_version = engine::kPhysicsVersion + 1;
+    study::write_result(path, r);
+  } else if (kind == "other_scene") {
+    // A valid result of scene A at scene B's path: what a hash collision looks like.
+    const engine::Scene a = scene(99);
+    cache.store(a, result(0.5));
+    fs::copy_file(cache.path_for(a), path);
+  }
+  const std::string original = slurp(path);
+  ASSERT_FALSE(original.empty());
+
+  const CacheLookup l = cache.lookup(s);
+  EXPECT_EQ(l.kind, Kind::Corrupt);
+  EXPECT_FALSE(l.result);
+  EXPECT_NE(l.message.find(path), std::string::npos) << l.message;
+  EXPECT_FALSE(fs::exists(path));
+
+  const std::vector<fs::path> q = quarantined(cache);
+  ASSERT_EQ(q.size(), 1u);
+  const std::string name = q[0].filename().string();
+  EXPECT_EQ(name.rfind(study::cache_key(s) + ".", 0), 0u) << name;
+  EXPECT_NE(name.find("." + std::to_string(::getpid()) + ".h5"), std::string::npos) << name;
+  EXPECT_NE(l.message.find(q[0].string()), std::string::npos) << l.message;
+  EXPECT_EQ(slurp(q[0].string()), original);
+
+  EXPECT_EQ(cache.lookup(s).kind, Kind::Miss);
+  cache.store(s, result());
+  EXPECT_EQ(cache.lookup(s).kind, Kind::Hit);
+  EXPECT_EQ(quarantined(cache).size(), 1u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Kinds, CorruptFile,
+                         ::testing::Values("truncated", "random", "foreign_hdf5", "other_physics",
+                                           "other_scene"));
+
+TEST(PointCache, RepeatedQuarantineKeepsEveryFile) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  for (int i = 0; i < 5; ++i) {
+    spit(cache.path_for(s), "garbage " + std::to_string(i));
+    EXPECT_EQ(cache.lookup(s).kind, Kind::Corrupt);
+  }
+  EXPECT_EQ(quarantined(cache).size(), 5u);
+}
+
+TEST(PointCache, AllListsValidResultsAndReportsCorruptOnes) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) cache.store(scene(seed), result());
+  spit(cache.path_for(scene(4)), "not hdf5");                          // corrupt
+  fs::copy_file(cache.path_for(scene(1)), cache.path_for(scene(5)));   // misplaced
+  spit(cache.path_for(scene(6)) + ".tmp.123.abcdef", "half-written");  // a temporary
+  spit(cache.path_for(scene(7)), "x");
+  ASSERT_EQ(cache.lookup(scene(7)).kind, Kind::Corrupt);  // now in the quarantine
+
+  std::map<std::string, std::string> reported;
+  const std::vector<RunResult> all =
+      cache.all([&](const std::string& path, const std::string& why) { reported[path] = why; });
+  ASSERT_EQ(all.size(), 3u);
+  std::vector<std::string> scenes;
+  for (const RunResult& r : all) scenes.push_back(r.scene_json);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed)
+    EXPECT_NE(std::find(scenes.begin(), scenes.end(), study::canonical_scene_json(scene(seed))),
+              scenes.end());
+  EXPECT_EQ(reported.size(), 2u);
+  EXPECT_EQ(reported.count(cache.path_for(scene(4))), 1u);
+  EXPECT_EQ(reported.count(cache.path_for(scene(5))), 1u);
+  // Reporting leaves the files where they are.
+  EXPECT_TRUE(fs::exists(cache.path_for(scene(4))));
+  EXPECT_TRUE(fs::exists(cache.path_for(scene(5))));
+  EXPECT_EQ(cache.all().size(), 3u);  // no callback is fine too
+}
+
+TEST(PointCache, ConcurrentWritersNeedNoLock) {
+  TempDir tmp;
+  const PointCache cache(tmp.file("cache"));
+  constexpr int kPerChild = 20;
+  // Built before forking: scene resolution does not touch HDF5.
+  const engine::Scene shared = scene(1);
+  std::vector<engine::Scene> own[2];
+  for (int c = 0; c < 2; ++c)
+    for (int i = 0; i < kPerChild; ++i) own[c].push_back(scene(1000 + 100 * c + i));
+
+  std::cout.flush();
+  pid_t pids[2];
+  for (int c = 0; c < 2; ++c) {
+    pids[c] = ::fork();
+    ASSERT_GE(pids[c], 0);
+    if (pids[c] == 0) {
+      // The child must not return into GoogleTest nor run its exit handlers.
+      int rc = 0;
+      try {
+        for (int i = 0; i < kPerChild; ++i) {
+          cache.store(own[c][static_cast<std::size_t>(i)], result());
+          cache.store(shared, result(0.25 + c));
+        }
+      } catch (...) {
+        rc = 1;
+      }
+      ::_exit(rc);
+    }
+  }
+
+  // Lookups racing the writers must only ever see no file or a complete one.
+  int running = 2, corrupt = 0, rounds = 0;
+  std::string first_corrupt;
+  while (running > 0) {
+    ++rounds;
+    for (const auto& list : own)
+      for (const engine::Scene& s : list) {
+        const CacheLookup l = cache.lookup(s);
+        if (l.kind == Kind::Corrupt && corrupt++ == 0) first_corrupt = l.message;
+      }
+    if (cache.lookup(shared).kind == Kind::Corrupt) ++corrupt;
+    for (pid_t& pid : pids) {
+      int status = 0;
+      if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
+        EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+        pid = -1;
+        --running;
+      }
+    }
+  }
+  EXPECT_EQ(corrupt, 0) << first_corrupt;
+  EXPECT_GE(rounds, 1);
+
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(cache.dir())) {
+    ++files;
+    const std::string name = e.path().filename().string();
+    EXPECT_EQ(name.find(".tmp."), std::string::npos) << "temporary left: " << name;
+    EXPECT_NO_THROW(study::read_result(e.path().string())) << name;
+  }
+  EXPECT_EQ(files, 2u * kPerChild + 1);
+  for (const auto& list : own)
+    for (const engine::Scene& s : list) EXPECT_EQ(cache.lookup(s).kind, Kind::Hit);
+  const CacheLookup l = cache.lookup(shared);
+  ASSERT_EQ(l.kind, Kind::Hit);
+  // Whichever writer renamed last, the file is one of the two complete results.
+  const double v = l.result->curve.index.back();
+  const double expect0 = 0.25 * (1.0 - std::exp(-0.7 * 4)),
+               expect1 = 1.25 * (1.0 - std::exp(-0.7 * 4));
+  EXPECT_TRUE(v == expect0 || v == expect1) << v;
+  EXPECT_TRUE(quarantined(cache).empty());
+  EXPECT_EQ(cache.all().size(), 2u * kPerChild + 1);
+}
+
+}  // namespace
