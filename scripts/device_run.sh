@@ -14,13 +14,13 @@ nvidia-smi > "$L/nvidia-smi.txt" 2>&1
 nproc > "$L/nproc.txt"
 step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s); "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 4 "$L/$name.log"; }
 step cuda_tests "$B/cuda_tests"
+step validate_cuda "$B/tumbler" validate --backend cuda
+step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7
+step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
+step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
 step unit_tests "$B/unit_tests"
 step physics_tests "$B/physics_tests"
 step cli_tests "$B/cli_tests"
-step validate_cuda "$B/tumbler" validate --backend cuda
-step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/tiny_baffled.json --backend cuda --out "$L/memcheck_out" --quiet
-step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/tiny_baffled.json --backend cuda --out "$L/racecheck_out" --quiet
-step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7
 step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3
 rm -rf "$L/memcheck_out" "$L/racecheck_out"
 tar -C "$OUT" -czf "$OUT/logs.tgz" logs && rm -rf "$L"
