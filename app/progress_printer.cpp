@@ -12,7 +12,7 @@ ProgressPrinter::ProgressPrinter(bool quiet)
 void ProgressPrinter::operator()(const study::RunProgress& p) {
   if (quiet_) return;
   const auto now = std::chrono::steady_clock::now();
-  const bool milestone = p.phase != "mixing";
+  const bool milestone = p.phase == "settled";
   if (!tty_ && !milestone && now - last_ < std::chrono::seconds(5)) return;
   last_ = now;
   char line[256];
@@ -20,6 +20,10 @@ void ProgressPrinter::operator()(const study::RunProgress& p) {
     std::snprintf(line, sizeof line,
                   "mixing  t = %7.3f / %.3g s   M = %6.3f   %9.0f steps/s   ETA <= %6.0f s",
                   p.simulated_time, p.phase_end, p.lacey, p.steps_per_second, p.eta_seconds);
+  } else if (p.phase == "settling") {
+    std::snprintf(line, sizeof line,
+                  "settling t = %7.3f / %.3g s            %9.0f steps/s   ETA <= %6.0f s",
+                  p.simulated_time, p.phase_end, p.steps_per_second, p.eta_seconds);
   } else {
     std::snprintf(line, sizeof line, "settled in %.3f s simulated (%lld steps, %.0f steps/s)",
                   p.simulated_time, p.steps, p.steps_per_second);

@@ -11,6 +11,7 @@
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
+#include "app/progress_printer.hpp"
 #include "engine/errors.hpp"
 #include "study/drivers.hpp"
 #include "study/report.hpp"
@@ -35,10 +36,12 @@ using Clock = std::chrono::steady_clock;
 // One line per evaluation, with the study's ETA from the mean time of the misses so far.
 class StudyProgress {
  public:
-  StudyProgress(const study::Study& s, bool quiet) : s_(s), quiet_(quiet), start_(Clock::now()) {}
+  StudyProgress(const study::Study& s, bool quiet, std::shared_ptr<ProgressPrinter> point = {})
+      : s_(s), quiet_(quiet), start_(Clock::now()), point_(std::move(point)) {}
   void operator()(int index, int total, const study::Evaluation& e) {
     if (!e.cache_hit) ++misses_;
     if (quiet_) return;
+    if (point_) point_->finish();
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
     char eta[64] = "";
     if (total > 0 && misses_ > 0) {
@@ -62,6 +65,7 @@ class StudyProgress {
   const study::Study& s_;
   bool quiet_;
   Clock::time_point start_;
+  std::shared_ptr<ProgressPrinter> point_;
   int misses_ = 0;
 };
 
@@ -154,7 +158,9 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
   }
   study::Evaluator ev(s);
   ev.set_quiet(a.quiet);
-  StudyProgress progress(s, a.quiet);
+  auto point_progress = std::make_shared<ProgressPrinter>(a.quiet);
+  ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
+  StudyProgress progress(s, a.quiet, point_progress);
   const DriverRun run = run_driver(s, ev, std::ref(progress));
   if (!a.quiet) {
     std::fprintf(stderr, "%zu evaluations: %d cache hits, %d evaluated (cache %s)\n",

@@ -22,7 +22,7 @@ const char* to_string(Backend b) { return b == Backend::Cpu ? "cpu" : "cuda"; }
 
 Simulation::Simulation(const Scene& scene) : scene_(scene) {}
 
-SettleReport Simulation::settle() {
+SettleReport Simulation::settle(const std::function<void(const SettleReport&)>& on_check) {
   const auto start = std::chrono::steady_clock::now();
   omega_ = 0.0;
   const double dt = scene_.time.dt;
@@ -45,6 +45,13 @@ SettleReport Simulation::settle() {
       const double ke = diagnostics().kinetic_energy / n;
       report.kinetic_energy_per_particle = ke;
       moved = moved || ke >= rest_energy;
+      if (on_check) {
+        report.simulated_time = elapsed;
+        report.steps = steps_ - s0;
+        report.wall_seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        on_check(report);
+      }
       if (moved && elapsed >= scene_.settling.min_time - eps && ke < rest_energy) {
         report.reached_rest = true;
         break;

@@ -4,6 +4,7 @@
 // follows (settle with the drum at rest, split the species, rotate) and the run-time
 // instability checks live here once, on top of a few primitives.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -60,7 +61,8 @@ class Simulation {
 
   // SPEC §3: particles are placed by engine::initial_packing at construction; this
   // integrates with the drum at rest until the bed is at rest (or settling.max_time).
-  SettleReport settle();
+  // on_check, if given, sees the report so far at every look at the kinetic energy.
+  SettleReport settle(const std::function<void(const SettleReport&)>& on_check = {});
 
   // Assigns species by the scene's split rule, sets the mixing clock to 0 and starts the
   // drum rotating at scene.drum.omega.

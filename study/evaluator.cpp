@@ -31,9 +31,10 @@ Evaluator::Evaluator(const Study& study, Runner runner)
     : study_(study), cache_(study.cache_dir), runner_(std::move(runner)) {
   if (!runner_) {
     const engine::Backend backend = engine::backend_from_name(study.backend);
-    runner_ = [backend](const engine::Scene& scene) {
+    runner_ = [this, backend](const engine::Scene& scene) {
       RunOptions options;
       options.backend = backend;
+      if (run_progress_) options.on_progress = run_progress_;
       return run_scene(scene, options);
     };
   }

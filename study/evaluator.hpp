@@ -11,6 +11,7 @@
 #include "engine/scene.hpp"
 #include "study/point_cache.hpp"
 #include "study/run_result.hpp"
+#include "study/scene_run.hpp"
 #include "study/study_file.hpp"
 
 namespace study {
@@ -43,6 +44,8 @@ class Evaluator {
   // Cache-only mode (`tumbler report`): misses are returned with evaluated = false.
   void set_cache_only(bool on) { cache_only_ = on; }
   void set_quiet(bool on) { quiet_ = on; }
+  // Progress within one point (settling, mixing, ETA), for the default runner.
+  void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
 
   Evaluation evaluate(const PointRequest& p);
 
@@ -60,6 +63,7 @@ class Evaluator {
   bool quiet_ = false;
   int hits_ = 0, misses_ = 0;
   std::vector<Evaluation> history_;
+  std::function<void(const RunProgress&)> run_progress_;
 };
 
 }  // namespace study

@@ -83,7 +83,18 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     // Settling, in pieces so that progress can be shown.
     {
       const auto t0 = Clock::now();
-      const engine::SettleReport settle = sim->settle();
+      const engine::SettleReport settle = sim->settle([&](const engine::SettleReport& so_far) {
+        if (!options.on_progress) return;
+        RunProgress p;
+        p.phase = "settling";
+        p.simulated_time = so_far.simulated_time;
+        p.phase_end = scene.settling.max_time;
+        p.steps = so_far.steps;
+        p.steps_per_second = so_far.steps / std::max(1e-9, so_far.wall_seconds);
+        p.eta_seconds = (scene.settling.max_time - so_far.simulated_time) / dt /
+                        std::max(1e-9, p.steps_per_second);
+        options.on_progress(p);
+      });
       r.timings.settle_simulated = settle.simulated_time;
       r.timings.settle_steps = settle.steps;
       r.timings.settle_wall = seconds_since(t0);

@@ -62,7 +62,7 @@ TEST_F(StudyFile, DemoOptimiseReads) {
   EXPECT_FALSE(s.parameters[0].integer);
   EXPECT_TRUE(s.parameters[2].integer);
   EXPECT_EQ(s.parameters[2].values, (std::vector<double>{2, 4}));
-  EXPECT_EQ(s.optimise.algorithm, "LN_BOBYQA");
+  EXPECT_EQ(s.optimise.algorithm, "LN_COBYLA");
   EXPECT_EQ(s.optimise.maxeval, 4);
   ASSERT_EQ(s.optimise.start.size(), 2u);  // the midpoint, resolved by the reader
   EXPECT_DOUBLE_EQ(s.optimise.start[0], 0.7);
