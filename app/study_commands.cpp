@@ -27,6 +27,7 @@ struct StudyArgs {
   std::string cache;    // empty: the study's own
   std::string out;      // empty: results/<study name>
   int threads = 0;
+  int concurrent = 1;
   bool quiet = false;
   bool no_plots = false;
 };
@@ -88,27 +89,16 @@ struct DriverRun {
   study::OptimiseResult optimise;
 };
 
-DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::PointReport& report) {
+DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::PointReport& report,
+                     int concurrent) {
   DriverRun run;
   if (s.driver == study::Driver::Optimise) {
-    int current = 0;
-    std::size_t seen = 0;
-    run.optimise = study::run_optimise(s, ev, [&](int i, int total, const study::Evaluation& e) {
-      if (report) report(i, total, e);
-    });
-    // Attribute the history to its searches: each search used `evaluations` points x
-    // replicates, in order.
-    for (const study::SearchResult& sr : run.optimise.searches) {
-      const std::size_t n = static_cast<std::size_t>(sr.evaluations) * s.replicates;
-      for (std::size_t k = 0; k < n && seen < ev.history().size(); ++k, ++seen) {
-        run.search.push_back(current);
-      }
-      ++current;
-    }
+    run.optimise = study::run_optimise(s, ev, report, concurrent);
     run.evaluations = ev.history();
+    for (const study::Evaluation& e : run.evaluations) run.search.push_back(e.request.search);
   } else {
     const auto points = s.driver == study::Driver::Sweep ? study::sweep_points(s) : study::sample_points(s);
-    run.evaluations = study::evaluate_points(points, ev, report);
+    run.evaluations = study::evaluate_points(points, ev, report, concurrent);
     run.search.assign(run.evaluations.size(), -1);
   }
   return run;
@@ -158,10 +148,11 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
   }
   study::Evaluator ev(s);
   ev.set_quiet(a.quiet);
-  auto point_progress = std::make_shared<ProgressPrinter>(a.quiet);
+  // Progress within a point only when one point runs at a time (lines would interleave).
+  auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
   StudyProgress progress(s, a.quiet, point_progress);
-  const DriverRun run = run_driver(s, ev, std::ref(progress));
+  const DriverRun run = run_driver(s, ev, std::ref(progress), a.concurrent);
   if (!a.quiet) {
     std::fprintf(stderr, "%zu evaluations: %d cache hits, %d evaluated (cache %s)\n",
                  run.evaluations.size(), ev.hits(), ev.misses(), s.cache_dir.c_str());
@@ -175,7 +166,7 @@ int run_report(const StudyArgs& a) {
   study::Evaluator ev(s);
   ev.set_cache_only(true);
   ev.set_quiet(a.quiet);
-  const DriverRun run = run_driver(s, ev, {});
+  const DriverRun run = run_driver(s, ev, {}, 1);
   int missing = 0;
   for (const auto& e : run.evaluations) missing += e.evaluated ? 0 : 1;
   if (!a.quiet) {
@@ -195,6 +186,11 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("--backend", a.backend, "cpu, cuda or auto (default: the study's)")
       ->check(CLI::IsMember({"cpu", "cuda", "auto"}));
   add_threads_option(*cmd, a.threads);
+  cmd->add_option("--concurrent", a.concurrent,
+                  "design points evaluated at once (separate simulations; on the CUDA backend "
+                  "they share the GPU, each on its own stream); the search of each N_b is one "
+                  "stream of points for optimise")
+      ->check(CLI::PositiveNumber);
 }
 
 Command add_driver(CLI::App& root, const char* verb, const char* help, study::Driver driver) {

@@ -4,7 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <nlopt.hpp>
+#include <exception>
+#include <functional>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include "study/sampling.hpp"
 
@@ -101,23 +105,70 @@ std::vector<PointRequest> sample_points(const Study& s) {
   return with_replicates(s, xs);
 }
 
-std::vector<Evaluation> evaluate_points(const std::vector<PointRequest>& points, Evaluator& ev,
-                                        const PointReport& report) {
-  std::vector<Evaluation> out;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    out.push_back(ev.evaluate(points[i]));
-    if (report) report(static_cast<int>(i), static_cast<int>(points.size()), out.back());
+// Runs task(i) for i in [0, n) on up to `concurrency` threads; done(i) is called in
+// index order (under a lock) as soon as i and everything before it have finished.
+static void parallel_in_order(std::size_t n, int concurrency, const std::function<void(std::size_t)>& task,
+                       const std::function<void(std::size_t)>& done) {
+  if (concurrency <= 1 || n <= 1) {
+    for (std::size_t i = 0; i < n; ++i) {
+      task(i);
+      done(i);
+    }
+    return;
   }
+  std::mutex m;
+  std::vector<char> finished(n, 0);
+  std::size_t next = 0, reported = 0;
+  std::exception_ptr error;
+  auto worker = [&] {
+    for (;;) {
+      std::size_t i;
+      {
+        std::lock_guard<std::mutex> g(m);
+        if (next >= n || error) return;
+        i = next++;
+      }
+      try {
+        task(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> g(m);
+        if (!error) error = std::current_exception();
+        return;
+      }
+      std::lock_guard<std::mutex> g(m);
+      finished[i] = 1;
+      while (reported < n && finished[reported]) done(reported++);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int t = 0; t < concurrency; ++t) threads.emplace_back(worker);
+  for (std::thread& t : threads) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+std::vector<Evaluation> evaluate_points(const std::vector<PointRequest>& points, Evaluator& ev,
+                                        const PointReport& report, int concurrency) {
+  std::vector<Evaluation> out(points.size());
+  parallel_in_order(
+      points.size(), concurrency, [&](std::size_t i) { out[i] = ev.evaluate(points[i]); },
+      [&](std::size_t i) {
+        if (report) report(static_cast<int>(i), static_cast<int>(points.size()), out[i]);
+      });
   return out;
 }
 
-OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report) {
+OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report,
+                            int concurrency) {
   const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
   if (conts.empty()) throw std::invalid_argument("optimise needs a continuous parameter");
   const auto algorithm = nlopt::opt(s.optimise.algorithm.c_str(), conts.size()).get_algorithm();
+  const std::vector<std::vector<double>> levels = product(s, ints);
   OptimiseResult out;
+  out.searches.resize(levels.size());
+  std::mutex report_mutex;
   int counter = 0;
-  for (const std::vector<double>& level : product(s, ints)) {
+  auto search = [&](std::size_t li) {
+    const std::vector<double>& level = levels[li];
     SearchResult sr;
     sr.level = level;
     sr.best_objective = HUGE_VAL;
@@ -147,9 +198,13 @@ OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& re
       double sum = 0.0;
       int finite = 0;
       for (int r = 0; r < s.replicates; ++r) {
-        const Evaluation e = ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r)});
-        if (report) report(counter, 0, e);
-        ++counter;
+        const Evaluation e =
+            ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r), static_cast<int>(li)});
+        {
+          std::lock_guard<std::mutex> g(report_mutex);
+          if (report) report(counter, 0, e);
+          ++counter;
+        }
         if (std::isfinite(e.objective)) {
           sum += e.objective;
           ++finite;
@@ -177,9 +232,12 @@ OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& re
       // roundoff_limited, forced stops, ...: the best point so far still stands.
       sr.stop_reason = std::string("stopped: ") + e.what();
     }
-    out.searches.push_back(sr);
-    if (out.best < 0 || sr.best_objective < out.searches[out.best].best_objective) {
-      out.best = static_cast<int>(out.searches.size()) - 1;
+    out.searches[li] = sr;
+  };
+  parallel_in_order(levels.size(), concurrency, search, [](std::size_t) {});
+  for (std::size_t li = 0; li < out.searches.size(); ++li) {
+    if (out.best < 0 || out.searches[li].best_objective < out.searches[out.best].best_objective) {
+      out.best = static_cast<int>(li);
     }
   }
   return out;

@@ -20,9 +20,11 @@ using PointReport = std::function<void(int, int, const Evaluation&)>;
 std::vector<PointRequest> sweep_points(const Study& s);
 std::vector<PointRequest> sample_points(const Study& s);
 
-// Evaluates the points in order.
+// Evaluates the points, up to `concurrency` at once (each a separate simulation; on the
+// CUDA backend they share the GPU through their own streams). Returned in request order;
+// `report` is called in request order too, as each leading point completes.
 std::vector<Evaluation> evaluate_points(const std::vector<PointRequest>& points, Evaluator& ev,
-                                        const PointReport& report);
+                                        const PointReport& report, int concurrency = 1);
 
 struct SearchResult {
   std::vector<double> level;  // values of the integer parameters of this search
@@ -41,7 +43,11 @@ struct OptimiseResult {
 // moves away from it; it is recorded in the cache with its real status.
 inline constexpr double kFailedObjective = 1e6;
 
-OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report);
+// The searches of the levels run `concurrency` at a time (each search is sequential:
+// NLopt's next point depends on the last); report is then called from several threads,
+// one call at a time.
+OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report,
+                            int concurrency = 1);
 
 // The parameter values of a point as "name=value" pairs, for progress lines.
 std::string describe(const Study& s, const std::vector<double>& values);

@@ -53,11 +53,15 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     e.cache_hit = true;
     e.evaluated = true;
     e.result = *found.result;
+    std::lock_guard<std::mutex> guard(mutex_);
     ++hits_;
   } else if (cache_only_) {
     e.evaluated = false;
   } else {
-    ++misses_;
+    {
+      std::lock_guard<std::mutex> guard(mutex_);
+      ++misses_;
+    }
     try {
       e.result = runner_(scene);
     } catch (const engine::InputError&) {
@@ -77,8 +81,19 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     e.evaluated = true;
   }
   e.objective = e.evaluated ? objective_value(e.result, study_.objective) : kNaN;
+  std::lock_guard<std::mutex> guard(mutex_);
   history_.push_back(e);
   return e;
+}
+
+int Evaluator::hits() const {
+  std::lock_guard<std::mutex> guard(mutex_);
+  return hits_;
+}
+
+int Evaluator::misses() const {
+  std::lock_guard<std::mutex> guard(mutex_);
+  return misses_;
 }
 
 }  // namespace study

@@ -5,6 +5,7 @@
 // with its status whatever it is (ok, censored, unstable, failed), and returned.
 #include <cstdint>
 #include <functional>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@ namespace study {
 struct PointRequest {
   std::vector<double> values;  // one per study parameter, in the study's order
   std::uint64_t seed = 1;
+  int search = -1;  // which optimisation search asked (metadata for the report, not the key)
 };
 
 struct Evaluation {
@@ -47,13 +49,15 @@ class Evaluator {
   // Progress within one point (settling, mixing, ETA), for the default runner.
   void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
 
+  // Thread-safe: several points may be evaluated at once (concurrent simulations, each
+  // with its own CUDA stream on one GPU); history() then holds them in completion order.
   Evaluation evaluate(const PointRequest& p);
 
   // Every evaluation made so far, in order (the history the drivers report).
   const std::vector<Evaluation>& history() const { return history_; }
   const Study& study() const { return study_; }
-  int hits() const { return hits_; }
-  int misses() const { return misses_; }
+  int hits() const;
+  int misses() const;
 
  private:
   const Study& study_;
@@ -61,6 +65,7 @@ class Evaluator {
   Runner runner_;
   bool cache_only_ = false;
   bool quiet_ = false;
+  mutable std::mutex mutex_;  // guards the counters and the history
   int hits_ = 0, misses_ = 0;
   std::vector<Evaluation> history_;
   std::function<void(const RunProgress&)> run_progress_;

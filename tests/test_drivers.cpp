@@ -6,7 +6,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <atomic>
+#include <chrono>
 #include <random>
+#include <thread>
 
 #include "study/drivers.hpp"
 
@@ -172,4 +175,53 @@ TEST(Sample, StratifiedByBaffleCountWithReplicates) {
   }
   EXPECT_EQ(per_level[2], 10);
   EXPECT_EQ(per_level[4], 10);
+}
+
+// Several points at once (as the CUDA backend runs concurrent simulations on one GPU):
+// the same results in the same order as one at a time, and every point cached once.
+TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
+  TempDir seq_dir, par_dir;
+  const std::string block = R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 30})";
+  const Study seq = read_study_file(write_study(seq_dir.path, block));
+  const Study par = read_study_file(write_study(par_dir.path, block));
+  std::atomic<int> calls{0}, running{0}, most{0};
+  auto runner = [&](const engine::Scene& sc) {
+    const int now = ++running;
+    int prev = most.load();
+    while (now > prev && !most.compare_exchange_weak(prev, now)) {
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    int c = 0;
+    RunResult r = analytic_runner(sc, &c);
+    ++calls;
+    --running;
+    return r;
+  };
+  Evaluator a(seq, runner), b(par, runner);
+  a.set_quiet(true);
+  b.set_quiet(true);
+  const OptimiseResult ra = run_optimise(seq, a, {}, 1);
+  most = 0;
+  const OptimiseResult rb = run_optimise(par, b, {}, 3);
+  EXPECT_GE(most.load(), 2);  // the three searches really overlapped
+  ASSERT_EQ(ra.searches.size(), rb.searches.size());
+  for (std::size_t i = 0; i < ra.searches.size(); ++i) {
+    EXPECT_EQ(ra.searches[i].best_values, rb.searches[i].best_values);
+    EXPECT_EQ(ra.searches[i].best_objective, rb.searches[i].best_objective);
+    EXPECT_EQ(ra.searches[i].evaluations, rb.searches[i].evaluations);
+  }
+  EXPECT_EQ(ra.best, rb.best);
+
+  std::vector<PointRequest> batch;
+  for (int k = 0; k < 12; ++k) batch.push_back({{0.2 + 0.05 * k, 0.5, 2.0 + k % 3}, 1});
+  Evaluator c(par, runner);
+  c.set_quiet(true);
+  std::vector<int> order;
+  const auto evals = evaluate_points(batch, c, [&](int i, int, const Evaluation&) { order.push_back(i); }, 4);
+  ASSERT_EQ(evals.size(), batch.size());
+  for (std::size_t k = 0; k < batch.size(); ++k) {
+    EXPECT_EQ(evals[k].request.values, batch[k].values);
+    EXPECT_EQ(evals[k].objective, analytic(batch[k].values[0], 0.5, static_cast<int>(batch[k].values[2])));
+    EXPECT_EQ(order[k], static_cast<int>(k));  // reported in request order
+  }
 }
