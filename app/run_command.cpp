@@ -10,6 +10,7 @@
 #include "app/progress_printer.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
+#include "study/atomic_text_file.hpp"
 #include "study/result_record.hpp"
 #include "study/scene_run.hpp"
 #include "study/snapshot_writer.hpp"
@@ -27,17 +28,6 @@ struct RunArgs {
   bool quiet = false;
   double snapshot_interval = -1.0;
 };
-
-// Writes text to path through a temporary file and a rename: never half a file.
-void write_atomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  std::filesystem::rename(tmp, path);
-}
 
 int run(const RunArgs& a) {
   apply_threads(a.threads);
@@ -86,7 +76,7 @@ int run(const RunArgs& a) {
   }
   study::write_result((out / "result.h5").string(), r);
   const std::string summary = study::summary_json(r).dump(2) + "\n";
-  write_atomically(out / "summary.json", summary);
+  study::write_text_atomically(out / "summary.json", summary);
   std::cout << summary;
   return kExitOk;
 }

@@ -9,6 +9,7 @@ add_library(tumbler_study
   evaluator.cpp
   drivers.cpp
   report.cpp
+  atomic_text_file.cpp
 )
 target_include_directories(tumbler_study PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(tumbler_study PUBLIC tumbler_backends tumbler_objectives ${HDF5_C_LIBRARIES}

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "study/atomic_text_file.hpp"
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
 
@@ -50,16 +51,6 @@ struct Table {
   void put(const std::string& name, double v) { numbers[column(name, true)].push_back(v); }
   void put(const std::string& name, const std::string& v) { texts[column(name, false)].push_back(v); }
 };
-
-void write_text_atomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    f << text;
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  std::filesystem::rename(tmp, path);
-}
 
 double scene_number(const nlohmann::json& scene, const char* pointer) {
   const nlohmann::json::json_pointer p(pointer);
