@@ -28,6 +28,7 @@ struct StudyArgs {
   std::string out;      // empty: results/<study name>
   int threads = 0;
   int concurrent = 1;
+  std::string shard;  // "I/N", or from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT
   bool quiet = false;
   bool no_plots = false;
 };
@@ -89,15 +90,36 @@ struct DriverRun {
   study::OptimiseResult optimise;
 };
 
+// --shard I/N, else a Slurm job array's task (SLURM_ARRAY_TASK_ID counted from
+// SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT tasks), else none (0/1).
+std::pair<int, int> shard_of_args(const StudyArgs& a) {
+  std::string spec = a.shard;
+  if (spec.empty()) {
+    const char* id = std::getenv("SLURM_ARRAY_TASK_ID");
+    const char* count = std::getenv("SLURM_ARRAY_TASK_COUNT");
+    if (!id || !count) return {0, 1};
+    const char* min = std::getenv("SLURM_ARRAY_TASK_MIN");
+    spec = std::to_string(std::atoi(id) - (min ? std::atoi(min) : 0)) + "/" + count;
+  }
+  int i = -1, n = 0;
+  char extra = 0;
+  if (std::sscanf(spec.c_str(), "%d/%d%c", &i, &n, &extra) != 2 || n < 1 || i < 0 || i >= n) {
+    throw engine::InputError("command line", "--shard",
+                             "expected I/N with 0 <= I < N, got \"" + spec + "\"");
+  }
+  return {i, n};
+}
+
 DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::PointReport& report,
-                     int concurrent) {
+                     int concurrent, std::pair<int, int> shard = {0, 1}) {
   DriverRun run;
   if (s.driver == study::Driver::Optimise) {
     run.optimise = study::run_optimise(s, ev, report, concurrent);
     run.evaluations = ev.history();
     for (const study::Evaluation& e : run.evaluations) run.search.push_back(e.request.search);
   } else {
-    const auto points = s.driver == study::Driver::Sweep ? study::sweep_points(s) : study::sample_points(s);
+    const auto all = s.driver == study::Driver::Sweep ? study::sweep_points(s) : study::sample_points(s);
+    const auto points = study::shard_of(all, shard.first, shard.second);
     run.evaluations = study::evaluate_points(points, ev, report, concurrent);
     run.search.assign(run.evaluations.size(), -1);
   }
@@ -146,18 +168,31 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
                                                                       : "sample") +
                                  "` instead)");
   }
+  const std::pair<int, int> shard = shard_of_args(a);
+  if (shard.second > 1 && s.driver == study::Driver::Optimise) {
+    throw engine::InputError("command line", "--shard",
+                             "shards split sweeps and samples; an optimisation is one search per N_b");
+  }
   study::Evaluator ev(s);
   ev.set_quiet(a.quiet);
   // Progress within a point only when one point runs at a time (lines would interleave).
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
   StudyProgress progress(s, a.quiet, point_progress);
-  const DriverRun run = run_driver(s, ev, std::ref(progress), a.concurrent);
+  const DriverRun run = run_driver(s, ev, std::ref(progress), a.concurrent, shard);
   if (!a.quiet) {
     std::fprintf(stderr, "%zu evaluations: %d cache hits, %d evaluated (cache %s)\n",
                  run.evaluations.size(), ev.hits(), ev.misses(), s.cache_dir.c_str());
   }
   if (s.driver == study::Driver::Optimise) print_optimum(s, run.optimise);
+  if (shard.second > 1) {
+    // A shard's table would be partial: `tumbler report` gathers every shard's points.
+    if (!a.quiet) {
+      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s` gathers all shards\n",
+                   shard.first, shard.second, a.study.c_str());
+    }
+    return kExitOk;
+  }
   return report_files(a, s, run);
 }
 
@@ -191,6 +226,9 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "they share the GPU, each on its own stream); the search of each N_b is one "
                   "stream of points for optimise")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--shard", a.shard,
+                  "I/N: evaluate only the points with index % N == I (sweep, sample); default "
+                  "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");
 }
 
 Command add_driver(CLI::App& root, const char* verb, const char* help, study::Driver driver) {

@@ -105,6 +105,15 @@ std::vector<PointRequest> sample_points(const Study& s) {
   return with_replicates(s, xs);
 }
 
+std::vector<PointRequest> shard_of(const std::vector<PointRequest>& points, int shard, int count) {
+  if (count < 1 || shard < 0 || shard >= count) throw std::invalid_argument("shard out of range");
+  std::vector<PointRequest> out;
+  for (std::size_t i = static_cast<std::size_t>(shard); i < points.size(); i += count) {
+    out.push_back(points[i]);
+  }
+  return out;
+}
+
 // Runs task(i) for i in [0, n) on up to `concurrency` threads; done(i) is called in
 // index order (under a lock) as soon as i and everything before it have finished.
 static void parallel_in_order(std::size_t n, int concurrency, const std::function<void(std::size_t)>& task,

@@ -20,6 +20,10 @@ using PointReport = std::function<void(int, int, const Evaluation&)>;
 std::vector<PointRequest> sweep_points(const Study& s);
 std::vector<PointRequest> sample_points(const Study& s);
 
+// A job-array shard: the points with index % count == index_of_shard, in order. The
+// interleaving balances the shards when cost varies smoothly along the list.
+std::vector<PointRequest> shard_of(const std::vector<PointRequest>& points, int shard, int count);
+
 // Evaluates the points, up to `concurrency` at once (each a separate simulation; on the
 // CUDA backend they share the GPU through their own streams). Returned in request order;
 // `report` is called in request order too, as each leading point completes.

@@ -225,3 +225,23 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
     EXPECT_EQ(order[k], static_cast<int>(k));  // reported in request order
   }
 }
+
+// Two shards of a sample together are exactly the unsharded sample (job arrays).
+TEST(Shards, TwoShardsOfASampleMakeTheWholeSample) {
+  TempDir tmp;
+  const fs::path p = tmp.path / "sample.json";
+  std::ofstream(p) << R"({"name": "sample", "base_scene": {"drum": {"radius": 0.02, "length": 0.03},
+     "particles": {"fill": 0.3}}, "cache_dir": ")" + (tmp.path / "cache").string() + R"(",
+     "parameters": [{"name": "L_b/L", "min": 0.2, "max": 1.0}, {"name": "N_b", "values": [2, 4]}],
+     "replicates": 2, "driver": "sample", "sample": {"method": "sobol", "points": 7, "seed": 3}})";
+  const Study s = read_study_file(p.string());
+  const auto all = sample_points(s);
+  const auto a = shard_of(all, 0, 2), b = shard_of(all, 1, 2);
+  ASSERT_EQ(a.size() + b.size(), all.size());
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const PointRequest& q = i % 2 == 0 ? a[i / 2] : b[i / 2];
+    EXPECT_EQ(q.values, all[i].values);
+    EXPECT_EQ(q.seed, all[i].seed);
+  }
+  EXPECT_THROW(shard_of(all, 2, 2), std::invalid_argument);
+}

@@ -140,3 +140,17 @@ TEST(StudyCli, BadStudyFilesExitTwoAndWriteNothing) {
   }
   EXPECT_GE(files, 15);
 }
+
+// Job-array mode: two shards run separately, then `report` gathers every point.
+TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
+  TempDir tmp;
+  for (const char* shard : {"0/2", "1/2"}) {
+    const Outcome o = run("sweep '" + kStudy + "' --cache cache --shard " + shard + " --threads 1", tmp.path);
+    ASSERT_EQ(o.code, 0) << o.err;
+  }
+  EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
+  const Outcome r = run("report '" + kStudy + "' --cache cache --out report --no-plots", tmp.path);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
+  EXPECT_EQ(run("sweep '" + kStudy + "' --cache cache --shard 2/2", tmp.path).code, 2);
+}
