@@ -8,6 +8,8 @@ Reads DIR/evaluations.csv and DIR/curves.csv and writes into DIR:
   history.png               objective in evaluation order, best so far (optimise)
   contour_N_b_<n>.png       objective over (L_b/L, W_b/R) per baffle count, where the
                             points span an area (at least 4 points, not on one line)
+  stability_map.png         where the time step varies: each run at (dt/dt_H, Y), marked
+                            by how it ended (survived, or the instability that stopped it)
 """
 import csv
 import math
@@ -135,6 +137,28 @@ def main(out_dir, study):
             written.append(os.path.join(out_dir, f"contour_N_b_{n:.0f}.png"))
             fig.savefig(written[-1], dpi=120)
             plt.close(fig)
+    if "/time/dt" in params:
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        groups = {}
+        for r in rows:
+            key = r["instability_cause"] or r["status"]
+            groups.setdefault(key, ([], []))
+            groups[key][0].append(number(r["dt_over_dt_hertz"]))
+            groups[key][1].append(number(r["youngs_modulus_pa"]))
+        markers = {"ok": "o", "censored": "o", "overlap": "^", "NaN": "x", "energy growth": "s", "escape": "v"}
+        for key, (xs, ys) in sorted(groups.items()):
+            ax.scatter(xs, ys, marker=markers.get(key, "D"), s=60, label=key)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.axvline(1.0, color="k", ls="--", lw=0.8)
+        ax.set_xlabel("dt / dt_Hertz")
+        ax.set_ylabel("Young's modulus Y [Pa]")
+        ax.set_title(f"{study}: how each run ended")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        written.append(os.path.join(out_dir, "stability_map.png"))
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
     for w in written:
         print("wrote", w, file=sys.stderr)
 

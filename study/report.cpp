@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "engine/scene_file.hpp"
 #include "study/atomic_text_file.hpp"
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
@@ -90,6 +91,16 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("censored", r.mixing.censored ? 1.0 : 0.0);
     t.put("particle_count", static_cast<double>(r.particle_count));
     t.put("dt_s", scene_number(scene, "/time/dt"));
+    double dt_hertz = NAN;
+    if (scene.is_object() && !scene.empty()) {
+      try {
+        dt_hertz = engine::time_step_criteria(engine::scene_from_json(scene, "cache")).hertz;
+      } catch (const std::exception&) {
+        // a scene from another schema: leave the criterion unknown
+      }
+    }
+    t.put("dt_hertz_s", dt_hertz);
+    t.put("dt_over_dt_hertz", scene_number(scene, "/time/dt") / dt_hertz);
     t.put("youngs_modulus_pa", scene_number(scene, "/particles/youngs_modulus"));
     t.put("cell_size_m", r.curve.cell_size);
     t.put("mixing_simulated_s", r.timings.mixing_simulated);
@@ -107,6 +118,12 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("physics_version", static_cast<double>(r.provenance.physics_version));
     t.put("finished_utc", r.provenance.finished_utc);
     t.put("message", r.message);
+    // "unstable: CAUSE at step ..." -> CAUSE, for the stability map.
+    std::string cause;
+    if (r.status == RunStatus::Unstable && r.message.rfind("unstable: ", 0) == 0) {
+      cause = r.message.substr(10, r.message.find(" at step") - 10);
+    }
+    t.put("instability_cause", cause);
     for (std::size_t k = 0; k < r.curve.time.size(); ++k) {
       curves << i << "," << e.request.seed << "," << num(r.curve.time[k]) << ","
              << num(r.curve.index[k]) << ","
