@@ -2,6 +2,7 @@
 add_library(tumbler_engine
   scene.cpp
   scene_file.cpp
+  json_file.cpp
   packing.cpp
   simulation.cpp
   physics_setup.cpp

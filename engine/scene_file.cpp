@@ -1,18 +1,16 @@
 #include "engine/scene_file.hpp"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <limits>
-#include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "engine/errors.hpp"
+#include "engine/json_file.hpp"
 
 namespace engine {
 
@@ -458,58 +456,6 @@ void read_rest(const Block& root, Scene& s) {
     require_whole_steps(o, "snapshot_interval", s.output.snapshot_interval, s.time.dt);
 }
 
-// Tracks the JSON pointer while nlohmann parses, because a parsed object has already
-// lost its duplicate keys (the last one silently wins).
-class DuplicateKeyCheck {
- public:
-  explicit DuplicateKeyCheck(const std::string& file) : file_(file) {}
-  bool operator()(int, json::parse_event_t event, json& parsed) {
-    switch (event) {
-      case json::parse_event_t::object_start:
-        frames_.push_back({false, {}, 0, {}});
-        break;
-      case json::parse_event_t::array_start:
-        frames_.push_back({true, {}, 0, {}});
-        break;
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        frames_.pop_back();
-        next_element();
-        break;
-      case json::parse_event_t::key: {
-        Frame& f = frames_.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second)
-          throw InputError(file_, pointer(), "duplicate key \"" + f.key + "\"");
-        break;
-      }
-      case json::parse_event_t::value:
-        next_element();
-        break;
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    bool array;
-    std::string key;
-    std::size_t index;
-    std::set<std::string> keys;
-  };
-  void next_element() {
-    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
-  }
-  std::string pointer() const {
-    std::string p;
-    for (const Frame& f : frames_)
-      p += "/" + (f.array ? std::to_string(f.index) : pointer_token(f.key));
-    return p;
-  }
-  std::string file_;
-  std::vector<Frame> frames_;
-};
-
 }  // namespace
 
 Scene scene_from_json(const json& j, const std::string& source_name) {
@@ -535,20 +481,7 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
 }
 
 Scene read_scene_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw InputError(path, "", std::string("cannot open the scene file: ") + std::strerror(errno));
-  json j;
-  try {
-    j = json::parse(in, DuplicateKeyCheck(path));
-  } catch (const json::exception& e) {
-    // e.what() reads "[json.exception.parse_error.101] parse error at line L, column C: ..."
-    std::string what = e.what();
-    const auto close = what.find("] ");
-    throw InputError(
-        path, "", "invalid JSON: " + (close == std::string::npos ? what : what.substr(close + 2)));
-  }
-  return scene_from_json(j, path);
+  return scene_from_json(read_json_file(path, "scene file"), path);
 }
 
 json scene_to_json(const Scene& s) {

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "engine/errors.hpp"
+#include "engine/json_file.hpp"
 #include "engine/scene_file.hpp"
 
 namespace study {
@@ -147,56 +148,6 @@ class Obj {
   const std::string& file_;
 };
 
-// nlohmann keeps the last of duplicate keys silently; the scene reader refuses them, and
-// so does this. Tracks the pointer of the key being parsed to name it.
-class DuplicateKeyCheck {
- public:
-  explicit DuplicateKeyCheck(const std::string& file) : file_(file) {}
-  bool operator()(int, json::parse_event_t event, json& parsed) {
-    using E = json::parse_event_t;
-    if (event == E::object_start || event == E::array_start)
-      frames_.push_back({event == E::array_start, {}, 0, {}});
-    if (event == E::object_end || event == E::array_end) frames_.pop_back();
-    if (event == E::object_end || event == E::array_end || event == E::value)
-      if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
-    if (event == E::key) {
-      Frame& f = frames_.back();
-      f.key = parsed.get<std::string>();
-      if (!f.keys.insert(f.key).second) {
-        std::string p;
-        for (const Frame& g : frames_)
-          p += "/" + (g.array ? std::to_string(g.index) : token(g.key));
-        throw InputError(file_, p, "duplicate key \"" + f.key + "\"");
-      }
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    bool array;
-    std::string key;
-    std::size_t index;
-    std::set<std::string> keys;
-  };
-  std::string file_;
-  std::vector<Frame> frames_;
-};
-
-json parse_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the " + what + ": " + std::strerror(errno));
-  try {
-    return json::parse(in, DuplicateKeyCheck(path));
-  } catch (const json::exception& e) {
-    // e.what() reads "[json.exception.parse_error.101] parse error at line L, column C: ..."
-    const std::string w = e.what();
-    const auto close = w.find("] ");
-    throw InputError(path, "",
-                     "invalid JSON: " + (close == std::string::npos ? w : w.substr(close + 2)));
-  }
-}
-
 // Two user-form keys for one field: setting one must remove the other, or the scene
 // reader would refuse the pair ("give either ... not both").
 struct Alternative {
@@ -281,7 +232,7 @@ json read_base_scene(const Obj& root, const std::string& file) {
       root.fail("base_scene", "cannot open the scene file \"" + path + "\" (\"" + rel +
                                   "\" relative to the study file): " + std::strerror(errno));
     engine::read_scene_file(path);  // its errors name the scene file
-    scene = parse_file(path, "scene file");
+    scene = engine::read_json_file(path, "scene file");
   } else if (base.is_object()) {
     try {
       engine::scene_from_json(base, file);
@@ -490,7 +441,7 @@ const char* to_string(Driver d) {
 Study read_study_file(const std::string& path) {
   Study s;
   s.file = path;
-  const json j = parse_file(path, "study file");
+  const json j = engine::read_json_file(path, "study file");
   const Obj root(j, "", path,
                  {"name", "base_scene", "scene_overrides", "parameters", "objective", "backend",
                   "replicates", "base_seed", "cache_dir", "driver", "optimise", "sweep", "sample"});
