@@ -67,6 +67,11 @@ std::map<std::string, std::string> cache_files(const fs::path& cache) {
 }  // namespace
 
 TEST(StudyCli, TinySweepWritesTablesAndPlots) {
+  // The plots need Debian's python3-matplotlib (scripts/setup.sh installs it); a machine
+  // without it (the GPU test machine) skips this test rather than fail it.
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3-matplotlib is not installed";
+  }
   TempDir tmp;
   const Outcome o = run("sweep '" + kStudy + "' --cache cache --out report --threads 1", tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;

@@ -530,10 +530,14 @@ class CudaSimulation final : public Simulation {
       grid_.dims[a] = static_cast<int>(std::floor(ext[a] / cell)) + 1;
     }
     grid_.cell = cell;
-    // Capacity: what the densest packing (0.74) of the smallest spheres fits in a cell,
-    // plus margin, never more than the particles there are.
-    const double per_cell = 0.7405 * cell * cell * cell / (3.14159265358979 * d_min * d_min * d_min / 6.0);
-    grid_.capacity = static_cast<int>(std::min<double>(n_, std::ceil(per_cell) + 4.0));
+    // Capacity: centres at least d_min apart inside a cube of side c have disjoint balls of
+    // diameter d_min inside the cube of side c + d_min, so by Kepler's bound at most
+    // 0.7405 (c + d_min)^3 / (pi d_min^3 / 6) of them fit (16 for c = 1.2 d; the loose
+    // starting lattice alone can put 8 in a cell). Two more for overlapping contacts, and
+    // never more than the particles there are.
+    const double side = (cell + d_min) / d_min;
+    const double per_cell = 0.7405 * side * side * side / (3.14159265358979 / 6.0);
+    grid_.capacity = static_cast<int>(std::min<double>(n_, std::floor(per_cell) + 3.0));
     cell_count_ = DeviceArray<int>(grid_.cells());
     cell_items_ = DeviceArray<unsigned>(static_cast<std::size_t>(grid_.cells()) * grid_.capacity);
     device_bytes_ = 0;
