@@ -73,15 +73,8 @@ TEST(CudaBackend, ValidationCasesPassOnTheDevice) {
 // GPU as on the CPU, within 1 degree.
 TEST(CudaBackend, AngleOfReposeMatchesCpu) {
   REQUIRE_DEVICE();
-  const nlohmann::json j = {
-      {"name", "repose"},
-      {"drum", {{"radius", 0.035}, {"length", 0.03}, {"rpm", 30}}},
-      {"baffles", {{"arrangement", "none"}}},
-      {"particles", {{"diameter", 0.003}, {"fill", 0.4}, {"youngs_modulus", 5e6}}},
-      {"time", {{"dt", 1.25e-5}}},
-      {"settling", {{"min_time", 0.15}, {"max_time", 0.4}}},
-  };
-  const Scene s = scene_from_json(j, "repose");
+  const Scene s =
+      read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/repose_drum.json");
   double angle[2] = {0, 0};
   const Backend backends[2] = {Backend::Cpu, Backend::Cuda};
   for (int b = 0; b < 2; ++b) {

@@ -12,19 +12,13 @@
 using namespace engine;
 
 TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
+  // tests/scenes/repose_drum.json (also the CUDA backend's repose comparison).
   // Softened grains (Y = 5e6 Pa, dt_H = 2.5e-5 s) so that dt = 1.25e-5 s is allowed: the
   // angle of repose is set by friction and rolling resistance, not by stiffness. Softer
   // still (2e6 Pa) and the impacts of the avalanching grains (0.5 m/s) reach the 5 %
   // overlap limit of the instability check.
-  const nlohmann::json j = {
-      {"name", "repose"},
-      {"drum", {{"radius", 0.035}, {"length", 0.03}, {"rpm", 30}}},
-      {"baffles", {{"arrangement", "none"}}},
-      {"particles", {{"diameter", 0.003}, {"fill", 0.4}, {"youngs_modulus", 5e6}}},
-      {"time", {{"dt", 1.25e-5}}},
-      {"settling", {{"min_time", 0.15}, {"max_time", 0.4}}},
-  };
-  const Scene s = scene_from_json(j, "repose");
+  const Scene s =
+      read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/repose_drum.json");
   ASSERT_GT(s.particles.count, 1800);
   ASSERT_LT(s.particles.count, 2300);
   auto sim = make_simulation(s, Backend::Cpu);

@@ -5,6 +5,7 @@
 
 #include "engine/cuda/contact_law_device.hpp"
 #include "engine/cuda/cuda_check.hpp"
+#include "engine/cuda/device_array.hpp"
 
 namespace engine::cuda {
 
@@ -15,15 +16,6 @@ __global__ void contact_kernel(ContactParams p, const ContactKinematics* k, doub
   const int c = blockIdx.x * blockDim.x + threadIdx.x;
   if (c < n) out[c] = contact_force(p, k[c], dt, history[c]);
 }
-
-template <class T>
-struct DeviceBuffer {
-  T* ptr = nullptr;
-  explicit DeviceBuffer(std::size_t n) { TUMBLER_CUDA_CHECK(cudaMalloc(&ptr, n * sizeof(T) + 1)); }
-  ~DeviceBuffer() { cudaFree(ptr); }
-  DeviceBuffer(const DeviceBuffer&) = delete;
-  DeviceBuffer& operator=(const DeviceBuffer&) = delete;
-};
 
 }  // namespace
 
@@ -42,17 +34,16 @@ std::vector<ContactForce> contact_forces_on_device(const ContactParams& p,
                                                    const std::vector<ContactKinematics>& k,
                                                    double dt, std::vector<Vec3>& history) {
   const int n = static_cast<int>(k.size());
-  DeviceBuffer<ContactKinematics> dk(n);
-  DeviceBuffer<Vec3> dh(n);
-  DeviceBuffer<ContactForce> df(n);
-  TUMBLER_CUDA_CHECK(cudaMemcpy(dk.ptr, k.data(), n * sizeof(ContactKinematics), cudaMemcpyHostToDevice));
-  TUMBLER_CUDA_CHECK(cudaMemcpy(dh.ptr, history.data(), n * sizeof(Vec3), cudaMemcpyHostToDevice));
-  contact_kernel<<<(n + 127) / 128, 128>>>(p, dk.ptr, dt, dh.ptr, df.ptr, n);
+  DeviceArray<ContactKinematics> dk(n);
+  DeviceArray<Vec3> dh(n);
+  DeviceArray<ContactForce> df(n);
+  dk.upload(k);
+  dh.upload(history);
+  contact_kernel<<<(n + 127) / 128, 128>>>(p, dk.get(), dt, dh.get(), df.get(), n);
   TUMBLER_CUDA_LAUNCHED("contact_kernel");
   TUMBLER_CUDA_CHECK(cudaDeviceSynchronize());
-  std::vector<ContactForce> out(n);
-  TUMBLER_CUDA_CHECK(cudaMemcpy(out.data(), df.ptr, n * sizeof(ContactForce), cudaMemcpyDeviceToHost));
-  TUMBLER_CUDA_CHECK(cudaMemcpy(history.data(), dh.ptr, n * sizeof(Vec3), cudaMemcpyDeviceToHost));
+  std::vector<ContactForce> out = df.download(nullptr);
+  history = dh.download(nullptr);
   return out;
 }
 
