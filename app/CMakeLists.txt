@@ -3,6 +3,7 @@ add_executable(tumbler
   run_command.cpp
   validate_command.cpp
   bench_command.cpp
+  bench_scenes.cpp
   progress_printer.cpp
   backend_option.cpp
   study_commands.cpp

@@ -1,18 +1,28 @@
-// tumbler bench: per-step latency and particle-steps per second on the base case and a
-// 1/8-size case. A benchmark, never a test: it prints figures and asserts nothing.
+// tumbler bench: per-step latency and particle-steps per second. A benchmark, never a
+// test: it prints figures and asserts nothing.
+//
+// Cases: the base case and a 1/8-size case; with --variants, the base case for every CUDA
+// step path (graph / plain) and threads per particle (1, 2, 4, 8); with --sizes, drums
+// made longer to hold ~1e5, 1e6, 1e7 particles (copies of the settled base bed, see
+// bench_scenes.hpp); with --concurrent, K base-case scenes advancing at once in one
+// process, one host thread and one CUDA stream each (the study layer's --concurrent).
 #include <omp.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
 
 #include "app/backend_option.hpp"
+#include "app/bench_scenes.hpp"
 #include "app/commands.hpp"
-#include "engine/scene_file.hpp"
 #include "engine/backends.hpp"
+#include "engine/scene_file.hpp"
 
 namespace app {
 
@@ -26,84 +36,116 @@ struct BenchArgs {
   double settle_time = 0.1;
   bool json = false;
   int threads = 0;
+  bool variants = false;
+  bool skip_base = false;
+  int check_interval = 0;  // 0: the scene's
+  std::string path = "graph";
+  int lanes = 0;  // 0: chosen from the particle count
+  std::vector<double> sizes;
+  std::vector<int> concurrent;
 };
 
 struct Figure {
   std::string name;
+  std::string execution;  // "cpu, 16 threads" or "graph, 4 threads/particle"
   long long particles = 0;
-  double us_per_step = 0.0;      // median over repeats
+  int scenes = 1;
+  double us_per_step = 0.0;  // median over repeats (wall time of one step of every scene)
   double us_per_step_min = 0.0;
   double us_per_step_max = 0.0;
-  double particle_steps_per_second = 0.0;
+  double particle_steps_per_second = 0.0;  // all scenes together
   long long rebuilds = 0;
   int max_neighbours = 0;
   double contacts_per_particle = 0.0;
   double device_bytes_per_particle = 0.0;
 };
 
-// The bed settles for settle_time (default 0.1 s, the scenes' minimum settling: the loose
-// lattice has collapsed into a dense bed by then, about 3 contacts per particle) so the
-// benchmark measures the contact network of a real run; the drum then turns while it is
-// timed.
-Figure bench_scene(const std::string& name, engine::Scene scene, engine::Backend backend,
-                   const BenchArgs& a) {
-  scene.settling.min_time = a.settle_time;
-  scene.settling.max_time = a.settle_time;
-  auto sim = engine::make_simulation(scene, backend);
+std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
+  if (backend == engine::Backend::Cpu) return "cpu, " + std::to_string(omp_get_max_threads()) + " threads";
+  std::ostringstream s;
+  s << (e.graph ? "graph" : "plain") << ", ";
+  if (e.threads_per_particle == 0) {
+    s << "auto threads/particle";
+  } else {
+    s << e.threads_per_particle << " threads/particle";
+  }
+  return s.str();
+}
+
+// The settled base-case bed: the bed settles for settle_time (default 0.1 s, the scenes'
+// minimum settling: the loose lattice has collapsed into a dense bed by then, about 3
+// contacts per particle), so the benchmark measures the contact network of a real run.
+engine::Snapshot settled_bed(const engine::Scene& scene, engine::Backend backend, double settle_time) {
+  engine::Scene s = scene;
+  s.settling.min_time = settle_time;
+  s.settling.max_time = settle_time;
+  auto sim = engine::make_simulation(s, backend);
   sim->settle();
-  sim->start_mixing();
-  sim->advance(std::max(100LL, a.steps / 10));  // warm-up
+  return sim->snapshot(true);
+}
+
+// Times `scenes` simulations of the same scene, each from the same bed, the drum turning.
+Figure time_scenes(const std::string& name, const engine::Scene& scene, const BedState& bed,
+                   engine::Backend backend, const engine::CudaExecution& execution, int scenes,
+                   long long steps, int repeats) {
+  std::vector<std::unique_ptr<engine::Simulation>> sims;
+  for (int k = 0; k < scenes; ++k) {
+    sims.push_back(engine::make_simulation(scene, backend, execution));
+    sims.back()->set_state(bed.position, bed.velocity, bed.angular_velocity, bed.radius);
+    sims.back()->start_mixing();
+  }
+  auto advance_all = [&](long long n) {
+    if (scenes == 1) {
+      sims[0]->advance(n);
+      return;
+    }
+    std::vector<std::thread> pool;
+    for (auto& s : sims) pool.emplace_back([&s, n] { s->advance(n); });
+    for (auto& t : pool) t.join();
+  };
+  advance_all(std::max(100LL, steps / 10));  // warm-up (graphs built, caches warm)
   std::vector<double> us;
-  for (int r = 0; r < a.repeats; ++r) {
+  for (int r = 0; r < repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
-    sim->advance(a.steps);
+    advance_all(steps);
+    for (auto& sim : sims) sim->diagnostics();  // waits for the device
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    us.push_back(1e6 * s / static_cast<double>(a.steps));
+    us.push_back(1e6 * s / static_cast<double>(steps));
   }
   std::sort(us.begin(), us.end());
   Figure f;
   f.name = name;
-  f.particles = sim->particle_count();
+  f.execution = describe(backend, execution);
+  f.particles = sims[0]->particle_count();
+  f.scenes = scenes;
   f.us_per_step = us[us.size() / 2];
   f.us_per_step_min = us.front();
   f.us_per_step_max = us.back();
-  f.particle_steps_per_second = static_cast<double>(f.particles) / (f.us_per_step * 1e-6);
-  const engine::Diagnostics d = sim->diagnostics();
+  f.particle_steps_per_second =
+      static_cast<double>(f.particles) * scenes / (f.us_per_step * 1e-6);
+  const engine::Diagnostics d = sims[0]->diagnostics();
   f.rebuilds = d.rebuilds;
   f.max_neighbours = d.max_neighbours;
   f.contacts_per_particle = static_cast<double>(d.contacts) / static_cast<double>(f.particles);
   f.device_bytes_per_particle =
-      static_cast<double>(sim->device_memory_bytes()) / static_cast<double>(f.particles);
+      static_cast<double>(sims[0]->device_memory_bytes()) / static_cast<double>(f.particles);
   return f;
 }
 
-int bench(const BenchArgs& a) {
-  apply_threads(a.threads);
-  const engine::Backend backend = resolve_backend(a.backend);
-  const engine::Scene base = engine::read_scene_file(a.base_case);
-  // The 1/8-size case: the base drum halved in radius and length, same fill and grains.
-  engine::Scene eighth = base;
-  eighth.name = "base_case_eighth";
-  eighth.drum.radius *= 0.5;
-  eighth.drum.length *= 0.5;
-  eighth.particles.count = engine::particle_count_from_fill(
-      eighth.particles.fill, eighth.drum.radius, eighth.drum.length,
-      eighth.particles.packing_fraction, eighth.particles.diameter);
-  eighth.baffles.plates = engine::resolve_plates(eighth.baffles, eighth.drum);
+BedState as_bed(const engine::Snapshot& s) { return tile_along_axis(s, 1, 0.0); }
 
-  std::vector<Figure> figures;
-  figures.push_back(bench_scene("base case", base, backend, a));
-  figures.push_back(bench_scene("1/8-size base case", eighth, backend, a));
-  const int threads = omp_get_max_threads();
+void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
   if (a.json) {
     nlohmann::json j;
     j["backend"] = engine::to_string(backend);
-    j["threads"] = threads;
+    j["threads"] = omp_get_max_threads();
     j["steps_per_repeat"] = a.steps;
     j["repeats"] = a.repeats;
     for (const Figure& f : figures) {
       j["cases"].push_back({{"name", f.name},
+                            {"execution", f.execution},
                             {"particles", f.particles},
+                            {"scenes", f.scenes},
                             {"us_per_step_median", f.us_per_step},
                             {"us_per_step_min", f.us_per_step_min},
                             {"us_per_step_max", f.us_per_step_max},
@@ -114,16 +156,74 @@ int bench(const BenchArgs& a) {
                             {"device_bytes_per_particle", f.device_bytes_per_particle}});
     }
     std::cout << j.dump(2) << "\n";
-  } else {
-    std::printf("backend %s, %d threads, %lld steps x %d repeats (median)\n",
-                engine::to_string(backend), threads, a.steps, a.repeats);
-    std::printf("%-22s %10s %12s %12s %12s %16s %10s %10s\n", "case", "particles", "us/step",
-                "min", "max", "particle-steps/s", "contacts/p", "dev B/p");
-    for (const Figure& f : figures) {
-      std::printf("%-22s %10lld %12.2f %12.2f %12.2f %16.3e %10.2f %10.0f\n", f.name.c_str(),
-                  f.particles, f.us_per_step, f.us_per_step_min, f.us_per_step_max,
-                  f.particle_steps_per_second, f.contacts_per_particle, f.device_bytes_per_particle);
+    return;
+  }
+  std::printf("backend %s, %lld steps x %d repeats (median; min, max)\n", engine::to_string(backend),
+              a.steps, a.repeats);
+  std::printf("%-24s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s\n", "case", "execution",
+              "particles", "scenes", "us/step", "min", "max", "particle-steps/s", "contacts/p",
+              "max nbr", "dev B/p");
+  for (const Figure& f : figures) {
+    std::printf("%-24s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f\n",
+                f.name.c_str(), f.execution.c_str(), f.particles, f.scenes, f.us_per_step,
+                f.us_per_step_min, f.us_per_step_max, f.particle_steps_per_second,
+                f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle);
+    std::fflush(stdout);
+  }
+}
+
+int bench(const BenchArgs& a) {
+  apply_threads(a.threads);
+  const engine::Backend backend = resolve_backend(a.backend);
+  const bool cuda = backend == engine::Backend::Cuda;
+  engine::Scene base = engine::read_scene_file(a.base_case);
+  if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
+  const engine::Scene eighth = eighth_scene(base);
+  const engine::Snapshot base_bed = settled_bed(base, backend, a.settle_time);
+  const BedState bed = as_bed(base_bed);
+  const engine::CudaExecution automatic{a.lanes, a.path == "graph"};
+
+  std::vector<Figure> figures;
+  auto add = [&](Figure f) {
+    figures.push_back(std::move(f));
+    if (!a.json) std::fprintf(stderr, "  %s / %s: %.2f us/step\n", figures.back().name.c_str(),
+                              figures.back().execution.c_str(), figures.back().us_per_step);
+  };
+  if (!a.skip_base) {
+    add(time_scenes("base case", base, bed, backend, automatic, 1, a.steps, a.repeats));
+    add(time_scenes("1/8-size base case", eighth,
+                    as_bed(settled_bed(eighth, backend, a.settle_time)), backend, automatic, 1,
+                    a.steps, a.repeats));
+  }
+  if (a.variants && cuda) {
+    for (const bool graph : {true, false}) {
+      for (const int lanes : {1, 2, 4, 8}) {
+        add(time_scenes("base case", base, bed, backend, engine::CudaExecution{lanes, graph}, 1,
+                        a.steps, a.repeats));
+      }
     }
+  }
+  for (const double target : a.sizes) {
+    const int copies = std::max(1, static_cast<int>(std::lround(target / base_bed.position.size())));
+    const engine::Scene s = long_drum_scene(base, copies, static_cast<std::int64_t>(base_bed.position.size()));
+    const BedState tiled = tile_along_axis(base_bed, copies, base.drum.length);
+    // Fewer steps for the big drums: each step is long enough to time on its own.
+    const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
+    const std::vector<engine::CudaExecution> runs =
+        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.graph}, {4, automatic.graph}}
+             : std::vector<engine::CudaExecution>{automatic};
+    for (const engine::CudaExecution& e : runs) {
+      add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
+                      std::min(a.repeats, 3)));
+    }
+  }
+  for (const int k : a.concurrent) {
+    add(time_scenes("base case", base, bed, backend, automatic, k, a.steps, a.repeats));
+  }
+  print(figures, a, backend);
+  if (cuda && !a.json) {
+    std::printf("device copy bandwidth (cudaMemcpy, read + write): %.3e bytes/s\n",
+                engine::cuda_copy_bandwidth());
   }
   return kExitOk;
 }
@@ -139,6 +239,22 @@ Command add_bench_command(CLI::App& root) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--settle-time", args->settle_time, "settling before timing [s]");
   cmd->add_option("--base-case", args->base_case, "base case scene file")->check(CLI::ExistingFile);
+  cmd->add_flag("--variants", args->variants,
+                "CUDA: the base case for every step path and threads per particle");
+  cmd->add_option("--check-interval", args->check_interval,
+                  "steps between instability checks (default: the scene's)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--path", args->path, "CUDA step path: graph or plain")
+      ->check(CLI::IsMember({"graph", "plain"}));
+  cmd->add_option("--lanes", args->lanes, "CUDA threads per particle (1, 2, 4, 8; default: by size)")
+      ->check(CLI::IsMember({0, 1, 2, 4, 8}));
+  cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
+  cmd->add_option("--sizes", args->sizes,
+                  "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--concurrent", args->concurrent,
+                  "numbers of base-case scenes to advance at once (e.g. 1 4 16 32)")
+      ->check(CLI::PositiveNumber);
   add_backend_option(*cmd, args->backend);
   add_threads_option(*cmd, args->threads);
   return [args] { return bench(*args); };

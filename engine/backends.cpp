@@ -5,6 +5,7 @@
 #include "engine/cpu/cpu_simulation.hpp"
 
 #ifdef TUMBLER_HAVE_CUDA
+#include "engine/cuda/bandwidth_probe.hpp"
 #include "engine/cuda/cuda_simulation.hpp"
 #endif
 
@@ -19,6 +20,15 @@ bool cuda_backend_available(std::string* why_not) {
 #endif
 }
 
+double cuda_copy_bandwidth() {
+  if (!cuda_backend_available()) return 0.0;
+#ifdef TUMBLER_HAVE_CUDA
+  return cuda::copy_bandwidth_bytes_per_second();
+#else
+  return 0.0;
+#endif
+}
+
 Backend backend_from_name(const std::string& name) {
   if (name == "cpu") return Backend::Cpu;
   std::string why;
@@ -28,13 +38,15 @@ Backend backend_from_name(const std::string& name) {
   return cuda ? Backend::Cuda : Backend::Cpu;
 }
 
-std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend) {
+std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend,
+                                            const CudaExecution& cuda) {
   if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
   std::string why;
   if (!cuda_backend_available(&why)) throw std::runtime_error("CUDA backend unavailable: " + why);
 #ifdef TUMBLER_HAVE_CUDA
-  return cuda::make_cuda_simulation(scene);
+  return cuda::make_cuda_simulation(scene, cuda);
 #else
+  (void)cuda;
   return nullptr;
 #endif
 }

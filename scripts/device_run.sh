@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
-# .devpack/ carried: every test binary, the validation on the GPU, the sanitizers on a
-# small scene, and the benchmarks. Logs go to $OUT (tarred at the end).
+# .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
+#   cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu
 set -u
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
@@ -12,15 +12,32 @@ mkdir -p /work/main/build/app && ln -sf "$B/tumbler" /work/main/build/app/tumble
 L=$OUT/logs; mkdir -p "$L"
 nvidia-smi > "$L/nvidia-smi.txt" 2>&1
 nproc > "$L/nproc.txt"
-step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s); "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 4 "$L/$name.log"; }
-step cuda_tests "$B/cuda_tests"
-step validate_cuda "$B/tumbler" validate --backend cuda
-step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7
-step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
-step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
-step unit_tests "$B/unit_tests"
-step physics_tests "$B/physics_tests"
-step cli_tests "$B/cli_tests"
-step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3
-rm -rf "$L/memcheck_out" "$L/racecheck_out"
+step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s); timeout "${STAGE_TIMEOUT:-300}" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"; }
+stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
+for s in $stages; do
+  case $s in
+    cuda_tests) step cuda_tests "$B/cuda_tests" ;;
+    validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
+    bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
+    sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;
+    concurrent) step bench_concurrent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 1 4 16 32 ;;
+    ncu) step ncu_1e6 ncu --clock-control none -k regex:step_kernel -s 1130 -c 3 \
+           --metrics gpu__time_duration.sum,dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,sm__throughput.avg.pct_of_peak_sustained_elapsed,launch__registers_per_thread,sm__warps_active.avg.pct_of_peak_sustained_active \
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --sizes 1e6
+         step ncu_base ncu --clock-control none -k regex:step_kernel -s 1130 -c 3 \
+           --metrics gpu__time_duration.sum,dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,sm__throughput.avg.pct_of_peak_sustained_elapsed,sm__warps_active.avg.pct_of_peak_sustained_active \
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 ;;
+    sanitizers)
+      step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
+      step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
+      step synccheck compute-sanitizer --tool synccheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/synccheck_out" --quiet
+      rm -rf "$L/memcheck_out" "$L/racecheck_out" "$L/synccheck_out" ;;
+    cpu_tests)
+      step unit_tests "$B/unit_tests"
+      step physics_tests "$B/physics_tests"
+      step cli_tests "$B/cli_tests" ;;
+    bench_cpu) step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3 --sizes 1e5 ;;
+    *) echo "unknown stage $s" ;;
+  esac
+done
 tar -C "$OUT" -czf "$OUT/logs.tgz" logs && rm -rf "$L"

@@ -37,27 +37,73 @@ double max_relative_difference(const Snapshot& a, const Snapshot& b) {
 }  // namespace
 
 // The first 1,000 steps of the base case after the same settled start agree with the CPU
-// backend. Both run the same double arithmetic in the same order, so they agree bit for
-// bit; the bound of the issue is 1e-9 relative.
+// backend, for every way the CUDA backend can run a step (1, 2, 4, 8 threads per particle;
+// graph or plain launches). They all run the same double arithmetic in the same order,
+// so they agree bit for bit; the bound of the issue is 1e-9 relative. 1,050 steps: ten
+// 100-step graphs, then a 50-step plain chunk.
 TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
   REQUIRE_DEVICE();
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   s.settling.max_time = 0.2;
-  auto gpu = make_simulation(s, Backend::Cuda);
-  gpu->settle();
-  const Snapshot settled = gpu->snapshot(true);
+  const long long steps = 1050;
+  auto first = make_simulation(s, Backend::Cuda);
+  first->settle();
+  const Snapshot settled = first->snapshot(true);
   auto cpu = make_simulation(s, Backend::Cpu);
-  for (Simulation* sim : {gpu.get(), cpu.get()}) {
-    sim->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
-    sim->start_mixing();
-    sim->advance(1000);
+  cpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
+  cpu->start_mixing();
+  cpu->advance(steps);
+  const Snapshot a = cpu->snapshot(false);
+  const Diagnostics cpu_diag = cpu->diagnostics();
+  for (const bool graph : {true, false}) {
+    for (const int lanes : {1, 2, 4, 8}) {
+      auto gpu = make_simulation(s, Backend::Cuda, CudaExecution{lanes, graph});
+      gpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
+      gpu->start_mixing();
+      gpu->advance(steps);
+      const double diff = max_relative_difference(a, gpu->snapshot(false));
+      std::printf("%s, %d threads/particle: max relative position difference after %lld "
+                  "steps: %.3e\n", graph ? "graph" : "plain", lanes, steps, diff);
+      EXPECT_LE(diff, 1e-9) << (graph ? "graph" : "plain") << ", " << lanes << " lanes";
+      const Diagnostics d = gpu->diagnostics();
+      EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
+      EXPECT_EQ(cpu_diag.contacts, d.contacts);
+    }
   }
-  const Snapshot a = cpu->snapshot(false), b = gpu->snapshot(false);
-  const double diff = max_relative_difference(a, b);
-  RecordProperty("max_relative_difference", std::to_string(diff));
-  std::printf("max relative position difference after 1000 steps: %.3e\n", diff);
-  EXPECT_LE(diff, 1e-9);
-  EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
+}
+
+// The same through neighbour-list rebuilds: a skin of d/30 makes the list rebuild every
+// few hundred steps, so the device's build, history carry-over and conditional rebuild
+// nodes are compared against the CPU reference several times.
+TEST(CudaBackend, RebuildsMatchCpu) {
+  REQUIRE_DEVICE();
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  s.neighbours.skin = s.particles.diameter / 30.0;
+  const long long steps = 2000;
+  auto first = make_simulation(s, Backend::Cuda);
+  first->settle();
+  const Snapshot settled = first->snapshot(true);
+  auto cpu = make_simulation(s, Backend::Cpu);
+  cpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
+  cpu->start_mixing();
+  const long long rebuilds_before = cpu->diagnostics().rebuilds;
+  cpu->advance(steps);
+  const Snapshot a = cpu->snapshot(false);
+  const Diagnostics cpu_diag = cpu->diagnostics();
+  ASSERT_GE(cpu_diag.rebuilds - rebuilds_before, 3) << "the run should cross several rebuilds";
+  for (const CudaExecution e : {CudaExecution{1, true}, CudaExecution{4, true}, CudaExecution{8, false}}) {
+    auto gpu = make_simulation(s, Backend::Cuda, e);
+    gpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
+    gpu->start_mixing();
+    gpu->advance(steps);
+    const double diff = max_relative_difference(a, gpu->snapshot(false));
+    std::printf("skin d/30, %s, %d threads/particle: %lld rebuilds, max relative difference %.3e\n",
+                e.graph ? "graph" : "plain", e.threads_per_particle,
+                static_cast<long long>(cpu_diag.rebuilds - rebuilds_before), diff);
+    EXPECT_LE(diff, 1e-9);
+    EXPECT_EQ(cpu_diag.rebuilds, gpu->diagnostics().rebuilds);
+  }
 }
 
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {

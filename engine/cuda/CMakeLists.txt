@@ -3,6 +3,7 @@
 # device does the same double arithmetic as the host, operation for operation.
 find_package(CUDAToolkit REQUIRED)
 add_library(tumbler_cuda
+  bandwidth_probe.cu
   contact_law_device.cu
   cuda_simulation.cu
 )

@@ -1,22 +1,28 @@
 // The CUDA backend. The whole state lives on the device in double precision; snapshots and
 // a few reduced diagnostics are the only traffic.
 //
-// One step, on the Simulation's own stream, is five kernels:
-//   clear_cells, bin_particles, build_neighbours, finish_rebuild   (return at once unless
-//                                                                   a rebuild is due)
-//   step   gather: thread i sums the force on particle i from its neighbour list and the
-//          walls with the shared physics headers, integrates it, reads buffer cur and
-//          writes buffer 1 - cur (ping-pong: no atomics on the state, deterministic), and
-//          flags a rebuild when i moved more than skin/2 since the last build.
-// Many steps are captured into one CUDA graph and replayed, which removes most of the
-// launch cost; the plain launches remain for short chunks.
+// One step, on the Simulation's own stream:
+//   rebuild   clear_cells, bin_particles, build_neighbours, finish_rebuild
+//             (neighbour_kernels.cuh), only when the previous step flagged it
+//   step      gather with L threads per particle (step_kernels.cuh): sums the force on
+//             particle i from its neighbour row and the walls with the shared physics
+//             headers, integrates it, reads buffer cur and writes buffer 1 - cur
+//             (ping-pong: no atomics on the state, deterministic), and flags a rebuild
+//             when i moved more than skin/2 since the last build.
+// Two step paths, with identical results:
+//   graph  100 steps as one CUDA graph; each step's rebuild is a conditional (IF) node
+//          that the previous step opens, so a step without a rebuild is one kernel node
+//          plus one closed conditional node.
+//   plain  every kernel launched every step; the rebuild kernels return at once unless
+//          flagged. Short chunks always take this path.
 //
 // Bit-for-bit agreement with the CPU reference: the kernels call the same inline physics
-// in the same order (neighbours sorted by partner id, then the walls), device code is built
-// with --fmad=false, the plates' directions come from a table the host fills with the same
-// cos/sin calls and the same accumulated drum angle as the CPU backend, and a rebuild
-// happens at exactly the steps where the CPU backend rebuilds. The device never reorders
-// particles, so a particle's array index is its persistent id.
+// and add the contacts in the same order (neighbours sorted by partner id, then the
+// walls), device code is built with --fmad=false, the plates' directions come from a
+// table the host fills with the same cos/sin calls and the same accumulated drum angle as
+// the CPU backend, and a rebuild happens at exactly the steps where the CPU backend
+// rebuilds. The device never reorders particles, so a particle's array index is its
+// persistent id.
 #include <cuda_runtime.h>
 
 #include <algorithm>
@@ -27,12 +33,12 @@
 #include <vector>
 
 #include "engine/cuda/cuda_check.hpp"
-#include "engine/cuda/device_array.hpp"
 #include "engine/cuda/cuda_simulation.hpp"
+#include "engine/cuda/device_array.hpp"
+#include "engine/cuda/device_view.cuh"
+#include "engine/cuda/neighbour_kernels.cuh"
+#include "engine/cuda/step_kernels.cuh"
 #include "engine/packing.hpp"
-#include "engine/physics/contact_kinematics.hpp"
-#include "engine/physics/contact_law.hpp"
-#include "engine/physics/leapfrog.hpp"
 #include "engine/physics/walls.hpp"
 #include "engine/physics_setup.hpp"
 
@@ -40,224 +46,7 @@ namespace engine::cuda {
 
 namespace {
 
-constexpr int kBlock = 128;
-constexpr int kMaxNeighbours = 48;  // compile-time bound of the per-thread rebuild arrays
-constexpr int kGraphSteps = 100;    // steps per captured graph (even: ping-pong returns)
-
-// Uniform grid of cubic cells with a fixed capacity each, over the drum's box.
-struct GridSpec {
-  double origin[3];
-  double cell;
-  int dims[3];
-  int capacity;
-  __host__ __device__ int cells() const { return dims[0] * dims[1] * dims[2]; }
-};
-
-// Everything a kernel needs, by value.
-struct DeviceView {
-  int n, k_max, plates;
-  const double *radius, *inv_mass, *inv_inertia;
-  Vec3 *x[2], *v[2], *w[2];
-  Vec3* x_build;
-  int* nbr_count;
-  unsigned* nbr_idx;  // [slot * n + i], sorted by partner index (= id)
-  Vec3* hist;         // [slot * n + i]
-  Vec3* wall_hist;    // [wall * n + i]
-  double* overlap_max;  // running max of overlap / d per particle since the last check
-  int* pair_contacts;   // touching pairs of i at the last step
-  int* wall_contacts;
-  int* contacts[2];     // touching contacts of i, ping-pong with the state: the step reads
-                        // the previous step's counts (rolling-friction cap) from [cur]
-  int* cell_count;
-  unsigned* cell_items;
-  int* flags;  // [0] rebuild due, [1] overflow (cell or neighbour list), [2] rebuilds done
-  const double2* plate_dir;  // [step of the chunk][plate]: (cos, sin) of phi_k + theta
-  ContactParams pp, pw;
-  WallSet walls;
-  Vec3 gravity;
-  double dt, skin, rebuild_threshold2;
-  GridSpec grid;
-};
-
-__device__ int cell_coord(const GridSpec& g, double v, int axis) {
-  const double c = floor((v - g.origin[axis]) / g.cell);
-  if (!(c >= 0.0)) return 0;
-  if (c >= g.dims[axis] - 1) return g.dims[axis] - 1;
-  return static_cast<int>(c);
-}
-
-__device__ int cell_of(const GridSpec& g, Vec3 x) {
-  return (cell_coord(g, x.z, 2) * g.dims[1] + cell_coord(g, x.y, 1)) * g.dims[0] +
-         cell_coord(g, x.x, 0);
-}
-
-__global__ void clear_cells(DeviceView d) {
-  if (!d.flags[0]) return;
-  const int total = d.grid.cells();
-  for (int c = blockIdx.x * blockDim.x + threadIdx.x; c < total; c += gridDim.x * blockDim.x) {
-    d.cell_count[c] = 0;
-  }
-}
-
-__global__ void bin_particles(DeviceView d, int cur) {
-  if (!d.flags[0]) return;
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= d.n) return;
-  const int c = cell_of(d.grid, d.x[cur][i]);
-  const int slot = atomicAdd(&d.cell_count[c], 1);
-  if (slot < d.grid.capacity) {
-    d.cell_items[c * d.grid.capacity + slot] = static_cast<unsigned>(i);
-  } else {
-    atomicOr(&d.flags[1], 1);
-  }
-}
-
-// Rebuilds row i (candidates within R_i + R_j + skin, sorted by index) and carries the
-// history of every contact that persists, matched by partner index (= persistent id).
-__global__ void build_neighbours(DeviceView d, int cur) {
-  if (!d.flags[0]) return;
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= d.n) return;
-  const int n = d.n;
-  unsigned old_idx[kMaxNeighbours];
-  Vec3 old_hist[kMaxNeighbours];
-  const int old_count = d.nbr_count[i];
-  for (int k = 0; k < old_count; ++k) {
-    old_idx[k] = d.nbr_idx[k * n + i];
-    old_hist[k] = d.hist[k * n + i];
-  }
-  const Vec3 xi = d.x[cur][i];
-  const double ri = d.radius[i];
-  const GridSpec& g = d.grid;
-  const int cx = cell_coord(g, xi.x, 0), cy = cell_coord(g, xi.y, 1), cz = cell_coord(g, xi.z, 2);
-  unsigned cand[kMaxNeighbours];
-  int count = 0;
-  for (int z = max(cz - 1, 0); z <= min(cz + 1, g.dims[2] - 1); ++z) {
-    for (int y = max(cy - 1, 0); y <= min(cy + 1, g.dims[1] - 1); ++y) {
-      for (int x = max(cx - 1, 0); x <= min(cx + 1, g.dims[0] - 1); ++x) {
-        const int c = (z * g.dims[1] + y) * g.dims[0] + x;
-        const int in_cell = min(d.cell_count[c], g.capacity);
-        for (int s = 0; s < in_cell; ++s) {
-          const unsigned j = d.cell_items[c * g.capacity + s];
-          if (j == static_cast<unsigned>(i)) continue;
-          const double reach = ri + d.radius[j] + d.skin;
-          if (norm2(xi - d.x[cur][j]) >= reach * reach) continue;
-          if (count >= d.k_max) {
-            atomicOr(&d.flags[1], 2);
-            continue;
-          }
-          int p = count++;  // insertion sort by partner index
-          while (p > 0 && cand[p - 1] > j) {
-            cand[p] = cand[p - 1];
-            --p;
-          }
-          cand[p] = j;
-        }
-      }
-    }
-  }
-  int o = 0;
-  for (int k = 0; k < count; ++k) {
-    while (o < old_count && old_idx[o] < cand[k]) ++o;
-    const bool kept = o < old_count && old_idx[o] == cand[k];
-    d.nbr_idx[k * n + i] = cand[k];
-    d.hist[k * n + i] = kept ? old_hist[o] : Vec3{};
-  }
-  d.nbr_count[i] = count;
-  d.x_build[i] = xi;
-}
-
-__global__ void finish_rebuild(DeviceView d) {
-  if (d.flags[0] && threadIdx.x == 0 && blockIdx.x == 0) {
-    d.flags[0] = 0;
-    d.flags[2] += 1;
-  }
-}
-
-// After a new state: the contacts of the state as it is (the first step's rolling cap).
-__global__ void count_contacts_kernel(DeviceView d, int cur) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= d.n) return;
-  const ParticleState si{d.x[cur][i], d.v[cur][i], d.w[cur][i], d.radius[i], d.inv_inertia[i], 0};
-  int touching = 0;
-  for (int k = 0; k < d.nbr_count[i]; ++k) {
-    const unsigned j = d.nbr_idx[k * d.n + i];
-    const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j], d.inv_inertia[j], 0};
-    ContactKinematics ck;
-    if (pair_kinematics(si, sj, ck)) ++touching;
-  }
-  for (int wi = 0; wi < kFixedWalls; ++wi) touching += wall_contact(d.walls, wi, si.x, si.radius).touching;
-  for (int k = 0; k < d.plates; ++k) {
-    const double2 dir = d.plate_dir[k];
-    touching += plate_wall_contact(d.walls, k, si.x, si.radius, dir.x, dir.y).touching;
-  }
-  d.contacts[cur][i] = touching;
-}
-
-__global__ void step_kernel(DeviceView d, int cur, int table_row, double omega) {
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= d.n) return;
-  const int n = d.n;
-  const ParticleState si{d.x[cur][i], d.v[cur][i], d.w[cur][i], d.radius[i], d.inv_inertia[i],
-                        d.contacts[cur][i]};
-  const double inv_d = 0.5 / si.radius;
-  double max_ratio = d.overlap_max[i];
-  int pairs = 0, walls = 0;
-  Vec3 f{}, t{};
-  const int count = d.nbr_count[i];
-  for (int k = 0; k < count; ++k) {
-    const unsigned j = d.nbr_idx[k * n + i];
-    const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j], d.inv_inertia[j],
-                          d.contacts[cur][j]};
-    ContactKinematics ck;
-    if (!pair_kinematics(si, sj, ck)) {
-      d.hist[k * n + i] = Vec3{};
-      continue;
-    }
-    Vec3 h = d.hist[k * n + i];
-    const ContactForce cf = contact_force(d.pp, ck, d.dt, h);
-    d.hist[k * n + i] = h;
-    f += cf.force;
-    t += cf.torque;
-    max_ratio = fmax(max_ratio, ck.overlap * inv_d);
-    ++pairs;
-  }
-  const int nw = kFixedWalls + d.plates;
-  for (int wi = 0; wi < nw; ++wi) {
-    WallContact wc;
-    if (wi < kFixedWalls) {
-      wc = wall_contact(d.walls, wi, si.x, si.radius);
-    } else {
-      const double2 dir = d.plate_dir[table_row * d.plates + (wi - kFixedWalls)];
-      wc = plate_wall_contact(d.walls, wi - kFixedWalls, si.x, si.radius, dir.x, dir.y);
-    }
-    Vec3* slot = &d.wall_hist[wi * n + i];
-    if (!wc.touching) {
-      *slot = Vec3{};
-      continue;
-    }
-    const ContactKinematics ck = wall_kinematics(si, wc, omega);
-    Vec3 h = *slot;
-    const ContactForce cf = contact_force(d.pw, ck, d.dt, h);
-    *slot = h;
-    f += cf.force;
-    t += cf.torque;
-    max_ratio = fmax(max_ratio, ck.overlap * inv_d);
-    ++walls;
-  }
-  Vec3 x = si.x, v = si.v, w = si.w;
-  leapfrog_update(x, v, w, f, t, d.inv_mass[i], si.inv_inertia, d.gravity, d.dt);
-  const int nxt = 1 - cur;
-  d.x[nxt][i] = x;
-  d.v[nxt][i] = v;
-  d.w[nxt][i] = w;
-  d.overlap_max[i] = max_ratio;
-  d.pair_contacts[i] = pairs;
-  d.wall_contacts[i] = walls;
-  d.contacts[nxt][i] = pairs + walls;
-  // A pair can close by twice the largest displacement: rebuild before that eats the skin.
-  if (norm2(x - d.x_build[i]) > d.rebuild_threshold2) atomicOr(&d.flags[0], 1);
-}
+constexpr int kGraphSteps = 100;  // steps per captured graph (even: ping-pong returns)
 
 // Per-block partial reductions for the diagnostics; the host adds the blocks in order.
 struct Partial {
@@ -308,9 +97,26 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
 
 int blocks_for(int n) { return std::max(1, (n + kBlock - 1) / kBlock); }
 
+// The step kernel for L threads per particle.
+void* step_function(int lanes) {
+  switch (lanes) {
+    case 1: return reinterpret_cast<void*>(&step_kernel<1>);
+    case 2: return reinterpret_cast<void*>(&step_kernel<2>);
+    case 4: return reinterpret_cast<void*>(&step_kernel<4>);
+    case 8: return reinterpret_cast<void*>(&step_kernel<8>);
+    default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
+  }
+}
+
+// Threads per particle when the caller leaves it to us (CudaExecution::threads_per_particle
+// = 0). Small scenes are latency-bound and want several threads per particle; large ones
+// fill the card anyway. The crossover is measured in bench/RESULTS.md.
+int default_lanes(int n) { return n <= 200000 ? 4 : 1; }
+
 class CudaSimulation final : public Simulation {
  public:
-  explicit CudaSimulation(const Scene& scene) : Simulation(scene) {
+  CudaSimulation(const Scene& scene, const CudaExecution& execution)
+      : Simulation(scene), use_graph_(execution.graph) {
     if (scene.neighbours.rebuild_every != 0) {
       throw std::invalid_argument(
           "the CUDA backend rebuilds on displacement only: neighbours.rebuild_every must be 0");
@@ -319,12 +125,17 @@ class CudaSimulation final : public Simulation {
     walls_ = make_wall_set(scene);
     InitialPacking packing = initial_packing(scene);
     const std::size_t n = packing.position.size();
+    lanes_ = execution.threads_per_particle > 0 ? execution.threads_per_particle
+                                                : default_lanes(static_cast<int>(n));
+    step_function(lanes_);  // validates it
     allocate(n);
     set_state(packing.position, std::vector<Vec3>(n), std::vector<Vec3>(n), packing.radius);
   }
 
   ~CudaSimulation() override {
-    if (graph_exec_) cudaGraphExecDestroy(graph_exec_);
+    for (cudaGraphExec_t g : graph_exec_) {
+      if (g) cudaGraphExecDestroy(g);
+    }
     if (stream_) cudaStreamDestroy(stream_);
   }
 
@@ -365,6 +176,7 @@ class CudaSimulation final : public Simulation {
     nbr_count_.zero(stream_);
     hist_.zero(stream_);
     wall_hist_.zero(stream_);
+    touched_.zero(stream_);
     overlap_max_.zero(stream_);
     pair_contacts_.zero(stream_);
     wall_contacts_.zero(stream_);
@@ -404,10 +216,10 @@ class CudaSimulation final : public Simulation {
     const std::vector<Partial> parts = partials_.download(stream_);
     const std::vector<int> flags = flags_.download(stream_);
     if (flags[1] != 0) {
-      throw std::runtime_error(
-          (flags[1] & 2) ? "CUDA backend: a particle has more than " + std::to_string(k_max_) +
-                               " neighbours (neighbour list full)"
-                         : "CUDA backend: a cell of the neighbour grid overflowed");
+      throw std::runtime_error("CUDA backend: a particle has more than " +
+                               std::to_string(k_max_) +
+                               " neighbours within R_i + R_j + skin (neighbour row full); "
+                               "a smaller neighbours.skin helps");
     }
     Diagnostics d;
     d.step = steps_;
@@ -439,7 +251,7 @@ class CudaSimulation final : public Simulation {
     while (n > 0) {
       const int chunk = static_cast<int>(std::min<long long>(n, kGraphSteps));
       fill_plate_table(chunk);
-      if (chunk == kGraphSteps) {
+      if (use_graph_ && chunk == kGraphSteps) {
         run_graph();
       } else {
         enqueue_steps(chunk);
@@ -451,7 +263,10 @@ class CudaSimulation final : public Simulation {
  private:
   void allocate(std::size_t n) {
     n_ = static_cast<int>(n);
-    k_max_ = scene_.particles.diameter_spread > 0.0 ? kMaxNeighbours : 24;
+    // Neighbour row capacity: a monodisperse dense bed has at most about 12-14 centres
+    // within d + skin (0.2 d); 20 leaves room for compressed beds. A full row is reported,
+    // never silently truncated (flags[1]).
+    k_max_ = scene_.particles.diameter_spread > 0.0 ? kMaxNeighbours : 20;
     const int walls = walls_.count();
     for (int b = 0; b < 2; ++b) {
       x_[b] = DeviceArray<Vec3>(n);
@@ -466,6 +281,7 @@ class CudaSimulation final : public Simulation {
     nbr_idx_ = DeviceArray<unsigned>(n * k_max_);
     hist_ = DeviceArray<Vec3>(n * k_max_);
     wall_hist_ = DeviceArray<Vec3>(n * walls);
+    touched_ = DeviceArray<unsigned long long>(n);
     overlap_max_ = DeviceArray<double>(n);
     pair_contacts_ = DeviceArray<int>(n);
     wall_contacts_ = DeviceArray<int>(n);
@@ -478,7 +294,6 @@ class CudaSimulation final : public Simulation {
     // The grid covers the drum's box plus one cell; cells are at least d_max + skin and
     // are enlarged so there are at most about 4 per particle (a sparse validation scene).
     const double d_max = scene_.particles.diameter * (1.0 + scene_.particles.diameter_spread);
-    const double d_min = scene_.particles.diameter * (1.0 - scene_.particles.diameter_spread);
     double cell = d_max + scene_.neighbours.skin;
     const double lo[3] = {-scene_.drum.radius - cell, -scene_.drum.radius - cell, -cell};
     const double ext[3] = {2 * scene_.drum.radius + 2 * cell, 2 * scene_.drum.radius + 2 * cell,
@@ -495,23 +310,15 @@ class CudaSimulation final : public Simulation {
       grid_.dims[a] = static_cast<int>(std::floor(ext[a] / cell)) + 1;
     }
     grid_.cell = cell;
-    // Capacity: centres at least d_min apart inside a cube of side c have disjoint balls of
-    // diameter d_min inside the cube of side c + d_min, so by Kepler's bound at most
-    // 0.7405 (c + d_min)^3 / (pi d_min^3 / 6) of them fit (16 for c = 1.2 d; the loose
-    // starting lattice alone can put 8 in a cell). Two more for overlapping contacts, and
-    // never more than the particles there are.
-    const double side = (cell + d_min) / d_min;
-    const double per_cell = 0.7405 * side * side * side / (3.14159265358979 / 6.0);
-    grid_.capacity = static_cast<int>(std::min<double>(n_, std::floor(per_cell) + 3.0));
-    cell_count_ = DeviceArray<int>(grid_.cells());
-    cell_items_ = DeviceArray<unsigned>(static_cast<std::size_t>(grid_.cells()) * grid_.capacity);
+    cell_head_ = DeviceArray<int>(grid_.cells());
+    cell_next_ = DeviceArray<int>(n);
     device_bytes_ = 0;
     for (int b = 0; b < 2; ++b) device_bytes_ += x_[b].bytes() + v_[b].bytes() + w_[b].bytes();
     device_bytes_ += x_build_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
-                     nbr_count_.bytes() + nbr_idx_.bytes() + hist_.bytes() + wall_hist_.bytes() +
+                     nbr_count_.bytes() + nbr_idx_.bytes() + hist_.bytes() + wall_hist_.bytes() + touched_.bytes() +
                      overlap_max_.bytes() + pair_contacts_.bytes() + wall_contacts_.bytes() +
-                     contacts_[0].bytes() + contacts_[1].bytes() +
-                     cell_count_.bytes() + cell_items_.bytes() + partials_.bytes() +
+                     contacts_[0].bytes() + contacts_[1].bytes() + cell_head_.bytes() +
+                     cell_next_.bytes() + flags_.bytes() + partials_.bytes() +
                      plate_table_.bytes();
   }
 
@@ -533,13 +340,14 @@ class CudaSimulation final : public Simulation {
     d.nbr_idx = nbr_idx_.get();
     d.hist = hist_.get();
     d.wall_hist = wall_hist_.get();
+    d.touched = touched_.get();
     d.overlap_max = overlap_max_.get();
     d.pair_contacts = pair_contacts_.get();
     d.wall_contacts = wall_contacts_.get();
     d.contacts[0] = contacts_[0].get();
     d.contacts[1] = contacts_[1].get();
-    d.cell_count = cell_count_.get();
-    d.cell_items = cell_items_.get();
+    d.cell_head = cell_head_.get();
+    d.cell_next = cell_next_.get();
     d.flags = flags_.get();
     d.plate_dir = plate_table_.get();
     d.pp = contact_params(scene_.particle_particle);
@@ -583,55 +391,117 @@ class CudaSimulation final : public Simulation {
                                        stream_));
     const DeviceView d = view();
     const int blocks = blocks_for(n_);
-    clear_cells<<<std::min(1024, blocks_for(grid_.cells())), kBlock, 0, stream_>>>(d);
+    clear_cells<<<cell_blocks(), kBlock, 0, stream_>>>(d);
     bin_particles<<<blocks, kBlock, 0, stream_>>>(d, cur_);
     build_neighbours<<<blocks, kBlock, 0, stream_>>>(d, cur_);
     count_contacts_kernel<<<blocks, kBlock, 0, stream_>>>(d, cur_);
     TUMBLER_CUDA_LAUNCHED("count_initial_contacts");
   }
 
+  int cell_blocks() const { return std::min(1024, blocks_for(grid_.cells())); }
+  int step_blocks() const {
+    return std::max(1, static_cast<int>((static_cast<long long>(n_) * lanes_ + kBlock - 1) / kBlock));
+  }
+
   void enqueue_steps(int steps) {
-    const DeviceView d = view();
-    const int blocks = blocks_for(n_);
-    const int cell_blocks = std::min(1024, blocks_for(grid_.cells()));
+    DeviceView d = view();
+    RebuildSignal none{};
+    void* func = step_function(lanes_);
     for (int s = 0; s < steps; ++s) {
-      clear_cells<<<cell_blocks, kBlock, 0, stream_>>>(d);
-      bin_particles<<<blocks, kBlock, 0, stream_>>>(d, cur_);
-      build_neighbours<<<blocks, kBlock, 0, stream_>>>(d, cur_);
+      clear_cells<<<cell_blocks(), kBlock, 0, stream_>>>(d);
+      bin_particles<<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
+      build_neighbours<<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
       finish_rebuild<<<1, 32, 0, stream_>>>(d);
-      step_kernel<<<blocks, kBlock, 0, stream_>>>(d, cur_, s, omega_);
+      int row = s;
+      void* args[] = {&d, &cur_, &row, &omega_, &none};
+      TUMBLER_CUDA_CHECK(cudaLaunchKernel(func, dim3(step_blocks()), dim3(kBlock), args, 0, stream_));
       cur_ = 1 - cur_;
     }
     TUMBLER_CUDA_LAUNCHED("the step kernels");
   }
 
+  // Adds a kernel node after `after` (none when null) and returns it.
+  static cudaGraphNode_t add_kernel(cudaGraph_t graph, cudaGraphNode_t after, void* func, int blocks,
+                                    int threads, void** args) {
+    cudaKernelNodeParams p{};
+    p.func = func;
+    p.gridDim = dim3(blocks);
+    p.blockDim = dim3(threads);
+    p.sharedMemBytes = 0;
+    p.kernelParams = args;
+    cudaGraphNode_t node;
+    TUMBLER_CUDA_CHECK(cudaGraphAddKernelNode(&node, graph, after ? &after : nullptr, after ? 1 : 0, &p));
+    return node;
+  }
+
+  // kGraphSteps steps as one graph, starting from buffer cur_: a node that loads the
+  // pending rebuild flag into the first condition, then per step a conditional node with
+  // the four rebuild kernels and the step kernel, which opens the next step's condition
+  // when it flags a rebuild. Every condition resets to 0 at launch.
+  cudaGraphExec_t build_graph() {
+    cudaGraph_t graph;
+    TUMBLER_CUDA_CHECK(cudaGraphCreate(&graph, 0));
+    std::vector<cudaGraphConditionalHandle> handle(kGraphSteps);
+    for (auto& h : handle) {
+      TUMBLER_CUDA_CHECK(cudaGraphConditionalHandleCreate(&h, graph, 0, cudaGraphCondAssignDefault));
+    }
+    DeviceView d = view();
+    cudaGraphNode_t prev = nullptr;
+    {
+      void* args[] = {&d, &handle[0]};
+      prev = add_kernel(graph, prev, reinterpret_cast<void*>(&load_rebuild_condition), 1, 32, args);
+    }
+    int cur = cur_;
+    double omega = omega_;
+    void* step = step_function(lanes_);
+    for (int s = 0; s < kGraphSteps; ++s) {
+      cudaGraphNodeParams cp{};
+      cp.type = cudaGraphNodeTypeConditional;
+      cp.conditional.handle = handle[s];
+      cp.conditional.type = cudaGraphCondTypeIf;
+      cp.conditional.size = 1;
+      cudaGraphNode_t cond;
+      TUMBLER_CUDA_CHECK(cudaGraphAddNode(&cond, graph, &prev, nullptr, 1, &cp));
+      cudaGraph_t body = cp.conditional.phGraph_out[0];
+      void* view_args[] = {&d};
+      void* view_cur_args[] = {&d, &cur};
+      cudaGraphNode_t b = add_kernel(body, nullptr, reinterpret_cast<void*>(&clear_cells),
+                                     cell_blocks(), kBlock, view_args);
+      b = add_kernel(body, b, reinterpret_cast<void*>(&bin_particles), blocks_for(n_), kBlock, view_cur_args);
+      b = add_kernel(body, b, reinterpret_cast<void*>(&build_neighbours), blocks_for(n_), kBlock,
+                     view_cur_args);
+      add_kernel(body, b, reinterpret_cast<void*>(&finish_rebuild), 1, 32, view_args);
+      RebuildSignal sig{};
+      if (s + 1 < kGraphSteps) sig = RebuildSignal{handle[s + 1], 1};
+      int row = s;
+      void* step_args[] = {&d, &cur, &row, &omega, &sig};
+      prev = add_kernel(graph, cond, step, step_blocks(), kBlock, step_args);
+      cur = 1 - cur;
+    }
+    cudaGraphExec_t exec = nullptr;
+    TUMBLER_CUDA_CHECK(cudaGraphInstantiate(&exec, graph, 0));
+    TUMBLER_CUDA_CHECK(cudaGraphDestroy(graph));
+    return exec;
+  }
+
+  // One graph per starting buffer (an odd plain chunk flips it), rebuilt when omega changes.
   void run_graph() {
-    if (!graph_exec_ || graph_omega_ != omega_) {
-      if (graph_exec_) TUMBLER_CUDA_CHECK(cudaGraphExecDestroy(graph_exec_));
-      graph_exec_ = nullptr;
-      cudaGraph_t graph;
-      const int cur = cur_;
-      TUMBLER_CUDA_CHECK(cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal));
-      enqueue_steps(kGraphSteps);
-      TUMBLER_CUDA_CHECK(cudaStreamEndCapture(stream_, &graph));
-      TUMBLER_CUDA_CHECK(cudaGraphInstantiate(&graph_exec_, graph, 0));
-      TUMBLER_CUDA_CHECK(cudaGraphDestroy(graph));
-      graph_omega_ = omega_;
-      graph_cur_ = cur;
-      cur_ = cur;  // capture only recorded the steps; nothing ran yet
+    cudaGraphExec_t& exec = graph_exec_[cur_];
+    if (!exec || graph_omega_[cur_] != omega_) {
+      if (exec) TUMBLER_CUDA_CHECK(cudaGraphExecDestroy(exec));
+      exec = nullptr;
+      exec = build_graph();
+      graph_omega_[cur_] = omega_;
     }
-    if (cur_ != graph_cur_) {  // the graph starts from buffer graph_cur_: run one step plain
-      throw std::logic_error("CUDA graph replay from the other ping-pong buffer");
-    }
-    TUMBLER_CUDA_CHECK(cudaGraphLaunch(graph_exec_, stream_));
+    TUMBLER_CUDA_CHECK(cudaGraphLaunch(exec, stream_));
     // kGraphSteps is even: the state is back in buffer cur_.
   }
 
   cudaStream_t stream_ = nullptr;
-  cudaGraphExec_t graph_exec_ = nullptr;
-  double graph_omega_ = 0.0;
-  int graph_cur_ = 0;
-  int n_ = 0, k_max_ = 0, cur_ = 0;
+  cudaGraphExec_t graph_exec_[2] = {nullptr, nullptr};
+  bool use_graph_ = true;
+  double graph_omega_[2] = {0.0, 0.0};
+  int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1;
   WallSet walls_;
   GridSpec grid_{};
   std::vector<double2> table_;
@@ -639,17 +509,18 @@ class CudaSimulation final : public Simulation {
   std::size_t device_bytes_ = 0;
   DeviceArray<Vec3> x_[2], v_[2], w_[2], x_build_, hist_, wall_hist_;
   DeviceArray<double> radius_, inv_mass_, inv_inertia_, overlap_max_;
-  DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, cell_count_, flags_;
+  DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, cell_head_, cell_next_, flags_;
   DeviceArray<int> contacts_[2];
-  DeviceArray<unsigned> nbr_idx_, cell_items_;
+  DeviceArray<unsigned> nbr_idx_;
+  DeviceArray<unsigned long long> touched_;
   DeviceArray<Partial> partials_;
   DeviceArray<double2> plate_table_;
 };
 
 }  // namespace
 
-std::unique_ptr<Simulation> make_cuda_simulation(const Scene& scene) {
-  return std::make_unique<CudaSimulation>(scene);
+std::unique_ptr<Simulation> make_cuda_simulation(const Scene& scene, const CudaExecution& execution) {
+  return std::make_unique<CudaSimulation>(scene, execution);
 }
 
 }  // namespace engine::cuda

@@ -20,14 +20,22 @@ TUMBLER_HD double rolling_share(const ParticleState& p) {
   return (p.contacts > 1 ? p.contacts : 1) * p.inv_inertia;
 }
 
+// Whether spheres (xi, ri) and (xj, rj) overlap: the one touching test of both backends
+// (the CUDA step sorts out the touching pairs with it before evaluating them).
+TUMBLER_HD bool spheres_touch(Vec3 xi, double ri, Vec3 xj, double rj) {
+  const double dist2 = norm2(xi - xj);
+  const double reach = ri + rj;
+  return !(dist2 >= reach * reach || dist2 <= 0.0);
+}
+
 // Returns false when i and j do not touch. Written so that swapping i and j negates n,
 // v_rel and w_rel exactly (see contact_law.hpp).
 TUMBLER_HD bool pair_kinematics(const ParticleState& i, const ParticleState& j,
                                 ContactKinematics& k) {
+  if (!spheres_touch(i.x, i.radius, j.x, j.radius)) return false;
   const Vec3 d = i.x - j.x;
   const double dist2 = norm2(d);
   const double reach = i.radius + j.radius;
-  if (dist2 >= reach * reach || dist2 <= 0.0) return false;
   const double dist = sqrt(dist2);
   k.n = (1.0 / dist) * d;
   k.overlap = reach - dist;

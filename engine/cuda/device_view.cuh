@@ -1,0 +1,82 @@
+#pragma once
+// What every kernel of the CUDA backend sees: raw pointers into the device state and the
+// scene's constants, passed by value (one struct, so a CUDA graph node holds it all).
+#include <cuda_runtime.h>
+
+#include "engine/core/vec3.hpp"
+#include "engine/physics/contact_law.hpp"
+#include "engine/physics/walls.hpp"
+
+namespace engine::cuda {
+
+constexpr int kBlock = 128;
+// Compile-time bound of a neighbour row (the rebuild keeps the old row in registers /
+// local memory while it merges the history): the polydisperse bound; monodisperse scenes
+// use fewer slots at run time (DeviceView::k_max).
+constexpr int kMaxNeighbours = 44;
+// Bit k < kWallBit of DeviceView::touched: pair slot k touched at the last step (its history
+// may be nonzero); bit kWallBit + wi: wall wi did. A contact that ends has its history
+// zeroed once, instead of every non-touching slot being rewritten every step.
+constexpr int kWallBit = kMaxNeighbours;
+static_assert(kWallBit + kFixedWalls + kMaxPlates <= 64, "one 64-bit mask per particle");
+
+// Uniform grid of cubic cells over the drum's box. Each cell is the head of a singly
+// linked list of the particles in it (head[cell], next[particle]): 4 bytes per cell and
+// per particle, and no capacity that a dense cell could overflow. The order inside a cell
+// does not matter: a rebuilt row is sorted by partner index.
+struct GridSpec {
+  double origin[3];
+  double cell;
+  int dims[3];
+  __host__ __device__ int cells() const { return dims[0] * dims[1] * dims[2]; }
+};
+
+struct DeviceView {
+  int n, k_max, plates;
+  const double *radius, *inv_mass, *inv_inertia;
+  Vec3 *x[2], *v[2], *w[2];  // ping-pong: a step reads [cur] and writes [1 - cur]
+  Vec3* x_build;             // positions at the last rebuild
+  int* nbr_count;
+  unsigned* nbr_idx;  // [slot * n + i], sorted by partner index (= persistent id)
+  Vec3* hist;         // [slot * n + i]: i's copy of the tangential history
+  Vec3* wall_hist;    // [wall * n + i]
+  unsigned long long* touched;  // see kWallBit
+  double* overlap_max;  // running max of overlap / d per particle since the last check
+  int* pair_contacts;   // touching pairs of i at the last step
+  int* wall_contacts;
+  int* contacts[2];  // touching contacts of i, ping-pong with the state: the step reads
+                     // the previous step's counts (rolling-friction cap) from [cur]
+  int* cell_head;
+  int* cell_next;
+  int* flags;  // [0] rebuild due, [1] neighbour row full, [2] rebuilds done
+  const double2* plate_dir;  // [step of the chunk][plate]: (cos, sin) of phi_k + theta
+  ContactParams pp, pw;
+  WallSet walls;
+  Vec3 gravity;
+  double dt, skin, rebuild_threshold2;
+  GridSpec grid;
+};
+
+__device__ inline int cell_coord(const GridSpec& g, double v, int axis) {
+  const double c = floor((v - g.origin[axis]) / g.cell);
+  if (!(c >= 0.0)) return 0;
+  if (c >= g.dims[axis] - 1) return g.dims[axis] - 1;
+  return static_cast<int>(c);
+}
+
+__device__ inline int cell_of(const GridSpec& g, Vec3 x) {
+  return (cell_coord(g, x.z, 2) * g.dims[1] + cell_coord(g, x.y, 1)) * g.dims[0] +
+         cell_coord(g, x.x, 0);
+}
+
+// Contact of a sphere with wall wi (0..2 the fixed walls, then the plates at the step's
+// row of the direction table).
+__device__ inline WallContact wall_at(const DeviceView& d, int wi, Vec3 x, double radius,
+                                      int table_row) {
+  if (wi < kFixedWalls) return wall_contact(d.walls, wi, x, radius);
+  const int k = wi - kFixedWalls;
+  const double2 dir = d.plate_dir[table_row * d.plates + k];
+  return plate_wall_contact(d.walls, k, x, radius, dir.x, dir.y);
+}
+
+}  // namespace engine::cuda

@@ -1,0 +1,212 @@
+#pragma once
+// The step kernel: L threads (a tile) per particle, gather formulation.
+//
+// Why a tile and a task queue: one thread walking all of a particle's neighbour slots and
+// walls diverges, because the 32 particles of a warp touch at different slots, so the warp
+// pays for the expensive contact law at nearly every slot (the first version measured
+// 34 µs per base-case step this way). Here the tile first tests its particle's candidates
+// and walls L at a time with the cheap touching test (spheres_touch / the wall geometry),
+// packs the touching ones into a queue in shared memory (pairs by slot, then walls, the
+// CPU backend's order), then evaluates the queue L contacts at a time, every lane busy.
+// Lane 0 adds the contributions in queue order, so the force is summed in exactly the
+// order of the CPU reference and the result is bit for bit the same for every L.
+#include <cooperative_groups.h>
+#include <cuda_runtime.h>
+
+#include "engine/cuda/device_view.cuh"
+#include "engine/physics/contact_kinematics.hpp"
+#include "engine/physics/contact_law.hpp"
+#include "engine/physics/leapfrog.hpp"
+
+namespace engine::cuda {
+
+// Queue entries: a pair slot k < kWallTask, a wall wi as kWallTask + wi.
+// Resident blocks per SM the step kernel is compiled for (caps its registers): the base
+// case's 14,030 x 4 threads then run in a single wave (440 blocks <= 132 x 4).
+constexpr int kStepBlocksPerSm = 4;
+constexpr int kWallTask = 64;
+constexpr int kMaxTasks = kMaxNeighbours + kFixedWalls + kMaxPlates;
+static_assert(kMaxNeighbours <= kWallTask && kWallTask + kFixedWalls + kMaxPlates <= 255,
+              "queue entries are bytes");
+
+// The graph path's conditional node of the next step (0: plain launches, no node).
+struct RebuildSignal {
+  cudaGraphConditionalHandle next = 0;
+  int active = 0;
+};
+
+// Flags a rebuild when particle i moved more than skin/2 since the last build: a pair can
+// close by twice the largest displacement. The first thread to flag it also opens the
+// next step's conditional node (exactly one caller: flags[0] is 0 at the start of every
+// step, the rebuild before it having cleared it).
+__device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, RebuildSignal sig) {
+  if (norm2(x - d.x_build[i]) > d.rebuild_threshold2) {
+    const int was = atomicOr(&d.flags[0], 1);
+    if (sig.active && was == 0) cudaGraphSetConditional(sig.next, 1);
+  }
+}
+
+template <int L>
+__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm) step_kernel(DeviceView d, int cur, int table_row,
+                                                      double omega, RebuildSignal sig) {
+  namespace cg = cooperative_groups;
+  constexpr int kTiles = kBlock / L;
+  __shared__ unsigned char queue[kTiles][kMaxTasks];
+  __shared__ double part[kTiles][L][6];
+  const cg::thread_block_tile<L> tile = cg::tiled_partition<L>(cg::this_thread_block());
+  const int tid = threadIdx.x / L;
+  const int r = static_cast<int>(tile.thread_rank());
+  const int i = blockIdx.x * kTiles + tid;
+  if (i >= d.n) return;  // the whole tile
+  const int n = d.n;
+  const unsigned below = (1u << r) - 1u;
+
+  // 1. Which contacts touch. A batch of up to 16 candidates has all its loads issued before
+  // any test, so the tile waits for memory about twice per batch (indices, then
+  // positions), not twice per round of L; a dense bed's row (<= 13) is one batch. A
+  // contact that ended has its history zeroed once (the touched mask).
+  constexpr int kRounds = L >= 4 ? 16 / L : 4;  // rounds of L slots per batch
+  const Vec3 xi = d.x[cur][i];
+  const double ri = d.radius[i];
+  const int count = d.nbr_count[i];
+  const unsigned long long was = d.touched[i];
+  unsigned long long now = 0;
+  int tasks = 0;
+  for (int batch = 0; batch < count; batch += kRounds * L) {
+    unsigned cand[kRounds];
+    Vec3 xj[kRounds];
+    double rj[kRounds];
+#pragma unroll
+    for (int q = 0; q < kRounds; ++q) {
+      const int k = batch + q * L + r;
+      cand[q] = k < count ? d.nbr_idx[k * n + i] : 0u;
+    }
+#pragma unroll
+    for (int q = 0; q < kRounds; ++q) {
+      if (batch + q * L + r < count) {
+        xj[q] = d.x[cur][cand[q]];
+        rj[q] = d.radius[cand[q]];
+      }
+    }
+#pragma unroll
+    for (int q = 0; q < kRounds; ++q) {
+      const int base = batch + q * L;
+      if (base >= count) break;
+      const int k = base + r;
+      const bool touch = k < count && spheres_touch(xi, ri, xj[q], rj[q]);
+      if (k < count && !touch && ((was >> k) & 1ull)) d.hist[k * n + i] = Vec3{};
+      const unsigned m = tile.ballot(touch);
+      if (touch) queue[tid][tasks + __popc(m & below)] = static_cast<unsigned char>(k);
+      tasks += __popc(m);
+      now |= static_cast<unsigned long long>(m) << base;
+    }
+  }
+  const int pairs = tasks;
+  const int nw = kFixedWalls + d.plates;
+  for (int base = 0; base < nw; base += L) {
+    const int wi = base + r;
+    bool touch = false;
+    if (wi < nw) {
+      touch = wall_at(d, wi, xi, ri, table_row).touching;
+      if (!touch && ((was >> (kWallBit + wi)) & 1ull)) d.wall_hist[wi * n + i] = Vec3{};
+    }
+    const unsigned m = tile.ballot(touch);
+    if (touch) queue[tid][tasks + __popc(m & below)] = static_cast<unsigned char>(kWallTask + wi);
+    tasks += __popc(m);
+    now |= static_cast<unsigned long long>(m) << (kWallBit + base);
+  }
+  tile.sync();
+
+  // 2. Evaluate the touching contacts, L at a time.
+  const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, d.inv_inertia[i], d.contacts[cur][i]};
+  const double inv_d = 0.5 / ri;
+  double max_ratio = r == 0 ? d.overlap_max[i] : 0.0;
+  Vec3 f{}, t{};
+  for (int base = 0; base < tasks; base += L) {
+    const int p = base + r;
+    ContactForce cf;
+    if (p < tasks) {
+      const int task = queue[tid][p];
+      if (task < kWallTask) {
+        const unsigned j = d.nbr_idx[task * n + i];
+        const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j],
+                               d.inv_inertia[j], d.contacts[cur][j]};
+        ContactKinematics ck;
+        pair_kinematics(si, sj, ck);  // touches: the same test as above
+        Vec3 h = d.hist[task * n + i];
+        cf = contact_force(d.pp, ck, d.dt, h);
+        d.hist[task * n + i] = h;
+        max_ratio = fmax(max_ratio, ck.overlap * inv_d);
+      } else {
+        const int wi = task - kWallTask;
+        const ContactKinematics ck = wall_kinematics(si, wall_at(d, wi, xi, ri, table_row), omega);
+        Vec3 h = d.wall_hist[wi * n + i];
+        cf = contact_force(d.pw, ck, d.dt, h);
+        d.wall_hist[wi * n + i] = h;
+        max_ratio = fmax(max_ratio, ck.overlap * inv_d);
+      }
+    }
+    if (L == 1) {
+      if (p < tasks) {
+        f += cf.force;
+        t += cf.torque;
+      }
+    } else {
+      double* mine = part[tid][r];
+      mine[0] = cf.force.x, mine[1] = cf.force.y, mine[2] = cf.force.z;
+      mine[3] = cf.torque.x, mine[4] = cf.torque.y, mine[5] = cf.torque.z;
+      tile.sync();
+      if (r == 0) {
+        const int in_round = tasks - base < L ? tasks - base : L;
+        for (int q = 0; q < in_round; ++q) {
+          const double* c = part[tid][q];
+          f += Vec3{c[0], c[1], c[2]};
+          t += Vec3{c[3], c[4], c[5]};
+        }
+      }
+      tile.sync();
+    }
+  }
+  for (int offset = L / 2; offset > 0; offset /= 2) {
+    max_ratio = fmax(max_ratio, tile.shfl_down(max_ratio, offset));
+  }
+  if (r != 0) return;
+
+  // 3. Lane 0 integrates its particle.
+  Vec3 x = si.x, v = si.v, w = si.w;
+  leapfrog_update(x, v, w, f, t, d.inv_mass[i], si.inv_inertia, d.gravity, d.dt);
+  const int nxt = 1 - cur;
+  d.x[nxt][i] = x;
+  d.v[nxt][i] = v;
+  d.w[nxt][i] = w;
+  d.overlap_max[i] = max_ratio;
+  d.pair_contacts[i] = pairs;
+  d.wall_contacts[i] = tasks - pairs;
+  d.contacts[nxt][i] = tasks;
+  if (now != was) d.touched[i] = now;
+  flag_rebuild_if_due(d, i, x, sig);
+}
+
+// The graph's first node: the first step's conditional node opens when a rebuild is due
+// from before the graph started.
+__global__ void load_rebuild_condition(DeviceView d, cudaGraphConditionalHandle first) {
+  if (threadIdx.x == 0 && blockIdx.x == 0) cudaGraphSetConditional(first, d.flags[0] ? 1 : 0);
+}
+
+// After a new state: the contacts of the state as it is (the first step's rolling cap).
+__global__ void count_contacts_kernel(DeviceView d, int cur) {
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i >= d.n) return;
+  const ParticleState si{d.x[cur][i], d.v[cur][i], d.w[cur][i], d.radius[i], d.inv_inertia[i], 0};
+  int touching = 0;
+  for (int k = 0; k < d.nbr_count[i]; ++k) {
+    const unsigned j = d.nbr_idx[k * d.n + i];
+    if (spheres_touch(si.x, si.radius, d.x[cur][j], d.radius[j])) ++touching;
+  }
+  for (int wi = 0; wi < kFixedWalls + d.plates; ++wi) {
+    touching += wall_at(d, wi, si.x, si.radius, 0).touching;
+  }
+  d.contacts[cur][i] = touching;
+}
+
+}  // namespace engine::cuda
