@@ -2,7 +2,7 @@
 // test: it prints figures and asserts nothing.
 //
 // Cases: the base case and a 1/8-size case; with --variants, the base case for every CUDA
-// step path (graph / plain) and threads per particle (1, 2, 4, 8); with --sizes, drums
+// step path (graph / persistent / plain) and threads per particle (1, 2, 4, 8); with --sizes, drums
 // made longer to hold ~1e5, 1e6, 1e7 particles (copies of the settled base bed, see
 // bench_scenes.hpp); with --concurrent, K base-case scenes advancing at once in one
 // process, one host thread and one CUDA stream each (the study layer's --concurrent).
@@ -63,7 +63,7 @@ struct Figure {
 std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
   if (backend == engine::Backend::Cpu) return "cpu, " + std::to_string(omp_get_max_threads()) + " threads";
   std::ostringstream s;
-  s << (e.graph ? "graph" : "plain") << ", ";
+  s << engine::to_string(e.path) << ", ";
   if (e.threads_per_particle == 0) {
     s << "auto threads/particle";
   } else {
@@ -75,11 +75,12 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
 // The settled base-case bed: the bed settles for settle_time (default 0.1 s, the scenes'
 // minimum settling: the loose lattice has collapsed into a dense bed by then, about 3
 // contacts per particle), so the benchmark measures the contact network of a real run.
-engine::Snapshot settled_bed(const engine::Scene& scene, engine::Backend backend, double settle_time) {
+engine::Snapshot settled_bed(const engine::Scene& scene, engine::Backend backend,
+                             const engine::CudaExecution& execution, double settle_time) {
   engine::Scene s = scene;
   s.settling.min_time = settle_time;
   s.settling.max_time = settle_time;
-  auto sim = engine::make_simulation(s, backend);
+  auto sim = engine::make_simulation(s, backend, execution);
   sim->settle();
   return sim->snapshot(true);
 }
@@ -179,9 +180,9 @@ int bench(const BenchArgs& a) {
   engine::Scene base = engine::read_scene_file(a.base_case);
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   const engine::Scene eighth = eighth_scene(base);
-  const engine::Snapshot base_bed = settled_bed(base, backend, a.settle_time);
+  const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path)};
+  const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
   const BedState bed = as_bed(base_bed);
-  const engine::CudaExecution automatic{a.lanes, a.path == "graph"};
 
   std::vector<Figure> figures;
   auto add = [&](Figure f) {
@@ -192,13 +193,14 @@ int bench(const BenchArgs& a) {
   if (!a.skip_base) {
     add(time_scenes("base case", base, bed, backend, automatic, 1, a.steps, a.repeats));
     add(time_scenes("1/8-size base case", eighth,
-                    as_bed(settled_bed(eighth, backend, a.settle_time)), backend, automatic, 1,
+                    as_bed(settled_bed(eighth, backend, automatic, a.settle_time)), backend, automatic, 1,
                     a.steps, a.repeats));
   }
   if (a.variants && cuda) {
-    for (const bool graph : {true, false}) {
+    for (const engine::StepPath path :
+         {engine::StepPath::Graph, engine::StepPath::Persistent, engine::StepPath::Plain}) {
       for (const int lanes : {1, 2, 4, 8}) {
-        add(time_scenes("base case", base, bed, backend, engine::CudaExecution{lanes, graph}, 1,
+        add(time_scenes("base case", base, bed, backend, engine::CudaExecution{lanes, path}, 1,
                         a.steps, a.repeats));
       }
     }
@@ -210,7 +212,7 @@ int bench(const BenchArgs& a) {
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
     const std::vector<engine::CudaExecution> runs =
-        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.graph}, {4, automatic.graph}}
+        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path}, {4, automatic.path}}
              : std::vector<engine::CudaExecution>{automatic};
     for (const engine::CudaExecution& e : runs) {
       add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
@@ -244,8 +246,8 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--check-interval", args->check_interval,
                   "steps between instability checks (default: the scene's)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--path", args->path, "CUDA step path: graph or plain")
-      ->check(CLI::IsMember({"graph", "plain"}));
+  cmd->add_option("--path", args->path, "CUDA step path: graph, persistent or plain")
+      ->check(CLI::IsMember({"graph", "persistent", "plain"}));
   cmd->add_option("--lanes", args->lanes, "CUDA threads per particle (1, 2, 4, 8; default: by size)")
       ->check(CLI::IsMember({0, 1, 2, 4, 8}));
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");

@@ -20,6 +20,8 @@ for s in $stages; do
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;
+    sizes_persistent) step bench_sizes_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 --path persistent ;;
+    concurrent_persistent) step bench_concurrent_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 1 4 16 --path persistent ;;
     concurrent) step bench_concurrent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 1 4 16 32 ;;
     ncu) step ncu_1e6 ncu --clock-control none -k regex:step_kernel -s 1130 -c 3 \
            --metrics gpu__time_duration.sum,dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,sm__throughput.avg.pct_of_peak_sustained_elapsed,launch__registers_per_thread,sm__warps_active.avg.pct_of_peak_sustained_active \

@@ -38,7 +38,7 @@ double max_relative_difference(const Snapshot& a, const Snapshot& b) {
 
 // The first 1,000 steps of the base case after the same settled start agree with the CPU
 // backend, for every way the CUDA backend can run a step (1, 2, 4, 8 threads per particle;
-// graph or plain launches). They all run the same double arithmetic in the same order,
+// graph, persistent kernel or plain launches). They all run the same double arithmetic in the same order,
 // so they agree bit for bit; the bound of the issue is 1e-9 relative. 1,050 steps: ten
 // 100-step graphs, then a 50-step plain chunk.
 TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
@@ -55,16 +55,16 @@ TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
   cpu->advance(steps);
   const Snapshot a = cpu->snapshot(false);
   const Diagnostics cpu_diag = cpu->diagnostics();
-  for (const bool graph : {true, false}) {
+  for (const StepPath path : {StepPath::Graph, StepPath::Persistent, StepPath::Plain}) {
     for (const int lanes : {1, 2, 4, 8}) {
-      auto gpu = make_simulation(s, Backend::Cuda, CudaExecution{lanes, graph});
+      auto gpu = make_simulation(s, Backend::Cuda, CudaExecution{lanes, path});
       gpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
       gpu->start_mixing();
       gpu->advance(steps);
       const double diff = max_relative_difference(a, gpu->snapshot(false));
       std::printf("%s, %d threads/particle: max relative position difference after %lld "
-                  "steps: %.3e\n", graph ? "graph" : "plain", lanes, steps, diff);
-      EXPECT_LE(diff, 1e-9) << (graph ? "graph" : "plain") << ", " << lanes << " lanes";
+                  "steps: %.3e\n", to_string(path), lanes, steps, diff);
+      EXPECT_LE(diff, 1e-9) << to_string(path) << ", " << lanes << " lanes";
       const Diagnostics d = gpu->diagnostics();
       EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
       EXPECT_EQ(cpu_diag.contacts, d.contacts);
@@ -92,14 +92,16 @@ TEST(CudaBackend, RebuildsMatchCpu) {
   const Snapshot a = cpu->snapshot(false);
   const Diagnostics cpu_diag = cpu->diagnostics();
   ASSERT_GE(cpu_diag.rebuilds - rebuilds_before, 3) << "the run should cross several rebuilds";
-  for (const CudaExecution e : {CudaExecution{1, true}, CudaExecution{4, true}, CudaExecution{8, false}}) {
+  for (const CudaExecution e : {CudaExecution{1, StepPath::Graph}, CudaExecution{4, StepPath::Graph},
+                                CudaExecution{4, StepPath::Persistent}, CudaExecution{1, StepPath::Persistent},
+                                CudaExecution{8, StepPath::Plain}}) {
     auto gpu = make_simulation(s, Backend::Cuda, e);
     gpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
     gpu->start_mixing();
     gpu->advance(steps);
     const double diff = max_relative_difference(a, gpu->snapshot(false));
     std::printf("skin d/30, %s, %d threads/particle: %lld rebuilds, max relative difference %.3e\n",
-                e.graph ? "graph" : "plain", e.threads_per_particle,
+                to_string(e.path), e.threads_per_particle,
                 static_cast<long long>(cpu_diag.rebuilds - rebuilds_before), diff);
     EXPECT_LE(diff, 1e-9);
     EXPECT_EQ(cpu_diag.rebuilds, gpu->diagnostics().rebuilds);

@@ -37,6 +37,7 @@
 #include "engine/cuda/device_array.hpp"
 #include "engine/cuda/device_view.cuh"
 #include "engine/cuda/neighbour_kernels.cuh"
+#include "engine/cuda/persistent_kernel.cuh"
 #include "engine/cuda/step_kernels.cuh"
 #include "engine/packing.hpp"
 #include "engine/physics/walls.hpp"
@@ -97,13 +98,23 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
 
 int blocks_for(int n) { return std::max(1, (n + kBlock - 1) / kBlock); }
 
-// The step kernel for L threads per particle.
+// The step kernel, and the persistent kernel, for L threads per particle.
 void* step_function(int lanes) {
   switch (lanes) {
     case 1: return reinterpret_cast<void*>(&step_kernel<1>);
     case 2: return reinterpret_cast<void*>(&step_kernel<2>);
     case 4: return reinterpret_cast<void*>(&step_kernel<4>);
     case 8: return reinterpret_cast<void*>(&step_kernel<8>);
+    default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
+  }
+}
+
+void* persistent_function(int lanes) {
+  switch (lanes) {
+    case 1: return reinterpret_cast<void*>(&persistent_steps<1>);
+    case 2: return reinterpret_cast<void*>(&persistent_steps<2>);
+    case 4: return reinterpret_cast<void*>(&persistent_steps<4>);
+    case 8: return reinterpret_cast<void*>(&persistent_steps<8>);
     default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
   }
 }
@@ -116,7 +127,7 @@ int default_lanes(int n) { return n <= 200000 ? 4 : 1; }
 class CudaSimulation final : public Simulation {
  public:
   CudaSimulation(const Scene& scene, const CudaExecution& execution)
-      : Simulation(scene), use_graph_(execution.graph) {
+      : Simulation(scene), path_(execution.path) {
     if (scene.neighbours.rebuild_every != 0) {
       throw std::invalid_argument(
           "the CUDA backend rebuilds on displacement only: neighbours.rebuild_every must be 0");
@@ -129,6 +140,17 @@ class CudaSimulation final : public Simulation {
                                                 : default_lanes(static_cast<int>(n));
     step_function(lanes_);  // validates it
     allocate(n);
+    if (path_ == StepPath::Persistent) {
+      // A cooperative launch must fit the card at once: at most the resident blocks.
+      int dev = 0, sms = 0, per_sm = 0, cooperative = 0;
+      TUMBLER_CUDA_CHECK(cudaGetDevice(&dev));
+      TUMBLER_CUDA_CHECK(cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, dev));
+      if (!cooperative) throw std::runtime_error("CUDA backend: this device has no cooperative launch");
+      TUMBLER_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, dev));
+      TUMBLER_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(
+          &per_sm, persistent_function(lanes_), kBlock, 0));
+      persistent_blocks_ = std::max(1, std::min(step_blocks(), per_sm * sms));
+    }
     set_state(packing.position, std::vector<Vec3>(n), std::vector<Vec3>(n), packing.radius);
   }
 
@@ -251,7 +273,9 @@ class CudaSimulation final : public Simulation {
     while (n > 0) {
       const int chunk = static_cast<int>(std::min<long long>(n, kGraphSteps));
       fill_plate_table(chunk);
-      if (use_graph_ && chunk == kGraphSteps) {
+      if (path_ == StepPath::Persistent) {
+        run_persistent(chunk);
+      } else if (path_ == StepPath::Graph && chunk == kGraphSteps) {
         run_graph();
       } else {
         enqueue_steps(chunk);
@@ -420,6 +444,16 @@ class CudaSimulation final : public Simulation {
     TUMBLER_CUDA_LAUNCHED("the step kernels");
   }
 
+  void run_persistent(int steps) {
+    DeviceView d = view();
+    int cur = cur_;
+    double omega = omega_;
+    void* args[] = {&d, &cur, &steps, &omega};
+    TUMBLER_CUDA_CHECK(cudaLaunchCooperativeKernel(persistent_function(lanes_), dim3(persistent_blocks_),
+                                                   dim3(kBlock), args, 0, stream_));
+    if (steps % 2 != 0) cur_ = 1 - cur_;
+  }
+
   // Adds a kernel node after `after` (none when null) and returns it.
   static cudaGraphNode_t add_kernel(cudaGraph_t graph, cudaGraphNode_t after, void* func, int blocks,
                                     int threads, void** args) {
@@ -499,7 +533,8 @@ class CudaSimulation final : public Simulation {
 
   cudaStream_t stream_ = nullptr;
   cudaGraphExec_t graph_exec_[2] = {nullptr, nullptr};
-  bool use_graph_ = true;
+  StepPath path_ = StepPath::Graph;
+  int persistent_blocks_ = 1;
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1;
   WallSet walls_;

@@ -10,25 +10,18 @@
 
 namespace engine::cuda {
 
-__global__ void clear_cells(DeviceView d) {
-  if (!d.flags[0]) return;
+// The three phases as device functions of a global thread index (the separate kernels
+// below and the persistent kernel share them).
+__device__ inline void clear_cells_from(const DeviceView& d, int first, int stride) {
   const int total = d.grid.cells();
-  for (int c = blockIdx.x * blockDim.x + threadIdx.x; c < total; c += gridDim.x * blockDim.x) {
-    d.cell_head[c] = -1;
-  }
+  for (int c = first; c < total; c += stride) d.cell_head[c] = -1;
 }
 
-__global__ void bin_particles(DeviceView d, int cur) {
-  if (!d.flags[0]) return;
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= d.n) return;
+__device__ inline void bin_particle(const DeviceView& d, int cur, int i) {
   d.cell_next[i] = atomicExch(&d.cell_head[cell_of(d.grid, d.x[cur][i])], i);
 }
 
-__global__ void build_neighbours(DeviceView d, int cur) {
-  if (!d.flags[0]) return;
-  const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  if (i >= d.n) return;
+__device__ inline void build_row(const DeviceView& d, int cur, int i) {
   const int n = d.n;
   unsigned old_idx[kMaxNeighbours];
   Vec3 old_hist[kMaxNeighbours];
@@ -78,6 +71,23 @@ __global__ void build_neighbours(DeviceView d, int cur) {
   d.touched[i] = touched;
   d.nbr_count[i] = count;
   d.x_build[i] = xi;
+}
+
+__global__ void clear_cells(DeviceView d) {
+  if (!d.flags[0]) return;
+  clear_cells_from(d, blockIdx.x * blockDim.x + threadIdx.x, gridDim.x * blockDim.x);
+}
+
+__global__ void bin_particles(DeviceView d, int cur) {
+  if (!d.flags[0]) return;
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i < d.n) bin_particle(d, cur, i);
+}
+
+__global__ void build_neighbours(DeviceView d, int cur) {
+  if (!d.flags[0]) return;
+  const int i = blockIdx.x * blockDim.x + threadIdx.x;
+  if (i < d.n) build_row(d, cur, i);
 }
 
 // Ends a rebuild (the next step may flag the next one).

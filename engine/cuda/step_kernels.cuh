@@ -46,18 +46,22 @@ __device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, R
   }
 }
 
+// A block's shared memory for L threads per particle: each tile's task queue and the
+// contributions of one round.
 template <int L>
-__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm) step_kernel(DeviceView d, int cur, int table_row,
-                                                      double omega, RebuildSignal sig) {
-  namespace cg = cooperative_groups;
-  constexpr int kTiles = kBlock / L;
-  __shared__ unsigned char queue[kTiles][kMaxTasks];
-  __shared__ double part[kTiles][L][6];
-  const cg::thread_block_tile<L> tile = cg::tiled_partition<L>(cg::this_thread_block());
-  const int tid = threadIdx.x / L;
+struct StepShared {
+  unsigned char queue[kBlock / L][kMaxTasks];
+  double part[kBlock / L][L][6];
+};
+
+// One step of particle i by its tile (slot tid of the block's tiles).
+template <int L>
+__device__ void step_particle(const DeviceView& d, int cur, int table_row, double omega,
+                              RebuildSignal sig, int i, int tid, StepShared<L>& sh,
+                              const cooperative_groups::thread_block_tile<L>& tile) {
+  auto& queue = sh.queue;
+  auto& part = sh.part;
   const int r = static_cast<int>(tile.thread_rank());
-  const int i = blockIdx.x * kTiles + tid;
-  if (i >= d.n) return;  // the whole tile
   const int n = d.n;
   const unsigned below = (1u << r) - 1u;
 
@@ -185,6 +189,16 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm) step_kernel(DeviceVi
   d.contacts[nxt][i] = tasks;
   if (now != was) d.touched[i] = now;
   flag_rebuild_if_due(d, i, x, sig);
+}
+
+template <int L>
+__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm) step_kernel(DeviceView d, int cur, int table_row,
+                                                      double omega, RebuildSignal sig) {
+  __shared__ StepShared<L> sh;
+  const auto tile = cooperative_groups::tiled_partition<L>(cooperative_groups::this_thread_block());
+  const int tid = threadIdx.x / L;
+  const int i = blockIdx.x * (kBlock / L) + tid;
+  if (i < d.n) step_particle<L>(d, cur, table_row, omega, sig, i, tid, sh, tile);
 }
 
 // The graph's first node: the first step's conditional node opens when a rebuild is due

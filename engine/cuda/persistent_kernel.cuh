@@ -1,0 +1,52 @@
+#pragma once
+// The persistent step path: one cooperative launch runs a whole chunk of steps, with a
+// grid-wide barrier where the separate kernels would end. A step without a rebuild costs
+// one barrier (GPU.md: 1.2 µs on the H100) instead of a graph's kernel and conditional
+// nodes. The grid is at most what the card holds at once (cooperative launch requires
+// it); larger scenes loop over their particles. The phases are the same device functions
+// as the separate kernels, in the same order, so the results are identical.
+#include <cooperative_groups.h>
+#include <cuda_runtime.h>
+
+#include "engine/cuda/device_view.cuh"
+#include "engine/cuda/neighbour_kernels.cuh"
+#include "engine/cuda/step_kernels.cuh"
+
+namespace engine::cuda {
+
+template <int L>
+__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
+    persistent_steps(DeviceView d, int cur, int steps, double omega) {
+  namespace cg = cooperative_groups;
+  __shared__ StepShared<L> sh;
+  const cg::grid_group grid = cg::this_grid();
+  const auto tile = cg::tiled_partition<L>(cg::this_thread_block());
+  const int tid = threadIdx.x / L;
+  const int tiles_in_grid = gridDim.x * (kBlock / L);
+  const int thread = blockIdx.x * blockDim.x + threadIdx.x;
+  const int threads = gridDim.x * blockDim.x;
+  const volatile int* rebuild_due = d.flags;
+  for (int s = 0; s < steps; ++s) {
+    // Every thread reads the flag after the barrier that ended the previous step, and
+    // thread 0 clears it only after the next barrier, so all see the same value.
+    if (*rebuild_due) {
+      clear_cells_from(d, thread, threads);
+      grid.sync();
+      for (int i = thread; i < d.n; i += threads) bin_particle(d, cur, i);
+      grid.sync();
+      for (int i = thread; i < d.n; i += threads) build_row(d, cur, i);
+      if (thread == 0) {
+        d.flags[0] = 0;
+        d.flags[2] += 1;
+      }
+      grid.sync();
+    }
+    for (int i = blockIdx.x * (kBlock / L) + tid; i < d.n; i += tiles_in_grid) {
+      step_particle<L>(d, cur, s, omega, RebuildSignal{}, i, tid, sh, tile);
+    }
+    grid.sync();
+    cur = 1 - cur;
+  }
+}
+
+}  // namespace engine::cuda
