@@ -15,7 +15,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # The physics version enters every cache key: bump it whenever a change alters results.
-set(TUMBLER_PHYSICS_VERSION 1)
+set(TUMBLER_PHYSICS_VERSION 2)
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(nlohmann_json 3.10 REQUIRED)

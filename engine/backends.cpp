@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "engine/cpu/cpu_simulation.hpp"
+#include "engine/errors.hpp"
 
 #ifdef TUMBLER_HAVE_CUDA
 #include "engine/cuda/cuda_simulation.hpp"
@@ -30,6 +31,15 @@ Backend backend_from_name(const std::string& name) {
 
 std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend) {
   if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
+  // Features of the CPU reference that the CUDA kernels do not have yet: refused here, so
+  // that no CUDA run silently ignores them. (The run-time stability number is not
+  // computed on the GPU either; there the overlap, energy and NaN checks stand alone.)
+  if (scene.numerics.force_precision != ForcePrecision::Double) {
+    throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
+                     "force precision \"" + std::string(to_string(scene.numerics.force_precision)) +
+                         "\" is not supported on the cuda backend yet; use \"double\" or the "
+                         "cpu backend");
+  }
   std::string why;
   if (!cuda_backend_available(&why)) throw std::runtime_error("CUDA backend unavailable: " + why);
 #ifdef TUMBLER_HAVE_CUDA

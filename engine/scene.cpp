@@ -68,4 +68,6 @@ const char* to_string(Arrangement a) {
 
 const char* to_string(SpeciesSplit s) { return s == SpeciesSplit::Axial ? "axial" : "radial"; }
 
+const char* to_string(ForcePrecision p) { return p == ForcePrecision::Double ? "double" : "float"; }
+
 }  // namespace engine

@@ -92,6 +92,18 @@ struct NeighbourSpec {
 struct DiagnosticsSpec {
   int check_interval = 100;        // steps between instability checks
   double max_overlap_ratio = 0.05; // instability when max overlap / d exceeds this
+  // Instability when a grain's leap-frog stability number (engine/physics/stability.hpp,
+  // dt sum_c k_c (dt + 2 gamma_n) / 4m over its contacts) reaches this; 1 is the bound of
+  // the linearised contact, a larger value only loosens the check.
+  double max_stability_number = 1.0;
+};
+
+// The precision of the contact arithmetic (kinematics of a contact and its force law).
+// Positions, velocities, time and the contact history are double either way (DESIGN.md).
+enum class ForcePrecision { Double, Float };
+
+struct NumericsSpec {
+  ForcePrecision force_precision = ForcePrecision::Double;
 };
 
 struct OutputSpec {
@@ -112,7 +124,11 @@ struct Scene {
   NeighbourSpec neighbours;
   DiagnosticsSpec diagnostics;
   OutputSpec output;
+  NumericsSpec numerics;
   std::uint64_t seed = 1;
+  // The study fidelity level this scene was resolved at ("" = none): a label, like name.
+  // The settings it implies are already in the fields above (study/fidelity_levels.hpp).
+  std::string fidelity;
 };
 
 // The two time-step criteria of SPEC §4, for the smallest particle of the scene; dt_H is
@@ -134,5 +150,6 @@ std::vector<Plate> resolve_plates(const BaffleSpec& baffles, const DrumSpec& dru
 
 const char* to_string(Arrangement a);
 const char* to_string(SpeciesSplit s);
+const char* to_string(ForcePrecision p);
 
 }  // namespace engine

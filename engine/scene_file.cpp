@@ -443,11 +443,19 @@ void read_rest(const Block& root, Scene& s) {
   s.neighbours.reorder_every =
       static_cast<int>(n.integer("reorder_every", s.neighbours.reorder_every, 0));
 
-  const Block d = root.child("diagnostics", {"check_interval", "max_overlap_ratio"});
+  const Block d =
+      root.child("diagnostics", {"check_interval", "max_overlap_ratio", "max_stability_number"});
   s.diagnostics.check_interval =
       static_cast<int>(d.integer("check_interval", s.diagnostics.check_interval, 1));
   s.diagnostics.max_overlap_ratio =
       d.number("max_overlap_ratio", s.diagnostics.max_overlap_ratio, kPositive);
+  s.diagnostics.max_stability_number =
+      d.number("max_stability_number", s.diagnostics.max_stability_number, kPositive);
+
+  const Block num = root.child("numerics", {"force_precision"});
+  s.numerics.force_precision = num.choice("force_precision", 0, {"double", "float"}) == 0
+                                   ? ForcePrecision::Double
+                                   : ForcePrecision::Float;
 
   const Block o = root.child("output", {"snapshot_interval"});
   s.output.snapshot_interval =
@@ -463,8 +471,10 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
   const Block root(
       &j, "", source_name,
       {"name", "seed", "drum", "baffles", "particles", "walls", "contact", "gravity", "time",
-       "settling", "mixing", "neighbours", "diagnostics", "output", "derived"});
+       "settling", "mixing", "neighbours", "diagnostics", "output", "numerics", "fidelity",
+       "derived"});
   s.name = root.string("name", s.name);
+  s.fidelity = root.string("fidelity", s.fidelity);
   s.seed = root.unsigned_integer("seed", s.seed);
   read_drum(root.child("drum", {"radius", "length", "rpm", "omega"}), s.drum);
   // Order matters: later blocks validate against the drum, d and dt read before them.
@@ -539,7 +549,11 @@ json scene_to_json(const Scene& s) {
                      {"rebuild_every", s.neighbours.rebuild_every},
                      {"reorder_every", s.neighbours.reorder_every}};
   j["diagnostics"] = {{"check_interval", s.diagnostics.check_interval},
-                      {"max_overlap_ratio", s.diagnostics.max_overlap_ratio}};
+                      {"max_overlap_ratio", s.diagnostics.max_overlap_ratio},
+                      {"max_stability_number", s.diagnostics.max_stability_number}};
+  j["numerics"] = {{"force_precision", to_string(s.numerics.force_precision)}};
+  // A label like the name (the cache key leaves both out); written only when set.
+  if (!s.fidelity.empty()) j["fidelity"] = s.fidelity;
   j["output"] = {{"snapshot_interval", s.output.snapshot_interval}};
   const TimeStepCriteria c = time_step_criteria(s);
   j["derived"] = {{"particle_count", p.count},

@@ -22,6 +22,13 @@
 // - "derived" (written by scene_to_json) is output only: on input its keys are checked
 //   but its values are ignored and recomputed, so hand-editing a canonical file never
 //   fails over a stale derived value.
+// - "numerics": "force_precision" "double" (default) or "float": the precision of each
+//   contact's kinematics and force law (positions, velocities, time and history stay
+//   double). The CUDA backend refuses "float" for now (engine/backends.cpp).
+// - "diagnostics": "max_stability_number" (default 1) is the run-time limit on a grain's
+//   leap-frog stability number (engine/physics/stability.hpp).
+// - "fidelity": the name of the study fidelity level the scene was resolved at (a label
+//   written by the study layer; like "name" it is not part of the cache key).
 // - Integers must be JSON integers (4, not 4.0); -0.0 is read as 0.0 so that equal
 //   scenes dump equally.
 #include <nlohmann/json.hpp>

@@ -122,7 +122,7 @@ Diagnostics Simulation::check_stability() {
   auto fail = [&](const std::string& cause, const std::string& detail) {
     throw InstabilityError(cause, d.step, d.time, suggested, detail);
   };
-  char buf[200];
+  char buf[320];
   if (!std::isfinite(d.kinetic_energy) || !std::isfinite(d.max_overlap_ratio)) {
     fail("NaN", "the particle state is no longer finite");
   }
@@ -135,6 +135,20 @@ Diagnostics Simulation::check_stability() {
     std::snprintf(buf, sizeof buf, "kinetic energy %.3g J exceeds the plausible %.3g J",
                   d.kinetic_energy, energy_limit_);
     fail("energy growth", buf);
+  }
+  if (d.stability_number >= scene_.diagnostics.max_stability_number) {
+    // The step that would bring the same contacts to 1/2: dt' (dt' + 2 gamma) =
+    // dt (dt + 2 gamma) / (2 S), with the larger damping of the two contact types.
+    const double gamma = std::max(scene_.particle_particle.damping, scene_.particle_wall.damping);
+    const double dt = scene_.time.dt;
+    const double resolving =
+        -gamma + std::sqrt(gamma * gamma + dt * (dt + 2.0 * gamma) / (2.0 * d.stability_number));
+    std::snprintf(buf, sizeof buf,
+                  "a grain's contacts give a leap-frog stability number dt (dt + 2 gamma_n) "
+                  "sum k / 4m = %.3g >= %.3g: the step does not resolve its stiffest contact "
+                  "(these contacts would need dt <= %.3g s)",
+                  d.stability_number, scene_.diagnostics.max_stability_number, resolving);
+    fail("stiffness", buf);
   }
   if (d.escaped > 0) {
     std::snprintf(buf, sizeof buf, "%lld particle(s) left the drum", d.escaped);

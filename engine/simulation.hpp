@@ -37,6 +37,10 @@ struct Diagnostics {
   long long rebuilds = 0;          // neighbour-list rebuilds so far
   long long escaped = 0;           // particles outside the drum by more than a diameter
   int max_neighbours = 0;          // longest neighbour list at the last rebuild
+  // Largest leap-frog stability number over the grains (engine/physics/stability.hpp) of
+  // the current contacts; >= 1: the step does not resolve the stiffest contact. Negative
+  // when the backend does not compute it.
+  double stability_number = -1.0;
 };
 
 struct SettleReport {

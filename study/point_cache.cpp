@@ -134,6 +134,7 @@ bool describes_scene(const std::string& stored, const std::string& canonical) {
   if (!j.is_object()) return false;
   j.erase("derived");
   j.erase("name");
+  j.erase("fidelity");
   return j.dump() == canonical;
 }
 
@@ -148,12 +149,14 @@ std::uint64_t fnv1a_64(std::string_view bytes) {
   return h;
 }
 
-// The scene's name is a label, not physics: leaving it out lets the same design point,
-// reached from two studies whose base scenes are named differently, share one entry.
+// The scene's name and fidelity level are labels, not physics: leaving them out lets the
+// same design point, reached from two studies whose base scenes are named differently (or
+// that reach the same dt/Y/precision by a level or by hand), share one entry.
 std::string canonical_scene_json(const engine::Scene& scene) {
   nlohmann::json j = engine::scene_to_json(scene);
   j.erase("derived");
   j.erase("name");
+  j.erase("fidelity");
   return j.dump();
 }
 

@@ -75,7 +75,10 @@ void expect_same_scene(const Scene& a, const Scene& b) {
   EXPECT_EQ(a.neighbours.reorder_every, b.neighbours.reorder_every);
   EXPECT_EQ(a.diagnostics.check_interval, b.diagnostics.check_interval);
   EXPECT_EQ(a.diagnostics.max_overlap_ratio, b.diagnostics.max_overlap_ratio);
+  EXPECT_EQ(a.diagnostics.max_stability_number, b.diagnostics.max_stability_number);
   EXPECT_EQ(a.output.snapshot_interval, b.output.snapshot_interval);
+  EXPECT_EQ(a.numerics.force_precision, b.numerics.force_precision);
+  EXPECT_EQ(a.fidelity, b.fidelity);
 }
 
 void expect_round_trip(const Scene& s) {
@@ -106,8 +109,10 @@ const char* kEverything = R"({
   "mixing": {"split": "radial", "cell_size_d": 4, "n_min": 7, "axial_slices": 12,
              "sample_interval": 0.02, "target": 0.85, "stop_level": 0.97},
   "neighbours": {"skin_d": 0.3, "rebuild_every": 20, "reorder_every": 0},
-  "diagnostics": {"check_interval": 50, "max_overlap_ratio": 0.03},
-  "output": {"snapshot_interval": 0.1}
+  "diagnostics": {"check_interval": 50, "max_overlap_ratio": 0.03, "max_stability_number": 0.8},
+  "output": {"snapshot_interval": 0.1},
+  "numerics": {"force_precision": "float"},
+  "fidelity": "screening"
 })";
 
 TEST(SceneFile, BaseCaseIsSpecSection5) {
@@ -188,6 +193,32 @@ TEST(SceneFile, EveryFieldIsRead) {
   EXPECT_EQ(s.mixing.cell_size, 4 * 0.004);
   EXPECT_EQ(s.neighbours.skin, 0.3 * 0.004);
   EXPECT_TRUE(s.time.allow_unstable_dt);
+  EXPECT_EQ(s.diagnostics.max_stability_number, 0.8);
+  EXPECT_EQ(s.numerics.force_precision, engine::ForcePrecision::Float);
+  EXPECT_EQ(s.fidelity, "screening");
+}
+
+// numerics.force_precision: double by default and in the canonical form; "float" is read
+// and written back; anything else is refused naming the field and the choices.
+TEST(SceneFile, ForcePrecisionOption) {
+  const Scene d = from("{}");
+  EXPECT_EQ(d.numerics.force_precision, engine::ForcePrecision::Double);
+  EXPECT_EQ(engine::scene_to_json(d).at("numerics").at("force_precision"), "double");
+  EXPECT_FALSE(engine::scene_to_json(d).contains("fidelity"));  // written only when set
+  const Scene f = from(R"({"numerics": {"force_precision": "float"}})");
+  EXPECT_EQ(f.numerics.force_precision, engine::ForcePrecision::Float);
+  EXPECT_EQ(engine::scene_to_json(f).at("numerics").at("force_precision"), "float");
+  expect_round_trip(f);
+  for (const char* bad : {R"({"numerics": {"force_precision": "half"}})",
+                          R"({"numerics": {"force_precision": 32}})"}) {
+    try {
+      from(bad);
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const engine::InputError& e) {
+      EXPECT_EQ(e.json_path(), "/numerics/force_precision") << bad;
+      EXPECT_NE(e.message().find("\"double\", \"float\""), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(SceneFile, CanonicalDumpIgnoresKeyOrderAndFormatting) {
@@ -218,7 +249,7 @@ TEST(SceneFile, DefaultsAreFilled) {
   const json j = engine::scene_to_json(s);
   for (const char* key :
        {"name", "seed", "drum", "baffles", "particles", "walls", "contact", "gravity", "time",
-        "settling", "mixing", "neighbours", "diagnostics", "output", "derived"})
+        "settling", "mixing", "neighbours", "diagnostics", "output", "numerics", "derived"})
     EXPECT_TRUE(j.contains(key)) << key;
 
   // Length defaults scale with d; walls default to the particle material.

@@ -70,3 +70,52 @@ TEST(Validation, BaseCaseCountAndTimeStepCriteria) {
     EXPECT_TRUE(c.pass) << c.name << ": expected " << c.expected << ", measured " << c.measured;
   }
 }
+
+// numerics.force_precision = "float": the contact kinematics and law in float, the state
+// double. Float must meet the same closed forms and independent integrations as double,
+// and agree with double to what float rounding allows. The binding rounding is a pair's
+// overlap reach - |x_i - x_j| in float: half an ulp of 2R = 3 mm is 1.2e-10 m, which is
+// 2e-5 of the peak overlap at the slowest impact here (5.5e-6 m at 0.05 m/s; the peak
+// grows as v^0.8). F ~ delta^1.5 turns that into 3e-5 of the force near the peak, and the
+// rebound speed integrates it over the contact: |e_float / e_double - 1| <= 1e-4 is three
+// times that bound (measured: 1.7e-6 at 0.05 m/s). Wall contacts keep their geometry in
+// double, so only the law's own rounding (float epsilon 6e-8, a few dozen operations)
+// enters: 1e-6 there (measured: 2e-9). A float path with a wrong constant or a dropped
+// term fails the closed forms (0.5 %, 2 %) long before these bounds.
+TEST(Validation, FloatForcesMeetTheSameClosedFormsAsDouble) {
+  for (double v : {0.05, 0.2, 1.0}) {
+    SCOPED_TRACE(v);
+    const double ref_pp = restitution_reference(kSpec.youngs_modulus, kSpec.poisson_ratio,
+                                                kSpec.damping, 0.5 * kR, 0.5 * kM, v);
+    const double ref_pw =
+        restitution_reference(kSpec.youngs_modulus, kSpec.poisson_ratio, kSpec.damping, kR, kM, v);
+    const double pp_d = restitution_particle_particle(Backend::Cpu, v, kSpec.damping, 1e-6);
+    const double pp_f = restitution_particle_particle(Backend::Cpu, v, kSpec.damping, 1e-6,
+                                                      ForcePrecision::Float);
+    const double pw_d = restitution_particle_wall(Backend::Cpu, v, 1e-6);
+    const double pw_f = restitution_particle_wall(Backend::Cpu, v, 1e-6, ForcePrecision::Float);
+    EXPECT_NEAR(pp_f, ref_pp, 0.005 * ref_pp);
+    EXPECT_NEAR(pw_f, ref_pw, 0.005 * ref_pw);
+    EXPECT_NEAR(pp_f / pp_d, 1.0, 1e-4);
+    EXPECT_NEAR(pw_f / pw_d, 1.0, 1e-6);
+  }
+  // The option really changes the arithmetic: the slowest pair impact, where the overlap
+  // rounding is largest, does not come out bit-identical.
+  EXPECT_NE(restitution_particle_particle(Backend::Cpu, 0.05, kSpec.damping, 1e-6),
+            restitution_particle_particle(Backend::Cpu, 0.05, kSpec.damping, 1e-6,
+                                          ForcePrecision::Float));
+
+  const double rolling = 5.0 / 7.0 * (kSpec.rolling_friction / kR) * kG;
+  EXPECT_NEAR(rolling_deceleration(Backend::Cpu, ForcePrecision::Float), rolling, 0.02 * rolling);
+  const double th = 3.0 * kPi / 180.0;
+  const double incline =
+      5.0 / 7.0 * kG * (std::sin(th) - kSpec.rolling_friction / kR * std::cos(th));
+  EXPECT_NEAR(incline_acceleration(Backend::Cpu, 3.0, 100000, nullptr, ForcePrecision::Float),
+              incline, 0.02 * incline);
+  double travel = 1.0;
+  incline_acceleration(Backend::Cpu, 1.0, 100000, &travel, ForcePrecision::Float);
+  EXPECT_LT(std::abs(travel), 1e-6);  // holds below the critical angle in float too
+  const RestingSphere r = resting_sphere(Backend::Cpu, 100000, ForcePrecision::Float);
+  EXPECT_LT(r.drift, 1e-9);
+  EXPECT_NEAR(r.overlap, r.expected_overlap, 0.01 * r.expected_overlap);
+}

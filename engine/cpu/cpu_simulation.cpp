@@ -13,6 +13,7 @@
 #include "engine/physics_setup.hpp"
 #include "engine/physics/contact_kinematics.hpp"
 #include "engine/physics/leapfrog.hpp"
+#include "engine/physics/stability.hpp"
 
 namespace engine {
 
@@ -73,7 +74,10 @@ void CpuSimulation::set_masses() {
   }
 }
 
-void CpuSimulation::reset_overlap_record() { max_overlap_ratio_ = 0.0; }
+void CpuSimulation::reset_overlap_record() {
+  max_overlap_ratio_ = 0.0;
+  max_stability_number_ = 0.0;
+}
 
 void CpuSimulation::set_species(const std::vector<std::uint8_t>& species) { species_ = species; }
 
@@ -154,6 +158,16 @@ void CpuSimulation::reorder() {
 // After a new state the previous step's contact counts do not exist: count the contacts
 // of the state as it is, so the first step's rolling cap is shared correctly too.
 void CpuSimulation::count_contacts() {
+  if (scene_.numerics.force_precision == ForcePrecision::Float) {
+    count_contacts_in<float>();
+  } else {
+    count_contacts_in<double>();
+  }
+}
+
+// In the force loop's precision, so that "touching" means the same in both.
+template <class Real>
+void CpuSimulation::count_contacts_in() {
   const std::size_t n = x_.size();
   const int nw = walls_.count();
   turn_walls(walls_, theta_);
@@ -163,7 +177,7 @@ void CpuSimulation::count_contacts() {
     const std::uint32_t* nb = nlist_.index_row(i);
     for (int k = 0; k < nlist_.count(i); ++k) {
       const std::uint32_t j = nb[k];
-      ContactKinematics ck;
+      ContactKinematicsT<Real> ck;
       const ParticleState sj{x_[j], v_[j], w_[j], radius_[j], inv_inertia_[j], 0};
       if (pair_kinematics(si, sj, ck)) ++touching;
     }
@@ -174,18 +188,37 @@ void CpuSimulation::count_contacts() {
 }
 
 void CpuSimulation::compute_forces() {
+  if (scene_.numerics.force_precision == ForcePrecision::Float) {
+    compute_forces_in<float>();
+  } else {
+    compute_forces_in<double>();
+  }
+}
+
+// Real is the precision of each contact's kinematics and law; the sums over a particle's
+// contacts, the history and the state stay double.
+template <class Real>
+void CpuSimulation::compute_forces_in() {
   const std::size_t n = x_.size();
   const int nw = walls_.count();
   turn_walls(walls_, theta_);
   const double omega = omega_;
+  const ContactParamsT<Real> pp = contact_params_cast<Real>(pp_);
+  const ContactParamsT<Real> pw = contact_params_cast<Real>(pw_);
+  const Real dt = static_cast<Real>(dt_);
+  // dt + 2 gamma_n of each contact type, for the stability number (stability.hpp).
+  const double lag_pp = stability_term(1.0, pp_.damping, dt_);
+  const double lag_pw = stability_term(1.0, pw_.damping, dt_);
   double max_ratio = max_overlap_ratio_;
+  double max_stability = max_stability_number_;
   long long pair_entries = 0, wall_contacts = 0;
 #pragma omp parallel for schedule(static) if (n > kParallelMin) \
-    reduction(max : max_ratio) reduction(+ : pair_entries, wall_contacts)
+    reduction(max : max_ratio, max_stability) reduction(+ : pair_entries, wall_contacts)
   for (std::size_t i = 0; i < n; ++i) {
     const ParticleState si{x_[i], v_[i], w_[i], radius_[i], inv_inertia_[i], contacts_prev_[i]};
     const double inv_d = 0.5 / radius_[i];
     Vec3 f{}, t{};
+    double stiffness_pp = 0.0, stiffness_pw = 0.0;
     int touching = 0;
     const std::uint32_t* nb = nlist_.index_row(i);
     Vec3* hist = nlist_.history_row(i);
@@ -193,15 +226,18 @@ void CpuSimulation::compute_forces() {
     for (int k = 0; k < count; ++k) {
       const std::uint32_t j = nb[k];
       const ParticleState sj{x_[j], v_[j], w_[j], radius_[j], inv_inertia_[j], contacts_prev_[j]};
-      ContactKinematics ck;
+      ContactKinematicsT<Real> ck;
       if (!pair_kinematics(si, sj, ck)) {
         hist[k] = Vec3{};  // the contact ended: its history goes with it
         continue;
       }
-      const ContactForce cf = contact_force(pp_, ck, dt_, hist[k]);
-      f += cf.force;
-      t += cf.torque;
-      max_ratio = std::max(max_ratio, ck.overlap * inv_d);
+      Vec3T<Real> h = vec3_cast<Real>(hist[k]);
+      const ContactForceT<Real> cf = contact_force(pp, ck, dt, h);
+      hist[k] = vec3_cast<double>(h);
+      f += vec3_cast<double>(cf.force);
+      t += vec3_cast<double>(cf.torque);
+      stiffness_pp += static_cast<double>(cf.stiffness);
+      max_ratio = std::max(max_ratio, static_cast<double>(ck.overlap) * inv_d);
       ++pair_entries;
       ++touching;
     }
@@ -212,20 +248,27 @@ void CpuSimulation::compute_forces() {
         wh[w] = Vec3{};
         continue;
       }
-      const ContactKinematics ck = wall_kinematics(si, wc, omega);
-      const ContactForce cf = contact_force(pw_, ck, dt_, wh[w]);
-      f += cf.force;
-      t += cf.torque;
-      max_ratio = std::max(max_ratio, ck.overlap * inv_d);
+      const ContactKinematicsT<Real> ck = wall_kinematics<Real>(si, wc, omega);
+      Vec3T<Real> h = vec3_cast<Real>(wh[w]);
+      const ContactForceT<Real> cf = contact_force(pw, ck, dt, h);
+      wh[w] = vec3_cast<double>(h);
+      f += vec3_cast<double>(cf.force);
+      t += vec3_cast<double>(cf.torque);
+      stiffness_pw += static_cast<double>(cf.stiffness);
+      max_ratio = std::max(max_ratio, wc.overlap * inv_d);
       ++wall_contacts;
       ++touching;
     }
     force_[i] = f;
     torque_[i] = t;
     contacts_now_[i] = touching;
+    max_stability = std::max(max_stability,
+                             leapfrog_stability_number(stiffness_pp * lag_pp + stiffness_pw * lag_pw,
+                                                       inv_mass_[i], dt_));
   }
   contacts_prev_.swap(contacts_now_);
   max_overlap_ratio_ = max_ratio;
+  max_stability_number_ = max_stability;
   last_contacts_ = pair_entries / 2 + wall_contacts;
 }
 
@@ -281,6 +324,7 @@ Diagnostics CpuSimulation::diagnostics() {
   d.rebuilds = rebuilds_;
   d.escaped = escaped;
   d.max_neighbours = nlist_.max_count();
+  d.stability_number = max_stability_number_;
   return d;
 }
 

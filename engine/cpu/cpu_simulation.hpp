@@ -39,6 +39,11 @@ class CpuSimulation final : public Simulation {
   void rebuild();
   void reorder();
   void compute_forces();
+  // The force loop in the scene's force precision (numerics.force_precision).
+  template <class Real>
+  void compute_forces_in();
+  template <class Real>
+  void count_contacts_in();
   void count_contacts();
   void integrate();
   void set_masses();
@@ -63,7 +68,8 @@ class CpuSimulation final : public Simulation {
   bool need_rebuild_ = true;
   long long rebuilds_ = 0;
   long long steps_since_build_ = 0;
-  double max_overlap_ratio_ = 0.0;  // running max since the last diagnostics()
+  double max_overlap_ratio_ = 0.0;  // running max since the last stability check
+  double max_stability_number_ = 0.0;  // running max since the last stability check
   long long last_contacts_ = 0;
 };
 

@@ -12,14 +12,22 @@
 
 namespace engine {
 
+// The law is written once as a template on the real type of its arithmetic: double (the
+// reference) or float (scene option numerics.force_precision = "float"; positions,
+// velocities and the history stay double, the caller converts at the boundary). For
+// double every expression is the one the CUDA backend and the earlier CPU code evaluate:
+// Real(c) of a double constant c is c itself.
+
 // Parameters of one contact type, precomputed from a ContactSpec (see contact_params()).
-struct ContactParams {
-  double e_modulus = 0.0;    // E = Y / (1 - nu^2)
-  double damping = 0.0;      // gamma_n [s]
-  double friction = 0.0;     // mu_s
-  double rolling = 0.0;      // mu_r [m]
-  double slip_factor = 0.0;  // (2 - nu) / (2 (1 - nu)): delta_s_max = mu_s delta_n slip_factor
+template <class Real>
+struct ContactParamsT {
+  Real e_modulus = 0;    // E = Y / (1 - nu^2)
+  Real damping = 0;      // gamma_n [s]
+  Real friction = 0;     // mu_s
+  Real rolling = 0;      // mu_r [m]
+  Real slip_factor = 0;  // (2 - nu) / (2 (1 - nu)): delta_s_max = mu_s delta_n slip_factor
 };
+using ContactParams = ContactParamsT<double>;
 
 TUMBLER_HD ContactParams make_contact_params(double youngs, double poisson, double friction,
                                              double rolling, double damping) {
@@ -32,68 +40,110 @@ TUMBLER_HD ContactParams make_contact_params(double youngs, double poisson, doub
   return p;
 }
 
+// The parameters rounded to another precision (the identity for double).
+template <class To>
+TUMBLER_HD ContactParamsT<To> contact_params_cast(const ContactParams& p) {
+  ContactParamsT<To> q;
+  q.e_modulus = static_cast<To>(p.e_modulus);
+  q.damping = static_cast<To>(p.damping);
+  q.friction = static_cast<To>(p.friction);
+  q.rolling = static_cast<To>(p.rolling);
+  q.slip_factor = static_cast<To>(p.slip_factor);
+  return q;
+}
+
 // The geometry and kinematics of one contact as seen from particle i.
-struct ContactKinematics {
-  Vec3 n;                  // unit normal from the partner j towards i
-  double overlap = 0.0;    // delta_n > 0
-  double rbar = 0.0;       // R_i R_j / (R_i + R_j); R_i for a wall
-  double arm = 0.0;        // R_i: centre of i to the contact point
-  Vec3 v_rel;              // velocity of i's contact point minus j's (or the wall's)
-  Vec3 w_rel;              // omega_i - omega_j (omega_j = the wall's rigid rotation)
+template <class Real>
+struct ContactKinematicsT {
+  Vec3T<Real> n;           // unit normal from the partner j towards i
+  Real overlap = 0;        // delta_n > 0
+  Real rbar = 0;           // R_i R_j / (R_i + R_j); R_i for a wall
+  Real arm = 0;            // R_i: centre of i to the contact point
+  Vec3T<Real> v_rel;       // velocity of i's contact point minus j's (or the wall's)
+  Vec3T<Real> w_rel;       // omega_i - omega_j (omega_j = the wall's rigid rotation)
   // c_i/I_i + c_j/I_j (c_i/I_i for a wall), c = the particle's contacts at the previous
   // step (at least 1): the rolling torques of all c_i contacts together may at most stop
   // particle i's relative rotation within a step.
-  double inv_inertia_sum = 0.0;
+  Real inv_inertia_sum = 0;
 };
+using ContactKinematics = ContactKinematicsT<double>;
 
-struct ContactForce {
-  Vec3 force;           // on i
-  Vec3 torque;          // on i, about its centre: tangential + rolling
-  double normal = 0.0;  // |F_n| after clipping
+template <class Real>
+struct ContactForceT {
+  Vec3T<Real> force;    // on i
+  Vec3T<Real> torque;   // on i, about its centre: tangential + rolling
+  Real normal = 0;      // |F_n| after clipping
+  // dF_n/d delta_n = E sqrt(Rbar delta_n), the contact's tangent normal stiffness [N/m]
+  // (the run-time stability check sums it per grain, engine/physics/stability.hpp).
+  Real stiffness = 0;
 };
+using ContactForce = ContactForceT<double>;
 
-// Normal force magnitude (2/3) E sqrt(Rbar) delta^1.5 - gamma_n E sqrt(Rbar) sqrt(delta) vn,
-// clipped at zero so a separating contact never attracts.
-TUMBLER_HD double normal_force(const ContactParams& p, double overlap, double rbar, double vn) {
-  const double stiff = p.e_modulus * sqrt(rbar) * sqrt(overlap);
-  const double fn = stiff * ((2.0 / 3.0) * overlap - p.damping * vn);
-  return fn > 0.0 ? fn : 0.0;
+// E sqrt(Rbar) sqrt(delta): the tangent stiffness of the Hertz law, and the factor that
+// both of its terms share.
+template <class Real>
+TUMBLER_HD Real hertz_stiffness(const ContactParamsT<Real>& p, NonDeducedT<Real> overlap,
+                                NonDeducedT<Real> rbar) {
+  return p.e_modulus * real_sqrt(rbar) * real_sqrt(overlap);
+}
+
+// Normal force magnitude (2/3) E sqrt(Rbar) delta^1.5 - gamma_n E sqrt(Rbar) sqrt(delta) vn
+// = stiffness ((2/3) delta - gamma_n vn), clipped at zero so a separating contact never
+// attracts.
+template <class Real>
+TUMBLER_HD Real normal_force_from_stiffness(const ContactParamsT<Real>& p,
+                                            NonDeducedT<Real> stiffness,
+                                            NonDeducedT<Real> overlap, NonDeducedT<Real> vn) {
+  const Real fn = stiffness * (Real(2.0 / 3.0) * overlap - p.damping * vn);
+  return fn > Real(0) ? fn : Real(0);
+}
+
+template <class Real>
+TUMBLER_HD Real normal_force(const ContactParamsT<Real>& p, NonDeducedT<Real> overlap,
+                             NonDeducedT<Real> rbar, NonDeducedT<Real> vn) {
+  return normal_force_from_stiffness(p, hertz_stiffness(p, overlap, rbar), overlap, vn);
 }
 
 // Rotates the stored tangential displacement onto the current tangent plane, keeping its
 // length (the contact frame turned with the particles), then adds this step's slip.
-TUMBLER_HD Vec3 advance_tangential_history(Vec3 delta_s, Vec3 n, Vec3 v_tangential, double dt) {
-  const double len_old = norm(delta_s);
-  Vec3 projected = delta_s - dot(delta_s, n) * n;
-  const double len_proj = norm(projected);
-  projected = len_proj > 0.0 ? (len_old / len_proj) * projected : Vec3{};
+template <class Real>
+TUMBLER_HD Vec3T<Real> advance_tangential_history(Vec3T<Real> delta_s, Vec3T<Real> n,
+                                                  Vec3T<Real> v_tangential,
+                                                  NonDeducedT<Real> dt) {
+  const Real len_old = norm(delta_s);
+  Vec3T<Real> projected = delta_s - dot(delta_s, n) * n;
+  const Real len_proj = norm(projected);
+  projected = len_proj > Real(0) ? (len_old / len_proj) * projected : Vec3T<Real>{};
   return projected + dt * v_tangential;
 }
 
 // Evaluates one contact. delta_s is i's copy of the tangential history: read, rotated,
 // advanced by this step's tangential slip, capped at delta_s_max (sliding), written back.
-TUMBLER_HD ContactForce contact_force(const ContactParams& p, const ContactKinematics& c,
-                                      double dt, Vec3& delta_s) {
-  ContactForce out;
-  const double vn = dot(c.v_rel, c.n);
-  const double fn = normal_force(p, c.overlap, c.rbar, vn);
+template <class Real>
+TUMBLER_HD ContactForceT<Real> contact_force(const ContactParamsT<Real>& p,
+                                             const ContactKinematicsT<Real>& c,
+                                             NonDeducedT<Real> dt, Vec3T<Real>& delta_s) {
+  ContactForceT<Real> out;
+  const Real vn = dot(c.v_rel, c.n);
+  out.stiffness = hertz_stiffness(p, c.overlap, c.rbar);
+  const Real fn = normal_force_from_stiffness(p, out.stiffness, c.overlap, vn);
   out.normal = fn;
   out.force = fn * c.n;
 
   // Tangential: Mindlin-Deresiewicz, F_s = -mu_s |F_n| [1 - (1 - s/s_max)^1.5] delta_s/s.
-  const Vec3 v_t = c.v_rel - vn * c.n;
-  Vec3 ds = advance_tangential_history(delta_s, c.n, v_t, dt);
-  const double s_max = p.friction * c.overlap * p.slip_factor;
-  double s = norm(ds);
+  const Vec3T<Real> v_t = c.v_rel - vn * c.n;
+  Vec3T<Real> ds = advance_tangential_history(delta_s, c.n, v_t, dt);
+  const Real s_max = p.friction * c.overlap * p.slip_factor;
+  Real s = norm(ds);
   if (s > s_max) {  // sliding: the history stays on the Coulomb limit
     ds = (s_max / s) * ds;
     s = s_max;
   }
   delta_s = ds;
-  Vec3 f_s{};
-  if (s > 0.0 && s_max > 0.0) {
-    const double slack = 1.0 - s / s_max;
-    const double ft = p.friction * fn * (1.0 - slack * sqrt(slack));
+  Vec3T<Real> f_s{};
+  if (s > Real(0) && s_max > Real(0)) {
+    const Real slack = Real(1) - s / s_max;
+    const Real ft = p.friction * fn * (Real(1) - slack * real_sqrt(slack));
     f_s = (-ft / s) * ds;
   }
   out.force += f_s;
@@ -104,10 +154,10 @@ TUMBLER_HD ContactForce contact_force(const ContactParams& p, const ContactKinem
   // contacts of i takes a 1/c_i share, |M| dt (c_i/I_i + c_j/I_j) <= |w_rel|, so that k
   // contacts acting on the same spin cannot add up to a reversal. The cap is symmetric in
   // i and j.
-  const double w = norm(c.w_rel);
-  if (w > 0.0) {
-    double m = p.rolling * fn;
-    const double stop = w / (dt * c.inv_inertia_sum);
+  const Real w = norm(c.w_rel);
+  if (w > Real(0)) {
+    Real m = p.rolling * fn;
+    const Real stop = w / (dt * c.inv_inertia_sum);
     m = m < stop ? m : stop;
     out.torque += (-m / w) * c.w_rel;
   }

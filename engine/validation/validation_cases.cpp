@@ -125,8 +125,10 @@ double restitution_reference(double youngs, double poisson, double damping, doub
   throw std::runtime_error("reference impact did not finish");
 }
 
-double restitution_particle_particle(Backend b, double speed, double damping, double dt) {
+double restitution_particle_particle(Backend b, double speed, double damping, double dt,
+                                     ForcePrecision precision) {
   Scene s = free_scene(dt, 2);
+  s.numerics.force_precision = precision;
   s.particle_particle.damping = damping;
   s.particle_wall.damping = damping;
   auto sim = make_simulation(s, b);
@@ -142,8 +144,9 @@ double restitution_particle_particle(Backend b, double speed, double damping, do
       [&](const Snapshot& sn) { return norm(sn.velocity[1] - sn.velocity[0]) / speed; }, 0.1);
 }
 
-double restitution_particle_wall(Backend b, double speed, double dt) {
+double restitution_particle_wall(Backend b, double speed, double dt, ForcePrecision precision) {
   Scene s = free_scene(dt, 1);
+  s.numerics.force_precision = precision;
   auto sim = make_simulation(s, b);
   sim->set_state({{0, 0, kRadius * 1.05}}, {{0, 0, -speed}}, {{}}, {kRadius});
   return bounce(
@@ -156,8 +159,9 @@ double undamped_energy_error(Backend b, double speed, double dt) {
   return e * e - 1.0;  // KE_after / KE_before - 1 for equal masses head on
 }
 
-double rolling_deceleration(Backend b) {
+double rolling_deceleration(Backend b, ForcePrecision precision) {
   Scene s = plate_scene(1e-6);
+  s.numerics.force_precision = precision;
   s.gravity[1] = -kG;
   auto sim = make_simulation(s, b);
   const double v0 = 0.1;
@@ -176,8 +180,10 @@ double rolling_deceleration(Backend b) {
   return -slope(t, v);
 }
 
-double incline_acceleration(Backend b, double degrees, long long steps, double* travel) {
+double incline_acceleration(Backend b, double degrees, long long steps, double* travel,
+                            ForcePrecision precision) {
   Scene s = plate_scene(1e-6);
+  s.numerics.force_precision = precision;
   const double th = degrees * kPi / 180.0;
   s.gravity[1] = -kG * std::cos(th);
   s.gravity[2] = -kG * std::sin(th);
@@ -199,8 +205,9 @@ double incline_acceleration(Backend b, double degrees, long long steps, double* 
   return slope(t, v);
 }
 
-RestingSphere resting_sphere(Backend b, long long steps) {
+RestingSphere resting_sphere(Backend b, long long steps, ForcePrecision precision) {
   Scene s = free_scene(1e-6, 1);
+  s.numerics.force_precision = precision;
   s.drum.radius = 0.05;
   s.drum.length = 0.10;
   s.gravity[1] = -kG;

@@ -23,9 +23,12 @@ struct CaseResult {
 
 CaseResult judge(CaseResult c);  // fills pass from expected/measured/tolerance
 
-// Head-on impact at `speed` [m/s] (relative speed for two particles).
-double restitution_particle_particle(Backend b, double speed, double damping, double dt);
-double restitution_particle_wall(Backend b, double speed, double dt);
+// Head-on impact at `speed` [m/s] (relative speed for two particles). `precision` is the
+// scene's numerics.force_precision (the contact arithmetic).
+double restitution_particle_particle(Backend b, double speed, double damping, double dt,
+                                     ForcePrecision precision = ForcePrecision::Double);
+double restitution_particle_wall(Backend b, double speed, double dt,
+                                 ForcePrecision precision = ForcePrecision::Double);
 // The same impact integrated independently: RK4 on the normal-force ODE at a tiny step.
 double restitution_reference(double youngs, double poisson, double damping, double rbar,
                              double m_eff, double speed);
@@ -34,17 +37,19 @@ double restitution_reference(double youngs, double poisson, double damping, doub
 double undamped_energy_error(Backend b, double speed, double dt);
 
 // Deceleration [m/s^2] of a sphere rolling on a horizontal baffle plate.
-double rolling_deceleration(Backend b);
+double rolling_deceleration(Backend b, ForcePrecision precision = ForcePrecision::Double);
 // Acceleration [m/s^2] down a plate inclined by `degrees` (gravity tilted), from rest;
 // `travel` receives the distance moved after `steps` steps.
-double incline_acceleration(Backend b, double degrees, long long steps, double* travel);
+double incline_acceleration(Backend b, double degrees, long long steps, double* travel,
+                            ForcePrecision precision = ForcePrecision::Double);
 
 struct RestingSphere {
   double drift = 0.0;          // horizontal displacement after settling [m]
   double overlap = 0.0;        // final overlap with the cylinder [m]
   double expected_overlap = 0.0;  // Hertz static overlap (m g / ((2/3) E sqrt(a)))^(2/3)
 };
-RestingSphere resting_sphere(Backend b, long long steps);
+RestingSphere resting_sphere(Backend b, long long steps,
+                             ForcePrecision precision = ForcePrecision::Double);
 
 // Base-case scene quantities (particle count, dt criteria) against SPEC §5.
 std::vector<CaseResult> base_case_checks(const std::string& base_case_path);
