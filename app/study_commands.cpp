@@ -56,9 +56,16 @@ class StudyProgress {
     } else {
       std::snprintf(count, sizeof count, "[%d]", index + 1);
     }
-    std::fprintf(stderr, "%s %s seed %llu: %s = %.4g s (%s, %s, %.1f s)%s\n", count,
+    // A point without an objective (unstable, failed, no fit) says so, never "nan".
+    char value[64];
+    if (std::isfinite(e.objective)) {
+      std::snprintf(value, sizeof value, "%s = %.4g s", s_.objective.c_str(), e.objective);
+    } else {
+      std::snprintf(value, sizeof value, "no %s", s_.objective.c_str());
+    }
+    std::fprintf(stderr, "%s %s seed %llu: %s (%s, %s, %.1f s)%s\n", count,
                  study::describe(s_, e.request.values).c_str(),
-                 static_cast<unsigned long long>(e.request.seed), s_.objective.c_str(), e.objective,
+                 static_cast<unsigned long long>(e.request.seed), value,
                  study::to_string(e.result.status), e.cache_hit ? "cache hit" : "evaluated",
                  e.cache_hit ? 0.0 : e.result.timings.total_wall, eta);
   }

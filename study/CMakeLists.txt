@@ -5,6 +5,7 @@ add_library(tumbler_study
   scene_run.cpp
   sampling.cpp
   study_file.cpp
+  fidelity_levels.cpp
   point_cache.cpp
   evaluator.cpp
   drivers.cpp

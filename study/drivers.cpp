@@ -72,6 +72,10 @@ std::string describe(const Study& s, const std::vector<double>& values) {
   char buf[64];
   for (std::size_t i = 0; i < values.size() && i < s.parameters.size(); ++i) {
     const Parameter& p = s.parameters[i];
+    if (!p.labels.empty()) {
+      out += (i ? " " : "") + p.name + "=" + value_text(p, values[i]);
+      continue;
+    }
     std::snprintf(buf, sizeof buf, p.integer ? "%s=%.0f" : "%s=%.4g", p.name.c_str(), values[i]);
     out += (i ? " " : "") + std::string(buf);
   }
@@ -79,6 +83,13 @@ std::string describe(const Study& s, const std::vector<double>& values) {
 }
 
 std::vector<PointRequest> sweep_points(const Study& s) {
+  if (!s.sweep.points.empty()) {
+    std::vector<PointRequest> out;
+    for (std::size_t k = 0; k < s.sweep.points.size(); ++k)
+      for (int r = 0; r < s.sweep.replicates[k]; ++r)
+        out.push_back({s.sweep.points[k], s.base_seed + static_cast<std::uint64_t>(r)});
+    return out;
+  }
   std::vector<int> all(s.parameters.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   return with_replicates(s, product(s, all));

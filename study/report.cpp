@@ -16,8 +16,10 @@ namespace study {
 
 namespace {
 
+// A value that does not exist (the objective of an unstable point, a mixing time never
+// reached) is an empty cell, never the text "nan" that a reader could take for a result.
 std::string num(double v) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  if (!std::isfinite(v)) return std::isnan(v) ? "" : (v > 0 ? "inf" : "-inf");
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
@@ -74,7 +76,11 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("index", static_cast<double>(i));
     t.put("search", i < search.size() ? static_cast<double>(search[i]) : -1.0);
     for (std::size_t p = 0; p < s.parameters.size(); ++p) {
-      t.put(s.parameters[p].name, e.request.values[p]);
+      if (s.parameters[p].labels.empty()) {
+        t.put(s.parameters[p].name, e.request.values[p]);
+      } else {
+        t.put(s.parameters[p].name, value_text(s.parameters[p], e.request.values[p]));
+      }
     }
     t.put("seed", static_cast<double>(e.request.seed));
     t.put("status", e.evaluated ? to_string(r.status) : "not_evaluated");

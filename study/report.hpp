@@ -1,7 +1,9 @@
 #pragma once
 // Tidy exports of a study's evaluations (SPEC §7): one row per evaluation with full double
 // precision, parameters, objectives, status, seed, fidelity, wall time and provenance, as
-// CSV and as an HDF5 table, plus the mixing curves as a long CSV for the plots.
+// CSV and as an HDF5 table, plus the mixing curves as a long CSV for the plots. In the
+// CSVs a value that does not exist (NaN: the objective of an unstable or failed point, a
+// mixing time never reached) is an empty cell; the HDF5 table holds NaN there.
 #include <string>
 #include <vector>
 

@@ -12,6 +12,7 @@
 #include "engine/errors.hpp"
 #include "engine/json_file.hpp"
 #include "engine/scene_file.hpp"
+#include "study/fidelity_levels.hpp"
 
 namespace study {
 
@@ -211,6 +212,13 @@ void set_field(json& scene, const std::string& ptr, const json& value) {
 }
 
 json point_value(const Parameter& p, double v, const std::string& file) {
+  if (!p.labels.empty()) {
+    if (!(v >= 0.0) || v != std::round(v) || v >= static_cast<double>(p.labels.size()))
+      throw InputError(file, p.pointer,
+                       "expected the index of one of " + quoted_list(p.labels) + " for " +
+                           p.name + ", found " + fmt(v));
+    return p.labels[static_cast<std::size_t>(v)];
+  }
   if (!p.integer) return v;
   if (!std::isfinite(v) || v != std::round(v) || std::fabs(v) > 9e15)
     throw InputError(file, p.pointer, "expected an integer for " + p.name + ", found " + fmt(v));
@@ -304,11 +312,33 @@ Parameter read_parameter(const Obj& o, const json& resolved, bool custom) {
              "length_ratio or width_ratio, or use arrangement \"custom\"");
     if (!resolved.contains(canon))
       o.fail("path", "\"" + p.pointer + "\" is not a field of the resolved scene");
-    if (!resolved.at(canon).is_number())
+    if (!resolved.at(canon).is_number() && !resolved.at(canon).is_string())
       o.fail("path", "\"" + p.pointer + "\" holds " + describe(resolved.at(canon)) +
-                         "; expected a numeric field");
+                         "; expected a numeric or string field");
   } else {
     o.fail("", "a parameter needs \"name\" (one of \"L_b/L\", \"W_b/R\", \"N_b\") or \"path\"");
+  }
+  if (resolved.at(json::json_pointer(canonical_pointer(p.pointer))).is_string()) {
+    // Categorical: the labels are the values, a point's value is a label's index.
+    if (o.has("min") || o.has("max"))
+      o.fail(o.has("min") ? "min" : "max", p.name + " is a string field: give \"values\" only");
+    const json* v = o.raw("values");
+    if (!v || !v->is_array() || v->empty())
+      o.fail("values", "expected a non-empty array of strings for the string field " + p.name +
+                           (v ? ", found " + describe(*v) : ""));
+    for (std::size_t i = 0; i < v->size(); ++i) {
+      const json& x = (*v)[i];
+      if (!x.is_string())
+        o.fail("values/" + std::to_string(i), "expected a string for " + p.name + ", found " +
+                                                  describe(x));
+      for (const std::string& seen : p.labels)
+        if (seen == x.get<std::string>())
+          o.fail("values/" + std::to_string(i), "\"" + seen + "\" is listed twice");
+      p.labels.push_back(x.get<std::string>());
+      p.values.push_back(static_cast<double>(i));
+    }
+    p.integer = true;
+    return p;
   }
   p.integer = resolved.at(json::json_pointer(canonical_pointer(p.pointer))).is_number_integer();
   const std::string kind = p.integer ? "an integer" : "a number";
@@ -369,10 +399,11 @@ void check_against_base(const Parameter& p, const Obj& o, const json& base,
   for (const auto& [key, v] : trials) {
     json scene = base;
     set_field(scene, p.pointer, point_value(p, v, file));
+    const std::string shown = value_text(p, v);
     try {
       engine::scene_from_json(scene, file);
     } catch (const InputError& e) {
-      o.fail(key, p.name + " = " + fmt(v) + " gives an invalid scene: " +
+      o.fail(key, p.name + " = " + shown + " gives an invalid scene: " +
                       (e.json_path().empty() ? "/" : e.json_path()) + ": " + e.message());
     }
   }
@@ -424,7 +455,58 @@ void read_optimise(const Obj& root, Study& s) {
   }
 }
 
+// "points": each an array with one entry per parameter, each entry one of that
+// parameter's values (a label for a categorical one); the point must give a valid scene.
+void read_sweep(const Obj& root, Study& s) {
+  const Obj o(block_or_empty(root, "sweep"), "/sweep", s.file, {"points"});
+  const json* pts = o.raw("points");
+  if (!pts) return;
+  if (!pts->is_array() || pts->empty())
+    o.fail("points", "expected a non-empty array of points, found " + describe(*pts));
+  const std::size_t n = s.parameters.size();
+  for (std::size_t k = 0; k < pts->size(); ++k) {
+    std::string at = "points/" + std::to_string(k);
+    int replicates = s.replicates;
+    const json* entry = &(*pts)[k];
+    if (entry->is_object()) {
+      const Obj po(*entry, "/sweep/" + at, s.file, {"values", "replicates"});
+      replicates = po.integer("replicates", replicates, 1);
+      entry = &po.required("values");
+      at += "/values";
+    }
+    const json& pt = *entry;
+    if (!pt.is_array() || pt.size() != n)
+      o.fail(at, "expected an array of " + std::to_string(n) + " values (one per parameter), found " +
+                     describe(pt));
+    std::vector<double> values;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Parameter& p = s.parameters[i];
+      const json& x = pt[i];
+      const std::string here = at + "/" + std::to_string(i);
+      double v = NAN;
+      for (std::size_t c = 0; c < p.values.size(); ++c) {
+        const bool same = p.labels.empty() ? x.is_number() && x.get<double>() == p.values[c]
+                                           : x.is_string() && x.get<std::string>() == p.labels[c];
+        if (same) v = p.values[c];
+      }
+      if (std::isnan(v))
+        o.fail(here, "expected one of the values of " + p.name + " (its \"values\" list), found " +
+                         describe(x));
+      values.push_back(v);
+    }
+    s.sweep.points.push_back(values);
+    s.sweep.replicates.push_back(replicates);
+  }
+}
+
 }  // namespace
+
+std::string value_text(const Parameter& p, double value) {
+  if (!p.labels.empty() && value >= 0.0 && value < static_cast<double>(p.labels.size()) &&
+      value == std::round(value))
+    return p.labels[static_cast<std::size_t>(value)];
+  return fmt(value);
+}
 
 const char* to_string(Driver d) {
   switch (d) {
@@ -444,7 +526,8 @@ Study read_study_file(const std::string& path) {
   const json j = engine::read_json_file(path, "study file");
   const Obj root(j, "", path,
                  {"name", "base_scene", "scene_overrides", "parameters", "objective", "backend",
-                  "replicates", "base_seed", "cache_dir", "driver", "optimise", "sweep", "sample"});
+                  "replicates", "base_seed", "cache_dir", "driver", "optimise", "sweep", "sample",
+                  "fidelity"});
   s.name = root.string("name", fs::path(path).stem().string());
   s.objective =
       root.choice("objective", s.objective, {"t90_fit", "t90_raw", "t95_fit", "t95_raw", "k"});
@@ -465,6 +548,18 @@ Study read_study_file(const std::string& path) {
 
   s.base_scene = read_base_scene(root, path);
   const json resolved = engine::scene_to_json(engine::scene_from_json(s.base_scene, path));
+  if (root.has("fidelity")) {
+    const json& f = *root.raw("fidelity");
+    if (!f.is_string()) root.fail("fidelity", "expected a fidelity level name, found " + describe(f));
+    const FidelityLevel& level = fidelity_level(f.get<std::string>(), path, "/fidelity");
+    s.fidelity = level.name;
+    try {
+      apply_fidelity(level, s.base_scene, path);
+    } catch (const InputError& e) {
+      root.fail("fidelity", "level \"" + level.name + "\" gives an invalid base scene: " +
+                                (e.json_path().empty() ? "/" : e.json_path()) + ": " + e.message());
+    }
+  }
 
   const json& params = root.required("parameters");
   if (!params.is_array() || params.empty())
@@ -476,15 +571,16 @@ Study read_study_file(const std::string& path) {
     Parameter p = read_parameter(o, resolved, is_custom(s.base_scene));
     if (!fields.insert(canonical_pointer(p.pointer)).second)
       o.fail("", "a second parameter for the field " + canonical_pointer(p.pointer));
+    for (const std::string& field : fidelity_fields())
+      if (!s.fidelity.empty() && canonical_pointer(p.pointer) == field)
+        o.fail("path", "fidelity level \"" + s.fidelity + "\" sets " + field +
+                           "; a study at a fidelity level may not also vary it");
     check_against_base(p, o, s.base_scene, path);
     s.parameters.push_back(std::move(p));
   }
 
   if (s.driver == Driver::Optimise) read_optimise(root, s);
-  if (s.driver == Driver::Sweep) {
-    const Obj sweep(block_or_empty(root, "sweep"), "/sweep", path, {});  // no settings yet
-    (void)sweep;
-  }
+  if (s.driver == Driver::Sweep) read_sweep(root, s);
   for (std::size_t i = 0; s.driver == Driver::Sweep && i < s.parameters.size(); ++i)
     if (s.parameters[i].values.empty())
       throw InputError(path, "/parameters/" + std::to_string(i),
@@ -514,6 +610,8 @@ engine::Scene scene_for_point(const Study& s, const std::vector<double>& values,
   for (std::size_t i = 0; i < values.size(); ++i)
     set_field(scene, s.parameters[i].pointer, point_value(s.parameters[i], values[i], source));
   scene["seed"] = seed;
+  if (!s.fidelity.empty())
+    scene = apply_fidelity(fidelity_level(s.fidelity, s.file, "/fidelity"), scene, source);
   return engine::scene_from_json(scene, source);
 }
 

@@ -30,6 +30,15 @@
 //   "start" defaults to the midpoint of the bounds; an empty "initial_step" leaves the
 //   step to NLopt. maxeval counts the evaluations of one continuous search (there is one
 //   search per combination of the integer parameters).
+// - A parameter may also name a string field ("path": "/numerics/force_precision") with
+//   "values" a list of its allowed strings: a categorical parameter (see Parameter).
+// - "sweep": {"points": [[v0, v1, ...], ...]} lists the points to evaluate (one value per
+//   parameter, in order; a label for a categorical one), each of which must be among that
+//   parameter's values; absent, the sweep is the full factorial. A point may instead be
+//   {"values": [v0, v1, ...], "replicates": k} to run k seeds of it (a reference whose
+//   seed-to-seed spread is the yardstick) while the others keep the study's count.
+// - "fidelity": the name of a fidelity level (study/fidelity_levels.hpp) applied to every
+//   point; a study with a fidelity may not vary a field the level sets.
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -43,6 +52,10 @@ struct Parameter {
   std::string name;     // "L_b/L", or the path itself for a "path" parameter
   std::string pointer;  // into the user-form scene, e.g. "/baffles/length_ratio"
   bool integer = false;
+  // A categorical parameter (a string field such as /numerics/force_precision): its
+  // "values" are these labels, and a point's value is the label's index 0, 1, ... (so it
+  // is an integer parameter: an outer loop of the optimiser, a column of the sweep).
+  std::vector<std::string> labels;
   bool has_bounds = false;
   double min = 0.0, max = 0.0;
   std::vector<double> values;  // given, or an integer's min..max range; may be empty
@@ -62,6 +75,13 @@ struct SampleSpec {
   std::uint64_t seed = 7;
 };
 
+struct SweepSpec {
+  // Explicit points (one value per parameter each, a categorical one as its index)
+  // instead of the full factorial; empty = the full factorial.
+  std::vector<std::vector<double>> points;
+  std::vector<int> replicates;  // per point (the study's "replicates" unless the point says)
+};
+
 enum class Driver { Optimise, Sweep, Sample };
 
 struct Study {
@@ -72,8 +92,15 @@ struct Study {
   std::uint64_t base_seed = 1;
   Driver driver = Driver::Optimise;
   OptimiseSpec optimise;
+  SweepSpec sweep;
   SampleSpec sample;
+  // The fidelity level every point is resolved at ("" = none; study/fidelity_levels.hpp).
+  std::string fidelity;
 };
+
+// A point's value of parameter p as the text a table shows: the label of a categorical
+// parameter, the number otherwise.
+std::string value_text(const Parameter& p, double value);
 
 // Reads and validates a study file. Throws engine::InputError(file, JSON pointer,
 // message) on the first defect (file is the base scene's path for defects in it).

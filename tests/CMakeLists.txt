@@ -31,12 +31,14 @@ tumbler_test(unit_tests unit
   test_study_file.cpp
   test_point_cache.cpp
   test_drivers.cpp
+  test_fidelity_levels.cpp
 )
 
 tumbler_test(physics_tests physics
   test_validation_cases.cpp
   test_engine_invariants.cpp
   test_drum_repose.cpp
+  test_stability_detection.cpp
 )
 
 tumbler_test(cli_tests cli

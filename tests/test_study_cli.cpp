@@ -7,12 +7,16 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
 #include <sstream>
 #include <thread>
+#include <vector>
+
+#include "study/result_record.hpp"
 
 namespace fs = std::filesystem;
 
@@ -158,4 +162,112 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
   EXPECT_EQ(run("sweep '" + kStudy + "' --cache cache --shard 2/2", tmp.path).code, 2);
+}
+
+// ---------------------------------------------------------------------------------------
+// Issue 5: every unstable setting of a stability-map-like sweep is caught before it writes
+// a result. A tiny drum of soft grains (Y = 2e6 and 5e6 Pa, dt_H = 4.0e-5 and 2.5e-5 s) at
+// dt = 4e-6 s (dt_H/10 and dt_H/6.3: stable) and dt = 5e-4 s (12.5 and 19.7 dt_H, past the
+// measured boundary of about 7 dt_H, docs/speed_accuracy.md): the unstable points are
+// stored with status "unstable" in the cache and the report, their objective is empty
+// (never "nan" or a number), the sweep itself succeeds, and the stable points have a
+// finite objective.
+namespace {
+
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cur;
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+        cur += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        cur += c;
+      }
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+}  // namespace
+
+TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
+  TempDir tmp;
+  const fs::path study = tmp.path / "stability.json";
+  {
+    std::ofstream f(study);
+    f << R"({
+      "name": "stability",
+      "base_scene": {
+        "name": "tiny",
+        "drum": {"radius": 0.012, "length": 0.012},
+        "baffles": {"arrangement": "none"},
+        "particles": {"diameter": 0.003, "fill": 0.3, "youngs_modulus": 2e6},
+        "time": {"dt": 4e-6, "t_max": 0.1, "allow_unstable_dt": true},
+        "settling": {"min_time": 0.05, "max_time": 0.1},
+        "mixing": {"sample_interval": 0.05, "cell_size_d": 2, "n_min": 2}
+      },
+      "parameters": [
+        {"path": "/time/dt", "values": [4e-6, 5e-4]},
+        {"path": "/particles/youngs_modulus", "values": [2e6, 5e6]}
+      ],
+      "driver": "sweep"
+    })";
+  }
+  const Outcome o = run("sweep '" + study.string() + "' --cache cache --out report --no-plots --quiet --threads 1",
+                        tmp.path);
+  ASSERT_EQ(o.code, 0) << o.err;
+
+  std::ifstream csv(tmp.path / "report" / "evaluations.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  const std::vector<std::string> header = csv_fields(line);
+  std::map<std::string, std::size_t> col;
+  for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
+  for (const char* c : {"/time/dt", "status", "objective", "message", "instability_cause", "cache_key"})
+    ASSERT_TRUE(col.count(c)) << c;
+  int unstable = 0, stable = 0;
+  for (; std::getline(csv, line);) {
+    const std::vector<std::string> row = csv_fields(line);
+    ASSERT_EQ(row.size(), header.size()) << line;
+    for (const std::string& cell : row) EXPECT_NE(cell, "nan") << line;
+    const double dt = std::stod(row[col["/time/dt"]]);
+    const std::string& status = row[col["status"]];
+    const std::string& objective = row[col["objective"]];
+    // The cache holds the same verdict.
+    const study::RunResult r =
+        study::read_result((tmp.path / "cache" / (row[col["cache_key"]] + ".h5")).string());
+    EXPECT_EQ(study::to_string(r.status), status);
+    if (dt > 1e-4) {
+      ++unstable;
+      EXPECT_EQ(status, "unstable") << line;
+      EXPECT_EQ(objective, "") << line;
+      EXPECT_EQ(r.message.rfind("unstable: ", 0), 0u) << r.message;
+      EXPECT_NE(r.message.find("try dt <="), std::string::npos) << r.message;
+      const std::string cause = row[col["instability_cause"]];
+      EXPECT_TRUE(cause == "stiffness" || cause == "overlap" || cause == "NaN" ||
+                  cause == "energy growth" || cause == "escape")
+          << cause;
+    } else {
+      ++stable;
+      EXPECT_TRUE(status == "ok" || status == "censored") << line;
+      ASSERT_NE(objective, "") << line;
+      EXPECT_TRUE(std::isfinite(std::stod(objective))) << line;
+    }
+  }
+  EXPECT_EQ(unstable, 2);
+  EXPECT_EQ(stable, 2);
 }

@@ -1,0 +1,195 @@
+// Run-time stability detection (issue 5). The per-grain leap-frog stability number
+// (engine/physics/stability.hpp) against the closed-form bound of a linearised contact
+// and against what the integration actually does; an unstable step caught within a
+// bounded number of steps with exit-code-3 semantics (InstabilityError); steps of dt_H/10
+// and 3 dt_H run clean, and why 3 dt_H does.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "engine/cpu/cpu_simulation.hpp"
+#include "engine/errors.hpp"
+#include "engine/scene_file.hpp"
+
+using namespace engine;
+
+namespace {
+constexpr double kPi = 3.141592653589793;
+constexpr double kR = 0.0015, kG = 9.81;
+
+// One grain resting on the bottom of a still drum under gravity: a single Hertz contact
+// with the cylinder, linearised about its static overlap delta_0.
+struct RestingGrain {
+  Scene scene;
+  double mass, e_modulus, delta0, stiffness, critical_dt;
+};
+
+RestingGrain resting_grain() {
+  RestingGrain g;
+  Scene& s = g.scene;
+  s.drum.radius = 0.05;
+  s.drum.length = 0.10;
+  s.drum.omega = 0.0;
+  s.baffles.arrangement = Arrangement::None;
+  s.baffles.plates.clear();
+  s.particles.count = 1;
+  s.time.allow_unstable_dt = true;
+  const ContactSpec& c = s.particle_particle;  // walls of the same material (base case)
+  g.mass = s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR;
+  g.e_modulus = c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio);
+  // (2/3) E sqrt(R) delta0^1.5 = m g, and k = dF/d delta = E sqrt(R delta0).
+  g.delta0 = std::pow(g.mass * kG / ((2.0 / 3.0) * g.e_modulus * std::sqrt(kR)), 2.0 / 3.0);
+  g.stiffness = g.e_modulus * std::sqrt(kR * g.delta0);
+  // Leap-frog with the lagging damping force c = gamma k is stable iff
+  // dt (dt + 2 gamma) k / m < 4: the positive root of dt^2 + 2 gamma dt - 4 m / k = 0.
+  const double gamma = c.damping;
+  g.critical_dt = -gamma + std::sqrt(gamma * gamma + 4.0 * g.mass / g.stiffness);
+  return g;
+}
+
+// Overlap with the cylinder of a grain centred at x.
+double wall_overlap(const Scene& s, Vec3 x) {
+  return kR - (s.drum.radius - std::sqrt(x.x * x.x + x.y * x.y));
+}
+
+// Places the grain at 1.01 delta_0 (a 1 % push into the wall) and runs `steps` steps,
+// returning the largest |delta - delta_0| / delta_0 seen after the start.
+double perturbation_growth(CpuSimulation& sim, const RestingGrain& g, int steps) {
+  const double y = -g.scene.drum.radius + kR - 1.01 * g.delta0;
+  sim.set_state({{0.0, y, 0.05}}, {{}}, {{}}, {kR});
+  double largest = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    sim.advance(1);
+    const double d = wall_overlap(g.scene, sim.snapshot(false).position[0]);
+    largest = std::max(largest, std::abs(d - g.delta0) / g.delta0);
+  }
+  return largest;
+}
+}  // namespace
+
+// The bound is not the code's own number: it is the Jury condition of the leap-frog map
+// of a linear spring-dashpot, evaluated with the Hertz closed forms. Below it the 1 %
+// push stays bounded; above it (detector off) it grows until the contact opens; the engine's
+// stability number equals the closed-form value; the detector stops the run above it at
+// the first check. For this grain the bound is 34 dt_H (critical_dt = 4.3e-4 s): the
+// Hertz criterion keeps that margin, which is why a few dt_H survive.
+TEST(StabilityDetection, RestingGrainFollowsTheLeapfrogBound) {
+  RestingGrain g = resting_grain();
+  const double dt_h = time_step_criteria(g.scene).hertz;
+  EXPECT_GT(g.critical_dt, 30.0 * dt_h);
+  const double gamma = g.scene.particle_particle.damping;
+
+  {  // 0.8 of the bound: stable, and the engine's number is the closed form's
+    Scene s = g.scene;
+    s.time.dt = 0.8 * g.critical_dt;
+    CpuSimulation sim(s);
+    // Bounded: leap-frog near its limit swings the position by up to 1/sqrt(1 - S) of the
+    // push (1.45 % measured), but never grows; the unstable case below reaches 100 %.
+    EXPECT_LT(perturbation_growth(sim, g, 150), 0.01 / std::sqrt(1.0 - 0.66));
+    const double expected = s.time.dt * (s.time.dt + 2.0 * gamma) * g.stiffness / (4.0 * g.mass);
+    EXPECT_NEAR(expected, 0.8 * 0.8 * (g.critical_dt + 2.5 * gamma) / (g.critical_dt + 2.0 * gamma),
+                0.01);  // ~0.65
+    sim.advance(99 - sim.step_count() % 100);  // the record of the steps since the last check
+    EXPECT_NEAR(sim.diagnostics().stability_number, expected, 0.01 * expected);
+  }
+  {  // 1.2 of the bound, detector off: the push grows until the grain leaves the wall
+    Scene s = g.scene;
+    s.time.dt = 1.2 * g.critical_dt;
+    s.diagnostics.max_stability_number = 1e9;
+    s.diagnostics.max_overlap_ratio = 1.0;
+    CpuSimulation sim(s);
+    EXPECT_GT(perturbation_growth(sim, g, 60), 1.0);  // |delta - delta0| > delta0
+  }
+  {  // 1.2 of the bound, detector on: stopped at the first check, naming the cause
+    Scene s = g.scene;
+    s.time.dt = 1.2 * g.critical_dt;
+    CpuSimulation sim(s);
+    sim.set_state({{0.0, -s.drum.radius + kR - g.delta0, 0.05}}, {{}}, {{}}, {kR});
+    try {
+      sim.advance(1000);
+      FAIL() << "1.2 x the leap-frog bound was not detected";
+    } catch (const InstabilityError& e) {
+      EXPECT_EQ(e.cause(), "stiffness");
+      EXPECT_LE(e.step(), s.diagnostics.check_interval);
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind("unstable: stiffness at step ", 0), 0u) << what;
+      EXPECT_NE(what.find("stability number"), std::string::npos) << what;
+      EXPECT_NE(what.find("try dt <="), std::string::npos) << what;
+    }
+  }
+}
+
+namespace {
+// The stability-map scene (tests/scenes/tiny_baffled.json: 221 grains of 3 mm, 4
+// alternate baffles) at Y = 2e6 Pa and dt = factor x dt_H; the lattice falls from rest.
+Scene tiny_baffled(double factor) {
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json");
+  s.particle_particle.youngs_modulus = s.particle_wall.youngs_modulus = 2e6;
+  s.time.allow_unstable_dt = true;
+  s.time.dt = factor * time_step_criteria(s).hertz;
+  return s;
+}
+
+struct Outcome {
+  bool caught = false;
+  long long step = 0;
+  std::string cause;
+  double largest_stability_number = 0.0;  // over the checks survived
+};
+
+// Settles `seconds` with the drum at rest (the lattice's fall and landing is the stiffest
+// moment), then turns the drum for as long again.
+Outcome run_for(const Scene& s, double seconds) {
+  CpuSimulation sim(s);
+  Outcome o;
+  const long long half = std::llround(seconds / s.time.dt);
+  const int every = s.diagnostics.check_interval;
+  try {
+    for (long long k = 0; k < 2 * half; k += every) {
+      if (k >= half && sim.omega() == 0.0) sim.start_mixing();
+      sim.advance(every - 1);
+      o.largest_stability_number = std::max(o.largest_stability_number, sim.diagnostics().stability_number);
+      sim.advance(1);
+    }
+  } catch (const InstabilityError& e) {
+    o.caught = true;
+    o.step = e.step();
+    o.cause = e.cause();
+  }
+  return o;
+}
+}  // namespace
+
+// Measured on this scene (docs/speed_accuracy.md): up to 6 dt_H it survives (stability
+// number <= 0.72), from 7 dt_H it is caught. 12 dt_H is past that boundary with margin:
+// caught within the landing of the lattice, i.e. before 60 ms of simulated time (the
+// fall from the top of the lattice takes about 50 ms), and no later than the overlap
+// check alone would have caught the blow-up.
+TEST(StabilityDetection, TwelveHertzStepsAreCaughtWithinTheLanding) {
+  const Scene s = tiny_baffled(12.0);
+  const Outcome with = run_for(s, 0.1);
+  ASSERT_TRUE(with.caught);
+  const long long bound = std::llround(0.06 / s.time.dt);  // 60 ms: 33 steps here
+  EXPECT_LE(with.step, bound);
+  EXPECT_TRUE(with.cause == "stiffness" || with.cause == "overlap") << with.cause;
+  Scene blind = s;
+  blind.diagnostics.max_stability_number = 1e9;  // only NaN / overlap / energy / escape
+  const Outcome without = run_for(blind, 0.1);
+  ASSERT_TRUE(without.caught);
+  EXPECT_LE(with.step, without.step);
+}
+
+// dt_H / 10 and 3 dt_H run clean through the landing and a turn of the drum; 3 dt_H
+// survives because its stability number stays far below 1 (dt_H is a Hertz estimate with
+// a safety factor of 0.1, the grains' actual contacts are softer than its 0.1 R overlap).
+TEST(StabilityDetection, TenthAndThreeHertzStepsRunClean) {
+  const Outcome tenth = run_for(tiny_baffled(0.1), 0.1);
+  EXPECT_FALSE(tenth.caught) << tenth.cause << " at step " << tenth.step;
+  EXPECT_LT(tenth.largest_stability_number, 0.01);
+  const Outcome three = run_for(tiny_baffled(3.0), 0.1);
+  EXPECT_FALSE(three.caught) << three.cause << " at step " << three.step;
+  EXPECT_LT(three.largest_stability_number, 0.5);
+  EXPECT_GT(three.largest_stability_number, 0.0);  // contacts were there to measure
+}
