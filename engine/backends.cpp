@@ -43,8 +43,7 @@ std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend,
                                             const CudaExecution& cuda) {
   if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
   // Features of the CPU reference that the CUDA kernels do not have yet: refused here, so
-  // that no CUDA run silently ignores them. (The run-time stability number is not
-  // computed on the GPU either; there the overlap, energy and NaN checks stand alone.)
+  // that no CUDA run silently ignores them.
   if (scene.numerics.force_precision != ForcePrecision::Double) {
     throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
                      "force precision \"" + std::string(to_string(scene.numerics.force_precision)) +

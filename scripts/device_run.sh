@@ -42,4 +42,4 @@ for s in $stages; do
     *) echo "unknown stage $s" ;;
   esac
 done
-tar -C "$OUT" -czf "$OUT/logs.tgz" logs && rm -rf "$L"
+tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"

@@ -68,6 +68,9 @@ TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
       const Diagnostics d = gpu->diagnostics();
       EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
       EXPECT_EQ(cpu_diag.contacts, d.contacts);
+      // The run-time stability checks see the same numbers on both backends.
+      EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
+      EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
     }
   }
 }

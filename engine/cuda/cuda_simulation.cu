@@ -54,6 +54,7 @@ struct Partial {
   double kinetic;
   double max_speed2;
   double max_overlap;
+  double max_stability;
   long long pairs, walls, escaped;
   int max_neighbours;
 };
@@ -62,12 +63,13 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
                                    Partial* out) {
   __shared__ Partial s[kBlock];
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
-  Partial p{0.0, 0.0, 0.0, 0, 0, 0, 0};
+  Partial p{0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0};
   if (i < d.n) {
     const Vec3 x = d.x[cur][i], v = d.v[cur][i], w = d.w[cur][i];
     p.kinetic = 0.5 * norm2(v) / d.inv_mass[i] + 0.5 * norm2(w) / d.inv_inertia[i];
     p.max_speed2 = norm2(v);
     p.max_overlap = d.overlap_max[i];
+    p.max_stability = d.stability_max[i];
     p.pairs = d.pair_contacts[i];
     p.walls = d.wall_contacts[i];
     const double dia = 2.0 * d.radius[i];
@@ -86,6 +88,7 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
       // NaN must survive the reduction so the stability check sees it.
       a.max_overlap = (isnan(a.max_overlap) || isnan(b.max_overlap)) ? NAN
                                                                     : fmax(a.max_overlap, b.max_overlap);
+      a.max_stability = fmax(a.max_stability, b.max_stability);
       a.pairs += b.pairs;
       a.walls += b.walls;
       a.escaped += b.escaped;
@@ -200,6 +203,7 @@ class CudaSimulation final : public Simulation {
     wall_hist_.zero(stream_);
     touched_.zero(stream_);
     overlap_max_.zero(stream_);
+    stability_max_.zero(stream_);
     pair_contacts_.zero(stream_);
     wall_contacts_.zero(stream_);
     contacts_[0].zero(stream_);
@@ -244,6 +248,7 @@ class CudaSimulation final : public Simulation {
                                "a smaller neighbours.skin helps");
     }
     Diagnostics d;
+    d.stability_number = 0.0;
     d.step = steps_;
     d.time = time_;
     long long pairs = 0, walls = 0;
@@ -254,6 +259,7 @@ class CudaSimulation final : public Simulation {
       d.max_overlap_ratio = (std::isnan(p.max_overlap) || std::isnan(d.max_overlap_ratio))
                                 ? NAN
                                 : std::max(d.max_overlap_ratio, p.max_overlap);
+      d.stability_number = std::max(d.stability_number, p.max_stability);
       pairs += p.pairs;
       walls += p.walls;
       d.escaped += p.escaped;
@@ -267,7 +273,10 @@ class CudaSimulation final : public Simulation {
 
  protected:
   void set_species(const std::vector<std::uint8_t>& species) override { species_ = species; }
-  void reset_overlap_record() override { overlap_max_.zero(stream_); }
+  void reset_overlap_record() override {
+    overlap_max_.zero(stream_);
+    stability_max_.zero(stream_);
+  }
 
   void step_n(long long n) override {
     while (n > 0) {
@@ -307,6 +316,7 @@ class CudaSimulation final : public Simulation {
     wall_hist_ = DeviceArray<Vec3>(n * walls);
     touched_ = DeviceArray<unsigned long long>(n);
     overlap_max_ = DeviceArray<double>(n);
+    stability_max_ = DeviceArray<double>(n);
     pair_contacts_ = DeviceArray<int>(n);
     wall_contacts_ = DeviceArray<int>(n);
     contacts_[0] = DeviceArray<int>(n);
@@ -340,7 +350,7 @@ class CudaSimulation final : public Simulation {
     for (int b = 0; b < 2; ++b) device_bytes_ += x_[b].bytes() + v_[b].bytes() + w_[b].bytes();
     device_bytes_ += x_build_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
                      nbr_count_.bytes() + nbr_idx_.bytes() + hist_.bytes() + wall_hist_.bytes() + touched_.bytes() +
-                     overlap_max_.bytes() + pair_contacts_.bytes() + wall_contacts_.bytes() +
+                     overlap_max_.bytes() + stability_max_.bytes() + pair_contacts_.bytes() + wall_contacts_.bytes() +
                      contacts_[0].bytes() + contacts_[1].bytes() + cell_head_.bytes() +
                      cell_next_.bytes() + flags_.bytes() + partials_.bytes() +
                      plate_table_.bytes();
@@ -366,6 +376,7 @@ class CudaSimulation final : public Simulation {
     d.wall_hist = wall_hist_.get();
     d.touched = touched_.get();
     d.overlap_max = overlap_max_.get();
+    d.stability_max = stability_max_.get();
     d.pair_contacts = pair_contacts_.get();
     d.wall_contacts = wall_contacts_.get();
     d.contacts[0] = contacts_[0].get();
@@ -376,6 +387,8 @@ class CudaSimulation final : public Simulation {
     d.plate_dir = plate_table_.get();
     d.pp = contact_params(scene_.particle_particle);
     d.pw = wall_contact_params(scene_.particle_particle, scene_.particle_wall);
+    d.lag_pp = stability_term(1.0, d.pp.damping, scene_.time.dt);  // as the CPU backend
+    d.lag_pw = stability_term(1.0, d.pw.damping, scene_.time.dt);
     d.walls = walls_;
     d.gravity = Vec3{scene_.gravity[0], scene_.gravity[1], scene_.gravity[2]};
     d.dt = scene_.time.dt;
@@ -543,7 +556,7 @@ class CudaSimulation final : public Simulation {
   std::vector<std::uint8_t> species_;
   std::size_t device_bytes_ = 0;
   DeviceArray<Vec3> x_[2], v_[2], w_[2], x_build_, hist_, wall_hist_;
-  DeviceArray<double> radius_, inv_mass_, inv_inertia_, overlap_max_;
+  DeviceArray<double> radius_, inv_mass_, inv_inertia_, overlap_max_, stability_max_;
   DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, cell_head_, cell_next_, flags_;
   DeviceArray<int> contacts_[2];
   DeviceArray<unsigned> nbr_idx_;

@@ -5,6 +5,7 @@
 
 #include "engine/core/vec3.hpp"
 #include "engine/physics/contact_law.hpp"
+#include "engine/physics/stability.hpp"
 #include "engine/physics/walls.hpp"
 
 namespace engine::cuda {
@@ -42,6 +43,7 @@ struct DeviceView {
   Vec3* wall_hist;    // [wall * n + i]
   unsigned long long* touched;  // see kWallBit
   double* overlap_max;  // running max of overlap / d per particle since the last check
+  double* stability_max;  // running max of the grain's leap-frog stability number, likewise
   int* pair_contacts;   // touching pairs of i at the last step
   int* wall_contacts;
   int* contacts[2];  // touching contacts of i, ping-pong with the state: the step reads
@@ -51,6 +53,7 @@ struct DeviceView {
   int* flags;  // [0] rebuild due, [1] neighbour row full, [2] rebuilds done
   const double2* plate_dir;  // [step of the chunk][plate]: (cos, sin) of phi_k + theta
   ContactParams pp, pw;
+  double lag_pp, lag_pw;  // dt + 2 gamma_n of each contact type (physics/stability.hpp)
   WallSet walls;
   Vec3 gravity;
   double dt, skin, rebuild_threshold2;

@@ -51,7 +51,7 @@ __device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, R
 template <int L>
 struct StepShared {
   unsigned char queue[kBlock / L][kMaxTasks];
-  double part[kBlock / L][L][6];
+  double part[kBlock / L][L][7];  // force, torque, normal stiffness
 };
 
 // One step of particle i by its tile (slot tid of the block's tiles).
@@ -126,6 +126,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const double inv_d = 0.5 / ri;
   double max_ratio = r == 0 ? d.overlap_max[i] : 0.0;
   Vec3 f{}, t{};
+  double stiffness_pp = 0.0, stiffness_pw = 0.0;
   for (int base = 0; base < tasks; base += L) {
     const int p = base + r;
     ContactForce cf;
@@ -150,15 +151,22 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         max_ratio = fmax(max_ratio, ck.overlap * inv_d);
       }
     }
+    // The stiffness sums follow the CPU's order too: pairs, then walls (queue order).
     if (L == 1) {
       if (p < tasks) {
         f += cf.force;
         t += cf.torque;
+        if (p < pairs) {
+          stiffness_pp += cf.stiffness;
+        } else {
+          stiffness_pw += cf.stiffness;
+        }
       }
     } else {
       double* mine = part[tid][r];
       mine[0] = cf.force.x, mine[1] = cf.force.y, mine[2] = cf.force.z;
       mine[3] = cf.torque.x, mine[4] = cf.torque.y, mine[5] = cf.torque.z;
+      mine[6] = cf.stiffness;
       tile.sync();
       if (r == 0) {
         const int in_round = tasks - base < L ? tasks - base : L;
@@ -166,6 +174,11 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
           const double* c = part[tid][q];
           f += Vec3{c[0], c[1], c[2]};
           t += Vec3{c[3], c[4], c[5]};
+          if (base + q < pairs) {
+            stiffness_pp += c[6];
+          } else {
+            stiffness_pw += c[6];
+          }
         }
       }
       tile.sync();
@@ -183,7 +196,11 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   d.x[nxt][i] = x;
   d.v[nxt][i] = v;
   d.w[nxt][i] = w;
-  d.overlap_max[i] = max_ratio;
+  // Running maxima, written only when they grow (most steps they do not).
+  if (max_ratio > d.overlap_max[i] || max_ratio != max_ratio) d.overlap_max[i] = max_ratio;
+  const double stability = leapfrog_stability_number(
+      stiffness_pp * d.lag_pp + stiffness_pw * d.lag_pw, d.inv_mass[i], d.dt);
+  if (stability > d.stability_max[i]) d.stability_max[i] = stability;
   d.pair_contacts[i] = pairs;
   d.wall_contacts[i] = tasks - pairs;
   d.contacts[nxt][i] = tasks;
