@@ -4,6 +4,10 @@ project(tumbler VERSION 0.1.0 LANGUAGES C CXX)
 # TUMBLER_CUDA: AUTO builds the CUDA targets where nvcc is found, ON requires it, OFF skips.
 set(TUMBLER_CUDA AUTO CACHE STRING "Build the CUDA backend (AUTO, ON, OFF)")
 set_property(CACHE TUMBLER_CUDA PROPERTY STRINGS AUTO ON OFF)
+# TUMBLER_MPI: AUTO distributes studies over MPI ranks where an MPI library is found (Debian:
+# libopenmpi-dev), ON requires it, OFF builds without (job arrays with --shard still work).
+set(TUMBLER_MPI AUTO CACHE STRING "Distribute studies over MPI ranks (AUTO, ON, OFF)")
+set_property(CACHE TUMBLER_MPI PROPERTY STRINGS AUTO ON OFF)
 option(TUMBLER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TUMBLER_BUILD_TESTS "Build the GoogleTest suites" ON)
 
@@ -53,6 +57,25 @@ if(TUMBLER_WITH_CUDA)
   set(CMAKE_CUDA_STANDARD_REQUIRED ON)
 endif()
 message(STATUS "tumbler: CUDA backend ${TUMBLER_WITH_CUDA}")
+
+# Only MPI's C API is used (from C++), so the C component is all we need; the deprecated C++
+# bindings are neither linked nor included (OMPI_SKIP_MPICXX in study/CMakeLists.txt).
+if(TUMBLER_MPI STREQUAL "AUTO")
+  find_package(MPI QUIET COMPONENTS C)
+  set(TUMBLER_WITH_MPI ${MPI_C_FOUND})
+elseif(TUMBLER_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+  set(TUMBLER_WITH_MPI ON)
+else()
+  set(TUMBLER_WITH_MPI OFF)
+endif()
+if(TUMBLER_WITH_MPI)
+  set(TUMBLER_WITH_MPI ON)
+  message(STATUS "tumbler: MPI ON (MPI ${MPI_C_VERSION}, launcher ${MPIEXEC_EXECUTABLE})")
+else()
+  set(TUMBLER_WITH_MPI OFF)
+  message(STATUS "tumbler: MPI OFF")
+endif()
 
 add_library(tumbler_warnings INTERFACE)
 target_compile_options(tumbler_warnings INTERFACE

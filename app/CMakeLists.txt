@@ -6,6 +6,7 @@ add_executable(tumbler
   progress_printer.cpp
   backend_option.cpp
   study_commands.cpp
+  mpi_launch_check.cpp
 )
 target_link_libraries(tumbler PRIVATE tumbler_study tumbler_validation tumbler_objectives
   tumbler_engine CLI11::CLI11 tumbler_warnings)

@@ -3,6 +3,7 @@
 // and returns the process exit code: 0 success, 2 bad input, 3 instability.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 namespace app {
 
@@ -15,6 +16,10 @@ Command add_optimise_command(CLI::App& root);
 Command add_sweep_command(CLI::App& root);
 Command add_sample_command(CLI::App& root);
 Command add_report_command(CLI::App& root);
+
+// kExitOk when `verb` may run as started; kExitBadInput (after saying why, on rank 0) when
+// an MPI launcher started several ranks of a verb or build that cannot share the work.
+int refuse_mpi_launch(const std::string& verb);
 
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailed = 1;

@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   }
   try {
     for (const CLI::App* sub : root.get_subcommands()) {
+      if (const int refused = app::refuse_mpi_launch(sub->get_name())) return refused;
       if (sub->get_name() == "run") return run();
       if (sub->get_name() == "validate") return validate();
       if (sub->get_name() == "bench") return bench();

@@ -1,6 +1,9 @@
 // tumbler optimise | sweep | sample | report STUDY.json: the study drivers on the command
 // line. Every point goes through the Evaluator and its cache, so rerunning a command after
-// an interruption reuses every completed point; `report` only reads the cache.
+// an interruption reuses every completed point; `report` only reads the cache. Started by
+// an MPI launcher (mpirun -n K), the drivers run on an MPI task farm instead: rank 0 hands
+// out the points (or, for optimise, the N_b searches) and writes the same report as a
+// serial run (study/farm_drivers.hpp, study/mpi_task_farm.hpp).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -8,12 +11,17 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
 #include "app/progress_printer.hpp"
+#include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "study/drivers.hpp"
+#include "study/farm_drivers.hpp"
+#include "study/mpi_task_farm.hpp"
 #include "study/report.hpp"
 #include "study/study_file.hpp"
 
@@ -38,8 +46,9 @@ using Clock = std::chrono::steady_clock;
 // One line per evaluation, with the study's ETA from the mean time of the misses so far.
 class StudyProgress {
  public:
-  StudyProgress(const study::Study& s, bool quiet, std::shared_ptr<ProgressPrinter> point = {})
-      : s_(s), quiet_(quiet), start_(Clock::now()), point_(std::move(point)) {}
+  StudyProgress(const study::Study& s, bool quiet, std::shared_ptr<ProgressPrinter> point = {},
+                std::string prefix = {})
+      : s_(s), quiet_(quiet), start_(Clock::now()), point_(std::move(point)), prefix_(std::move(prefix)) {}
   void operator()(int index, int total, const study::Evaluation& e) {
     if (!e.cache_hit) ++misses_;
     if (quiet_) return;
@@ -56,7 +65,7 @@ class StudyProgress {
     } else {
       std::snprintf(count, sizeof count, "[%d]", index + 1);
     }
-    std::fprintf(stderr, "%s %s seed %llu: %s = %.4g s (%s, %s, %.1f s)%s\n", count,
+    std::fprintf(stderr, "%s%s %s seed %llu: %s = %.4g s (%s, %s, %.1f s)%s\n", prefix_.c_str(), count,
                  study::describe(s_, e.request.values).c_str(),
                  static_cast<unsigned long long>(e.request.seed), s_.objective.c_str(), e.objective,
                  study::to_string(e.result.status), e.cache_hit ? "cache hit" : "evaluated",
@@ -68,6 +77,7 @@ class StudyProgress {
   bool quiet_;
   Clock::time_point start_;
   std::shared_ptr<ProgressPrinter> point_;
+  std::string prefix_;  // "rank R: " on an MPI worker
   int misses_ = 0;
 };
 
@@ -110,19 +120,23 @@ std::pair<int, int> shard_of_args(const StudyArgs& a) {
   return {i, n};
 }
 
+// The points of a sweep or sample (this shard's), in the order of the report.
+std::vector<study::PointRequest> points_of(const study::Study& s, std::pair<int, int> shard) {
+  if (s.driver == study::Driver::Optimise) return {};
+  const auto all = s.driver == study::Driver::Sweep ? study::sweep_points(s) : study::sample_points(s);
+  return study::shard_of(all, shard.first, shard.second);
+}
+
 DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::PointReport& report,
-                     int concurrent, std::pair<int, int> shard = {0, 1}) {
+                     int concurrent, const std::vector<study::PointRequest>& points) {
   DriverRun run;
   if (s.driver == study::Driver::Optimise) {
     run.optimise = study::run_optimise(s, ev, report, concurrent);
     run.evaluations = ev.history();
-    for (const study::Evaluation& e : run.evaluations) run.search.push_back(e.request.search);
   } else {
-    const auto all = s.driver == study::Driver::Sweep ? study::sweep_points(s) : study::sample_points(s);
-    const auto points = study::shard_of(all, shard.first, shard.second);
     run.evaluations = study::evaluate_points(points, ev, report, concurrent);
-    run.search.assign(run.evaluations.size(), -1);
   }
+  for (const study::Evaluation& e : run.evaluations) run.search.push_back(e.request.search);
   return run;
 }
 
@@ -157,8 +171,17 @@ int report_files(const StudyArgs& a, const study::Study& s, const DriverRun& run
   return kExitOk;
 }
 
-int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
-  const study::Study s = load(a);
+// Everything a study command settles before it evaluates anything: bad input throws here.
+struct StudySetup {
+  study::Study study;
+  std::pair<int, int> shard{0, 1};
+  std::vector<study::PointRequest> points;  // sweep, sample: this shard's, in report order
+};
+
+StudySetup setup_study(const StudyArgs& a, study::Driver expected, const char* verb) {
+  StudySetup st;
+  st.study = load(a);
+  const study::Study& s = st.study;
   if (s.driver != expected) {
     throw engine::InputError(a.study, "/driver",
                              std::string("this study's driver is not \"") + verb +
@@ -168,32 +191,174 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
                                                                       : "sample") +
                                  "` instead)");
   }
-  const std::pair<int, int> shard = shard_of_args(a);
-  if (shard.second > 1 && s.driver == study::Driver::Optimise) {
+  st.shard = shard_of_args(a);
+  if (st.shard.second > 1 && s.driver == study::Driver::Optimise) {
     throw engine::InputError("command line", "--shard",
                              "shards split sweeps and samples; an optimisation is one search per N_b");
   }
+  st.points = points_of(s, st.shard);
+  return st;
+}
+
+// The summary, the optimum and the report, from a serial run or rank 0 of an MPI run.
+int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run) {
+  const study::Study& s = st.study;
+  if (!a.quiet) {
+    int hits = 0;
+    for (const study::Evaluation& e : run.evaluations) hits += e.cache_hit ? 1 : 0;
+    std::fprintf(stderr, "%zu evaluations: %d cache hits, %zu evaluated (cache %s)\n",
+                 run.evaluations.size(), hits, run.evaluations.size() - hits, s.cache_dir.c_str());
+  }
+  if (s.driver == study::Driver::Optimise) print_optimum(s, run.optimise);
+  if (st.shard.second > 1) {
+    // A shard's table would be partial: `tumbler report` gathers every shard's points.
+    if (!a.quiet) {
+      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s` gathers all shards\n",
+                   st.shard.first, st.shard.second, a.study.c_str());
+    }
+    return kExitOk;
+  }
+  return report_files(a, s, run);
+}
+
+int run_study_serial(const StudyArgs& a, const StudySetup& st) {
+  const study::Study& s = st.study;
   study::Evaluator ev(s);
   ev.set_quiet(a.quiet);
   // Progress within a point only when one point runs at a time (lines would interleave).
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
   StudyProgress progress(s, a.quiet, point_progress);
-  const DriverRun run = run_driver(s, ev, std::ref(progress), a.concurrent, shard);
-  if (!a.quiet) {
-    std::fprintf(stderr, "%zu evaluations: %d cache hits, %d evaluated (cache %s)\n",
-                 run.evaluations.size(), ev.hits(), ev.misses(), s.cache_dir.c_str());
-  }
-  if (s.driver == study::Driver::Optimise) print_optimum(s, run.optimise);
-  if (shard.second > 1) {
-    // A shard's table would be partial: `tumbler report` gathers every shard's points.
-    if (!a.quiet) {
-      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s` gathers all shards\n",
-                   shard.first, shard.second, a.study.c_str());
+  const DriverRun run = run_driver(s, ev, std::ref(progress), a.concurrent, st.points);
+  return finish_study(a, st, run);
+}
+
+// Each rank read the study itself. Rank 0 hears how every rank fared and decides for all,
+// so that a study only some ranks could read (another working directory, a node without
+// a GPU for backend cuda) stops the whole job with one message instead of leaving rank 0
+// waiting for workers that gave up. Returns true on every rank to go on; rank 0 throws
+// the first failure (its own, else the lowest rank's), a worker returns false.
+bool agree_on_setup(const study::mpi::Session& session, const study::Study* s, std::exception_ptr failure) {
+  using nlohmann::json;
+  json mine;
+  if (failure) {
+    try {
+      std::rethrow_exception(failure);
+    } catch (const engine::InputError& e) {
+      mine = {{"input_error", {e.file(), e.json_path(), e.message()}}};
+    } catch (const std::exception& e) {
+      mine = {{"error", e.what()}};
     }
-    return kExitOk;
+  } else {
+    mine = {{"fingerprint", study::study_fingerprint(*s)}};
   }
-  return report_files(a, s, run);
+  const std::vector<std::string> all = session.gather(mine.dump());
+  if (session.world().rank != 0) return session.broadcast(false);
+  std::exception_ptr verdict = failure;
+  for (std::size_t r = 1; r < all.size() && !verdict; ++r) {
+    const json j = json::parse(all[r]);
+    const std::string rank = "rank " + std::to_string(r) + ": ";
+    if (j.contains("input_error")) {
+      const json& e = j.at("input_error");
+      verdict = std::make_exception_ptr(engine::InputError(
+          e.at(0).get<std::string>(), e.at(1).get<std::string>(), rank + e.at(2).get<std::string>()));
+    } else if (j.contains("error")) {
+      verdict = std::make_exception_ptr(std::runtime_error(rank + j.at("error").get<std::string>()));
+    } else if (j.at("fingerprint") != mine.at("fingerprint")) {
+      verdict = std::make_exception_ptr(engine::InputError(
+          s->file, "", rank + "read another study (fingerprint " + j.at("fingerprint").get<std::string>() +
+                           ", rank 0 read " + mine.at("fingerprint").get<std::string>() +
+                           "): every rank must read the same files from the same working directory"));
+    }
+  }
+  session.broadcast(!verdict);
+  if (verdict) std::rethrow_exception(verdict);
+  return true;
+}
+
+// Under mpirun: rank 0 manages (hands out the points, or the N_b searches of optimise, and
+// writes the report), ranks 1.. evaluate; see study/mpi_task_farm.hpp for the choices.
+int run_study_distributed(const StudyArgs& a, study::Driver expected, const char* verb) {
+  study::mpi::Session session;
+  const study::mpi::World& w = session.world();
+  const bool manager = w.rank == 0;
+  std::optional<StudySetup> st;
+  std::optional<study::Evaluator> ev;  // a worker's; rank 0 only reads the cache
+  std::exception_ptr failure;
+  try {
+    st.emplace(setup_study(a, expected, verb));
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  const bool wants_cuda = st && st->study.backend != "cpu";
+  if (w.size == 1) {  // a launcher's world of one: the serial run
+    if (failure) std::rethrow_exception(failure);
+    return run_study_serial(a, *st);
+  }
+  std::string where = "CPU";
+  if (st && !manager) {
+    try {
+      // One GPU per worker, chosen by its rank on the node (engine/backends.hpp); the
+      // farm repeats the choice on each task's thread, where the simulations are made.
+      if (wants_cuda) {
+        const int device = engine::select_cuda_device_for_local_rank(w.local_rank);
+        if (device >= 0) where = "CUDA device " + std::to_string(device);
+      }
+      ev.emplace(st->study);  // backend cuda without a device fails here, before any work
+      ev->set_quiet(a.quiet);
+    } catch (...) {
+      failure = std::current_exception();
+    }
+  }
+  if (!agree_on_setup(session, st ? &st->study : nullptr, failure)) return kExitOk;
+  const study::Study& s = st->study;
+  if (!a.quiet) {
+    if (manager) {
+      std::fprintf(stderr, "MPI: %d ranks; rank 0 (%s) hands out the work, %d workers x %d at once; cache %s\n",
+                   w.size, w.host.c_str(), w.size - 1, a.concurrent, s.cache_dir.c_str());
+    } else {
+      std::fprintf(stderr, "MPI: rank %d on %s (local rank %d): %s\n", w.rank, w.host.c_str(),
+                   w.local_rank, where.c_str());
+    }
+  }
+  const int threads = a.threads, local_rank = w.local_rank;
+  study::mpi::MpiTaskFarm farm(session, a.concurrent, [threads, wants_cuda, local_rank] {
+    apply_threads(threads);  // OpenMP's thread count is a per-thread setting
+    if (wants_cuda) engine::select_cuda_device_for_local_rank(local_rank);
+  });
+  study::Evaluator* worker = ev ? &*ev : nullptr;
+  DriverRun run;
+  if (s.driver == study::Driver::Optimise) {
+    // The searches report from the workers as they go; rank 0 says when each one ends.
+    StudyProgress progress(s, a.quiet, {}, "rank " + std::to_string(w.rank) + ": ");
+    const std::size_t searches = study::optimise_levels(s).size();
+    std::size_t ended = 0;
+    study::FarmOptimise fo = study::run_optimise_on_farm(
+        s, worker, std::ref(progress), farm, [&](const study::SearchResult& sr, int from) {
+          ++ended;
+          if (a.quiet) return;
+          std::fprintf(stderr, "search %zu/%zu ended on rank %d: best %s  %s = %.4g s (%d points, %s)\n",
+                       ended, searches, from, study::describe(s, sr.best_values).c_str(),
+                       s.objective.c_str(), sr.best_objective, sr.evaluations, sr.stop_reason.c_str());
+        });
+    run.optimise = std::move(fo.result);
+    run.evaluations = std::move(fo.history);
+  } else {
+    StudyProgress progress(s, a.quiet);
+    run.evaluations = study::evaluate_points_on_farm(s, st->points, worker, std::ref(progress), farm);
+  }
+  if (!manager) return kExitOk;
+  for (const study::Evaluation& e : run.evaluations) run.search.push_back(e.request.search);
+  return finish_study(a, *st, run);
+}
+
+int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
+  // A launcher's ranks join the MPI run (a build without MPI never gets here under a
+  // launcher of several ranks: main refuses it first, app/mpi_launch_check.cpp).
+  if (study::mpi::built_with_mpi() && study::mpi::launch_from_environment().under_launcher) {
+    return run_study_distributed(a, expected, verb);
+  }
+  return run_study_serial(a, setup_study(a, expected, verb));
 }
 
 int run_report(const StudyArgs& a) {
@@ -201,7 +366,7 @@ int run_report(const StudyArgs& a) {
   study::Evaluator ev(s);
   ev.set_cache_only(true);
   ev.set_quiet(a.quiet);
-  const DriverRun run = run_driver(s, ev, {}, 1);
+  const DriverRun run = run_driver(s, ev, {}, 1, points_of(s, {0, 1}));
   int missing = 0;
   for (const auto& e : run.evaluations) missing += e.evaluated ? 0 : 1;
   if (!a.quiet) {
@@ -224,7 +389,7 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("--concurrent", a.concurrent,
                   "design points evaluated at once (separate simulations; on the CUDA backend "
                   "they share the GPU, each on its own stream); the search of each N_b is one "
-                  "stream of points for optimise")
+                  "stream of points for optimise; under mpirun, per worker rank")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "

@@ -1,10 +1,13 @@
 #include "engine/backends.hpp"
 
 #include <stdexcept>
+#include <string>
 
 #include "engine/cpu/cpu_simulation.hpp"
 
 #ifdef TUMBLER_HAVE_CUDA
+#include <cuda_runtime_api.h>  // cudaSetDevice: tumbler_cuda links the runtime publicly
+
 #include "engine/cuda/cuda_simulation.hpp"
 #endif
 
@@ -26,6 +29,26 @@ Backend backend_from_name(const std::string& name) {
   if (name == "cuda" && !cuda) throw std::runtime_error("backend cuda: " + why);
   if (name != "cuda" && name != "auto") throw std::invalid_argument("unknown backend " + name);
   return cuda ? Backend::Cuda : Backend::Cpu;
+}
+
+int select_cuda_device_for_local_rank(int local_rank) {
+#ifdef TUMBLER_HAVE_CUDA
+  int count = 0;
+  if (cudaGetDeviceCount(&count) != cudaSuccess || count <= 0) {
+    cudaGetLastError();  // clear the sticky error of a missing driver; this rank runs on the CPU
+    return -1;
+  }
+  const int device = (local_rank < 0 ? 0 : local_rank) % count;
+  const cudaError_t e = cudaSetDevice(device);
+  if (e != cudaSuccess) {
+    throw std::runtime_error("cudaSetDevice(" + std::to_string(device) + ") for local rank " +
+                             std::to_string(local_rank) + ": " + cudaGetErrorString(e));
+  }
+  return device;
+#else
+  (void)local_rank;
+  return -1;
+#endif
 }
 
 std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend) {

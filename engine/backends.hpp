@@ -20,4 +20,16 @@ bool cuda_backend_available(std::string* why_not = nullptr);
 // build has it and a device is present, else CPU).
 Backend backend_from_name(const std::string& name);
 
+// One GPU per MPI rank: makes device local_rank % (visible device count) the calling host
+// thread's current CUDA device and returns its index; returns -1 and does nothing when
+// this build has no CUDA backend or no device is visible (such ranks run on the CPU).
+// local_rank numbers the ranks of one node 0, 1, ... (OMPI_COMM_WORLD_LOCAL_RANK), so
+// consecutive ranks take distinct devices and a node with more ranks than GPUs shares
+// them round-robin. Where the launcher already gives each rank its own device
+// (CUDA_VISIBLE_DEVICES per task, as Slurm's --gpus-per-task does), the count is 1 and
+// every rank takes its one visible device. The CUDA runtime keeps the current device per
+// host thread: call this in every thread that creates simulations. Throws
+// std::runtime_error when a visible device cannot be selected.
+int select_cuda_device_for_local_rank(int local_rank);
+
 }  // namespace engine

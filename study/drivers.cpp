@@ -166,89 +166,107 @@ std::vector<Evaluation> evaluate_points(const std::vector<PointRequest>& points,
   return out;
 }
 
-OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report,
-                            int concurrency) {
+std::vector<std::vector<double>> optimise_levels(const Study& s) {
+  return product(s, integer_indices(s));
+}
+
+SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
+                        const std::function<void(const Evaluation&)>& on_evaluation) {
   const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
   if (conts.empty()) throw std::invalid_argument("optimise needs a continuous parameter");
   const auto algorithm = nlopt::opt(s.optimise.algorithm.c_str(), conts.size()).get_algorithm();
-  const std::vector<std::vector<double>> levels = product(s, ints);
-  OptimiseResult out;
-  out.searches.resize(levels.size());
-  std::mutex report_mutex;
-  int counter = 0;
-  auto search = [&](std::size_t li) {
-    const std::vector<double>& level = levels[li];
-    SearchResult sr;
-    sr.level = level;
-    sr.best_objective = HUGE_VAL;
-    nlopt::opt opt(algorithm, static_cast<unsigned>(conts.size()));
-    std::vector<double> lo, hi, x0, step;
-    for (std::size_t k = 0; k < conts.size(); ++k) {
-      const Parameter& p = s.parameters[conts[k]];
-      lo.push_back(p.min);
-      hi.push_back(p.max);
-      x0.push_back(s.optimise.start.empty() ? 0.5 * (p.min + p.max) : s.optimise.start[k]);
-      step.push_back(s.optimise.initial_step.empty() ? 0.25 * (p.max - p.min)
-                                                     : s.optimise.initial_step[k]);
-    }
-    opt.set_lower_bounds(lo);
-    opt.set_upper_bounds(hi);
-    opt.set_maxeval(s.optimise.maxeval);
-    if (s.optimise.ftol_abs > 0.0) opt.set_ftol_abs(s.optimise.ftol_abs);
-    if (s.optimise.xtol_abs > 0.0) opt.set_xtol_abs(s.optimise.xtol_abs);
-    if (algorithm != nlopt::GN_DIRECT_L) opt.set_initial_step(step);
+  const std::vector<std::vector<double>> levels = optimise_levels(s);
+  const std::vector<double>& level = levels.at(static_cast<std::size_t>(level_index));
+  SearchResult sr;
+  sr.level = level;
+  sr.best_objective = HUGE_VAL;
+  nlopt::opt opt(algorithm, static_cast<unsigned>(conts.size()));
+  std::vector<double> lo, hi, x0, step;
+  for (std::size_t k = 0; k < conts.size(); ++k) {
+    const Parameter& p = s.parameters[conts[k]];
+    lo.push_back(p.min);
+    hi.push_back(p.max);
+    x0.push_back(s.optimise.start.empty() ? 0.5 * (p.min + p.max) : s.optimise.start[k]);
+    step.push_back(s.optimise.initial_step.empty() ? 0.25 * (p.max - p.min)
+                                                   : s.optimise.initial_step[k]);
+  }
+  opt.set_lower_bounds(lo);
+  opt.set_upper_bounds(hi);
+  opt.set_maxeval(s.optimise.maxeval);
+  if (s.optimise.ftol_abs > 0.0) opt.set_ftol_abs(s.optimise.ftol_abs);
+  if (s.optimise.xtol_abs > 0.0) opt.set_xtol_abs(s.optimise.xtol_abs);
+  if (algorithm != nlopt::GN_DIRECT_L) opt.set_initial_step(step);
 
-    auto objective = [&](const std::vector<double>& x) {
-      std::vector<double> values(s.parameters.size());
-      for (std::size_t k = 0; k < conts.size(); ++k) {
-        values[conts[k]] = std::clamp(x[k], lo[k], hi[k]);  // NLopt may step a hair outside
-      }
-      for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = level[k];
-      double sum = 0.0;
-      int finite = 0;
-      for (int r = 0; r < s.replicates; ++r) {
-        const Evaluation e =
-            ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r), static_cast<int>(li)});
-        {
-          std::lock_guard<std::mutex> g(report_mutex);
-          if (report) report(counter, 0, e);
-          ++counter;
-        }
-        if (std::isfinite(e.objective)) {
-          sum += e.objective;
-          ++finite;
-        }
-      }
-      const double f = finite == s.replicates ? sum / finite : kFailedObjective;
-      ++sr.evaluations;
-      if (f < sr.best_objective) {
-        sr.best_objective = f;
-        sr.best_values = values;
-      }
-      return f;
-    };
-    std::function<double(const std::vector<double>&)> fn = objective;
-    opt.set_min_objective(
-        [](const std::vector<double>& x, std::vector<double>&, void* data) {
-          return (*static_cast<std::function<double(const std::vector<double>&)>*>(data))(x);
-        },
-        &fn);
-    double minf = 0.0;
-    try {
-      const nlopt::result r = opt.optimize(x0, minf);
-      sr.stop_reason = nlopt_result_to_string(static_cast<nlopt_result>(r));
-    } catch (const std::exception& e) {
-      // roundoff_limited, forced stops, ...: the best point so far still stands.
-      sr.stop_reason = std::string("stopped: ") + e.what();
+  auto objective = [&](const std::vector<double>& x) {
+    std::vector<double> values(s.parameters.size());
+    for (std::size_t k = 0; k < conts.size(); ++k) {
+      values[conts[k]] = std::clamp(x[k], lo[k], hi[k]);  // NLopt may step a hair outside
     }
-    out.searches[li] = sr;
+    for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = level[k];
+    double sum = 0.0;
+    int finite = 0;
+    for (int r = 0; r < s.replicates; ++r) {
+      const Evaluation e =
+          ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r), level_index});
+      if (on_evaluation) on_evaluation(e);
+      if (std::isfinite(e.objective)) {
+        sum += e.objective;
+        ++finite;
+      }
+    }
+    const double f = finite == s.replicates ? sum / finite : kFailedObjective;
+    ++sr.evaluations;
+    if (f < sr.best_objective) {
+      sr.best_objective = f;
+      sr.best_values = values;
+    }
+    return f;
   };
-  parallel_in_order(levels.size(), concurrency, search, [](std::size_t) {});
-  for (std::size_t li = 0; li < out.searches.size(); ++li) {
-    if (out.best < 0 || out.searches[li].best_objective < out.searches[out.best].best_objective) {
-      out.best = static_cast<int>(li);
+  std::function<double(const std::vector<double>&)> fn = objective;
+  opt.set_min_objective(
+      [](const std::vector<double>& x, std::vector<double>&, void* data) {
+        return (*static_cast<std::function<double(const std::vector<double>&)>*>(data))(x);
+      },
+      &fn);
+  double minf = 0.0;
+  try {
+    const nlopt::result r = opt.optimize(x0, minf);
+    sr.stop_reason = nlopt_result_to_string(static_cast<nlopt_result>(r));
+  } catch (const std::exception& e) {
+    // roundoff_limited, forced stops, ...: the best point so far still stands.
+    sr.stop_reason = std::string("stopped: ") + e.what();
+  }
+  return sr;
+}
+
+int best_search(const std::vector<SearchResult>& searches) {
+  int best = -1;
+  for (std::size_t li = 0; li < searches.size(); ++li) {
+    if (best < 0 || searches[li].best_objective < searches[best].best_objective) {
+      best = static_cast<int>(li);
     }
   }
+  return best;
+}
+
+OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report,
+                            int concurrency) {
+  if (continuous_indices(s).empty()) throw std::invalid_argument("optimise needs a continuous parameter");
+  const std::size_t levels = optimise_levels(s).size();
+  OptimiseResult out;
+  out.searches.resize(levels);
+  std::mutex report_mutex;
+  int counter = 0;
+  auto on_evaluation = [&](const Evaluation& e) {
+    std::lock_guard<std::mutex> g(report_mutex);
+    if (report) report(counter, 0, e);
+    ++counter;
+  };
+  parallel_in_order(
+      levels, concurrency,
+      [&](std::size_t li) { out.searches[li] = run_search(s, ev, static_cast<int>(li), on_evaluation); },
+      [](std::size_t) {});
+  out.best = best_search(out.searches);
   return out;
 }
 

@@ -47,6 +47,21 @@ struct OptimiseResult {
 // moves away from it; it is recorded in the cache with its real status.
 inline constexpr double kFailedObjective = 1e6;
 
+// The levels of the integer parameters (first parameter slowest), one search each, in the
+// order of OptimiseResult::searches. A study without integer parameters has one level, {}.
+std::vector<std::vector<double>> optimise_levels(const Study& s);
+
+// The search of one level (an index into optimise_levels): NLopt over the continuous
+// parameters, each point with all its replicates through ev (request.search = the level
+// index). Sequential: NLopt's next point depends on the last. on_evaluation is called
+// after every evaluation, on this thread. The unit of work of run_optimise, and what one
+// MPI worker runs (study/farm_drivers.hpp).
+SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
+                        const std::function<void(const Evaluation&)>& on_evaluation = {});
+
+// The index of the search with the lowest best_objective (the first of equals), -1 if none.
+int best_search(const std::vector<SearchResult>& searches);
+
 // The searches of the levels run `concurrency` at a time (each search is sequential:
 // NLopt's next point depends on the last); report is then called from several threads,
 // one call at a time.

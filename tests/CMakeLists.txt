@@ -2,7 +2,8 @@ include(GoogleTest)
 find_package(GTest REQUIRED)
 
 # Labels: "unit" tests are fast and run under the sanitizers in CI; "physics" tests run
-# whole simulations (validation against closed forms); "cli" tests drive the executable.
+# whole simulations (validation against closed forms); "cli" tests drive the executable;
+# "mpi" tests (also labelled cli) drive it under mpirun.
 function(tumbler_test name label)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE tumbler_study tumbler_validation tumbler_objectives
@@ -31,6 +32,7 @@ tumbler_test(unit_tests unit
   test_study_file.cpp
   test_point_cache.cpp
   test_drivers.cpp
+  test_farm_drivers.cpp
 )
 
 tumbler_test(physics_tests physics
@@ -44,6 +46,42 @@ tumbler_test(cli_tests cli
   test_study_cli.cpp
 )
 add_dependencies(cli_tests tumbler)
+
+# mpirun of the tiny studies. The launcher is the one CMake's FindMPI found; Open MPI's
+# needs --allow-run-as-root (CI runs as root) and --oversubscribe (3 ranks on 2 cores).
+# Built without MPI, the tests that need it skip and the refusal of a launch is tested.
+# Registered with gtest_add_tests (test names read from the source) rather than
+# gtest_discover_tests, whose PROPERTIES cannot carry a list such as LABELS "cli;mpi".
+add_executable(mpi_cli_tests test_mpi_cli.cpp)
+target_link_libraries(mpi_cli_tests PRIVATE GTest::gtest_main tumbler_warnings)
+add_dependencies(mpi_cli_tests tumbler)
+set(_mpiexec_flags "")
+if(TUMBLER_WITH_MPI AND MPIEXEC_EXECUTABLE)
+  execute_process(COMMAND ${MPIEXEC_EXECUTABLE} --version OUTPUT_VARIABLE _mpiexec_version
+    ERROR_VARIABLE _mpiexec_version RESULT_VARIABLE _rc)
+  if(_mpiexec_version MATCHES "Open MPI|OpenRTE")
+    set(_mpiexec_flags "--allow-run-as-root --oversubscribe")
+  endif()
+endif()
+if(TUMBLER_WITH_MPI)
+  set(_built_with_mpi 1)
+  set(_mpiexec "${MPIEXEC_EXECUTABLE}")
+else()
+  set(_built_with_mpi 0)
+  set(_mpiexec "")
+endif()
+target_compile_definitions(mpi_cli_tests PRIVATE
+  TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  TUMBLER_EXECUTABLE="$<TARGET_FILE:tumbler>"
+  TUMBLER_BUILT_WITH_MPI=${_built_with_mpi}
+  TUMBLER_MPIEXEC="${_mpiexec}"
+  TUMBLER_MPIEXEC_FLAGS="${_mpiexec_flags}")
+gtest_add_tests(TARGET mpi_cli_tests SOURCES test_mpi_cli.cpp TEST_LIST _mpi_cli_tests)
+set_tests_properties(${_mpi_cli_tests} PROPERTIES
+  LABELS "cli;mpi"
+  SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+  ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE"
+  TIMEOUT 180)
 
 # GPU tests: built wherever the CUDA targets are, skipped at run time without a device.
 if(TUMBLER_WITH_CUDA)
