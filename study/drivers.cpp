@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <nlopt.hpp>
+#include <omp.h>
 #include <exception>
 #include <functional>
 #include <mutex>
@@ -129,7 +130,11 @@ static void parallel_in_order(std::size_t n, int concurrency, const std::functio
   std::vector<char> finished(n, 0);
   std::size_t next = 0, reported = 0;
   std::exception_ptr error;
+  // OpenMP's thread count (--threads) is a per-thread setting that a new std::thread does
+  // not inherit: hand the caller's on, or every concurrent point would take all the cores.
+  const int omp_threads = omp_get_max_threads();
   auto worker = [&] {
+    omp_set_num_threads(omp_threads);
     for (;;) {
       std::size_t i;
       {

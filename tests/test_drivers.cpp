@@ -9,6 +9,8 @@
 #include <atomic>
 #include <chrono>
 #include <random>
+#include <mutex>
+#include <omp.h>
 #include <thread>
 
 #include "study/drivers.hpp"
@@ -224,6 +226,32 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
     EXPECT_EQ(evals[k].objective, analytic(batch[k].values[0], 0.5, static_cast<int>(batch[k].values[2])));
     EXPECT_EQ(order[k], static_cast<int>(k));  // reported in request order
   }
+}
+
+// --threads N sets OpenMP's count on the calling thread only; the threads that run
+// concurrent points must get the same count (else each takes every core).
+TEST(Concurrency, ConcurrentPointsKeepTheCallersOpenMPThreadCount) {
+  TempDir tmp;
+  const Study s = read_study_file(write_study(tmp.path, R"("driver": "optimise")"));
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(3);
+  std::mutex m;
+  std::vector<int> seen;
+  Evaluator ev(s, [&](const engine::Scene& sc) {
+    {
+      std::lock_guard<std::mutex> g(m);
+      seen.push_back(omp_get_max_threads());
+    }
+    int c = 0;
+    return analytic_runner(sc, &c);
+  });
+  ev.set_quiet(true);
+  std::vector<PointRequest> batch;
+  for (int k = 0; k < 6; ++k) batch.push_back({{0.2 + 0.1 * k, 0.5, 2.0}, 1});
+  evaluate_points(batch, ev, {}, 3);
+  omp_set_num_threads(before);
+  ASSERT_EQ(seen.size(), 6u);
+  for (int t : seen) EXPECT_EQ(t, 3);
 }
 
 // Two shards of a sample together are exactly the unsharded sample (job arrays).
