@@ -8,6 +8,7 @@ packages=(
   libnlopt-cxx-dev libhdf5-dev libeigen3-dev nlohmann-json3-dev
   libgtest-dev libcli11-dev libomp-dev
   python3 python3-matplotlib python3-numpy
+  libopenmpi-dev openmpi-bin
 )
 
 missing=()

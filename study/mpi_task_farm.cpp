@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <map>
@@ -76,6 +77,16 @@ Message receive(MPI_Comm comm, int source) {
 
 void send(MPI_Comm comm, int dest, int tag, const std::string& body) {
   check(MPI_Send(body.data(), static_cast<int>(body.size()), MPI_CHAR, dest, tag, comm), "MPI_Send");
+}
+
+std::string what(const std::exception_ptr& e) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const std::exception& x) {
+    return x.what();
+  } catch (...) {
+    return "unknown exception";
+  }
 }
 
 // "<index>\n<rest>"
@@ -179,12 +190,18 @@ void MpiTaskFarm::run(int count, const FarmTask& task, const FarmDone& done) {
         if (m.tag == kFailed) {
           error = std::make_exception_ptr(std::runtime_error(
               "rank " + std::to_string(m.source) + ", task " + std::to_string(index) + ": " + rest));
-          continue;
+        } else {
+          try {
+            done(index, m.source, rest);
+          } catch (...) {
+            error = std::current_exception();
+          }
         }
-        try {
-          done(index, m.source, rest);
-        } catch (...) {
-          error = std::current_exception();
+        // The points in flight are let finish (their results land in the cache, so the
+        // rerun after the fix need not redo them); say so now, as that may take a while.
+        if (error && in_flight > 0) {
+          std::fprintf(stderr, "MPI: %s\nMPI: stopping: no new work; waiting for the %d task(s) in flight, "
+                               "whose results stay in the cache\n", what(error).c_str(), in_flight);
         }
       } else {
         throw std::logic_error("MPI task farm: unexpected message tag " + std::to_string(m.tag));
