@@ -494,6 +494,19 @@ void read_sweep(const Obj& root, Study& s) {
                          describe(x));
       values.push_back(v);
     }
+    json scene = s.base_scene;
+    std::string shown;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Parameter& p = s.parameters[i];
+      set_field(scene, p.pointer, point_value(p, values[i], s.file));
+      shown += (i ? ", " : "") + p.name + " = " + value_text(p, values[i]);
+    }
+    try {
+      engine::scene_from_json(scene, s.file);
+    } catch (const InputError& e) {
+      o.fail(at, "the point " + shown + " gives an invalid scene: " +
+                     (e.json_path().empty() ? "/" : e.json_path()) + ": " + e.message());
+    }
     s.sweep.points.push_back(values);
     s.sweep.replicates.push_back(replicates);
   }
@@ -561,6 +574,9 @@ Study read_study_file(const std::string& path) {
     }
   }
 
+  const json* sweep_block = root.raw("sweep");
+  const bool has_explicit_points = s.driver == Driver::Sweep && sweep_block &&
+                                   sweep_block->is_object() && sweep_block->contains("points");
   const json& params = root.required("parameters");
   if (!params.is_array() || params.empty())
     root.fail("parameters", "expected a non-empty array of parameters, found " + describe(params));
@@ -575,7 +591,9 @@ Study read_study_file(const std::string& path) {
       if (!s.fidelity.empty() && canonical_pointer(p.pointer) == field)
         o.fail("path", "fidelity level \"" + s.fidelity + "\" sets " + field +
                            "; a study at a fidelity level may not also vary it");
-    check_against_base(p, o, s.base_scene, path);
+    // A sweep of explicit points is checked point by point below: its values need only be
+    // valid together (traditional baffles with length_ratio 1, alternate ones with 0.75).
+    if (!has_explicit_points) check_against_base(p, o, s.base_scene, path);
     s.parameters.push_back(std::move(p));
   }
 

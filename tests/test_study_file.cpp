@@ -217,6 +217,7 @@ const std::map<std::string, Expected>& table() {
       {"base_scene_missing.json", {"/base_scene", "cannot open"}},
       {"fidelity_unknown.json", {"/fidelity", "\"screening\", \"production\""}},
       {"sweep_point_not_a_value.json", {"/sweep/points/1/1", "values of /numerics/force_precision"}},
+      {"sweep_point_invalid_together.json", {"/sweep/points/1", "full drum length"}},
       {"base_scene_not_scene.json", {"/base_scene", "path"}},
       {"bound_invalid_for_scene.json", {"/parameters/0/max", "/baffles/width_ratio"}},
       {"duplicate_field.json", {"/parameters/1", "second parameter"}},
@@ -293,3 +294,15 @@ TEST(BadStudies, EachIsRejectedAtItsPointer) {
 }
 
 }  // namespace
+
+// Explicit sweep points are checked as whole points: the study's arrangement table pairs
+// traditional baffles with length_ratio 1 and alternate ones with 0.75, which are valid
+// only together (each value alone on the base scene would not be).
+TEST(StudyPoints, ExplicitPointsAreValidTogether) {
+  const study::Study s =
+      study::read_study_file(TUMBLER_SOURCE_DIR "/studies/paper/arrangements.json");
+  ASSERT_EQ(s.sweep.points.size(), 3u);
+  for (std::size_t k = 0; k < s.sweep.points.size(); ++k) {
+    EXPECT_NO_THROW(study::scene_for_point(s, s.sweep.points[k], 1)) << "point " << k;
+  }
+}
