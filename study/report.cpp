@@ -130,6 +130,12 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
       cause = r.message.substr(10, r.message.find(" at step") - 10);
     }
     t.put("instability_cause", cause);
+    // Axial diagnostics, last so that the earlier columns keep their places; NaN (an empty
+    // cell) for points cached before the diagnostics existed and for unstable runs.
+    const bool axial = r.axial.present;
+    t.put("D_A_m2_per_s", axial ? r.axial.dispersion[0].D : NAN);
+    t.put("D_B_m2_per_s", axial ? r.axial.dispersion[1].D : NAN);
+    t.put("convective_share", axial ? r.axial.convective_share : NAN);
     for (std::size_t k = 0; k < r.curve.time.size(); ++k) {
       curves << i << "," << e.request.seed << "," << num(r.curve.time[k]) << ","
              << num(r.curve.index[k]) << ","

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "study/hdf5_file.hpp"
 
@@ -82,6 +83,98 @@ MixingTime read_mixing(const h5::Group& g) {
   return m;
 }
 
+// /axial (schema version 2). Species suffixes _A and _B; the totals crossings_up/_down are
+// written for readers that want the bed as a whole.
+constexpr const char* kSpeciesSuffix[2] = {"_A", "_B"};
+
+std::vector<std::int64_t> sum(const std::vector<std::int64_t>& a, const std::vector<std::int64_t>& b) {
+  std::vector<std::int64_t> out(a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) out[k] = a[k] + (k < b.size() ? b[k] : 0);
+  return out;
+}
+
+void check_axial(const AxialDiagnostics& a) {
+  if (!a.present) return;
+  const auto& s = a.series;
+  const std::size_t n = s.time.size();
+  for (int sp = 0; sp < 2; ++sp)
+    for (const std::size_t m : {s.up[sp].size(), s.down[sp].size(), s.mean_z[sp].size(),
+                                s.var_z[sp].size(), s.disp_var[sp].size()})
+      if (m != n)
+        throw std::invalid_argument("axial series lengths differ: time " + std::to_string(n) +
+                                    ", a series of species " + std::to_string(sp) + " " +
+                                    std::to_string(m));
+}
+
+void write_axial(h5::Group g, const AxialDiagnostics& a) {
+  const auto& s = a.series;
+  g.write_double_attribute("drum_length", s.drum_length);
+  g.write_double_attribute("convective_share", a.convective_share);
+  g.write_double_attribute("convective_share_until", a.share_until);
+  g.write_doubles("time", s.time);
+  g.write_int64s("crossings_up", sum(s.up[0], s.up[1]));
+  g.write_int64s("crossings_down", sum(s.down[0], s.down[1]));
+  for (int sp = 0; sp < 2; ++sp) {
+    const std::string x = kSpeciesSuffix[sp];
+    g.write_int64_attribute("count" + x, s.count[sp]);
+    g.write_int64_attribute("interior" + x, s.interior[sp]);
+    g.write_int64s("crossings_up" + x, s.up[sp]);
+    g.write_int64s("crossings_down" + x, s.down[sp]);
+    g.write_doubles("mean_z" + x, s.mean_z[sp]);
+    g.write_doubles("var_z" + x, s.var_z[sp]);
+    g.write_doubles("disp_var" + x, s.disp_var[sp]);
+    const objectives::DispersionFit& f = a.dispersion[sp];
+    g.write_double_attribute("D" + x, f.D);
+    g.write_double_attribute("D" + x + "_se", f.D_se);
+    g.write_double_attribute("D" + x + "_sigma0_2", f.sigma0_2);
+    g.write_double_attribute("D" + x + "_t_end", f.t_end);
+    g.write_int64_attribute("D" + x + "_points", f.points);
+    g.write_int64_attribute("D" + x + "_ok", f.ok ? 1 : 0);
+    g.write_string_attribute("D" + x + "_note", f.note);
+  }
+}
+
+AxialDiagnostics read_axial(const h5::Group& g) {
+  AxialDiagnostics a;
+  a.present = true;
+  auto& s = a.series;
+  s.drum_length = g.read_double_attribute("drum_length");
+  a.convective_share = g.read_double_attribute("convective_share");
+  a.share_until = g.read_double_attribute("convective_share_until");
+  s.time = g.read_doubles("time");
+  for (int sp = 0; sp < 2; ++sp) {
+    const std::string x = kSpeciesSuffix[sp];
+    s.count[sp] = g.read_int64_attribute("count" + x);
+    s.interior[sp] = g.read_int64_attribute("interior" + x);
+    s.up[sp] = g.read_int64s("crossings_up" + x);
+    s.down[sp] = g.read_int64s("crossings_down" + x);
+    s.mean_z[sp] = g.read_doubles("mean_z" + x);
+    s.var_z[sp] = g.read_doubles("var_z" + x);
+    s.disp_var[sp] = g.read_doubles("disp_var" + x);
+    objectives::DispersionFit& f = a.dispersion[sp];
+    f.D = g.read_double_attribute("D" + x);
+    f.D_se = g.read_double_attribute("D" + x + "_se");
+    f.sigma0_2 = g.read_double_attribute("D" + x + "_sigma0_2");
+    f.t_end = g.read_double_attribute("D" + x + "_t_end");
+    f.points = static_cast<int>(g.read_int64_attribute("D" + x + "_points"));
+    f.ok = g.read_int64_attribute("D" + x + "_ok") != 0;
+    f.note = g.read_string_attribute("D" + x + "_note");
+  }
+  return a;
+}
+
+// What a record without /axial (schema version 1) reads as.
+AxialDiagnostics absent_axial() {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  AxialDiagnostics a;
+  a.convective_share = a.share_until = nan;
+  for (auto& f : a.dispersion) {
+    f.D = f.D_se = f.sigma0_2 = f.t_end = nan;
+    f.note = "not recorded (result written before the axial diagnostics)";
+  }
+  return a;
+}
+
 void check_curve(const objectives::MixingCurve& c) {
   if (c.index.size() != c.time.size() ||
       (!c.axial_index.empty() && c.axial_index.size() != c.time.size()))
@@ -117,6 +210,8 @@ void write_all(h5::File& f, const RunResult& r) {
   h5::Group t = f.create_group("timings");
   for (const auto& d : kTimingDoubles) t.write_double_attribute(d.name, r.timings.*d.member);
   for (const auto& c : kTimingCounts) t.write_int64_attribute(c.name, r.timings.*c.member);
+
+  if (r.axial.present) write_axial(f.create_group("axial"), r.axial);
 }
 
 RunResult read_all(const h5::File& f, const std::string& path) {
@@ -130,8 +225,8 @@ RunResult read_all(const h5::File& f, const std::string& path) {
     throw corrupt("schema is '" + schema + "', expected '" + kResultSchema + "'");
   if (!f.has_attribute("schema_version")) throw corrupt("no 'schema_version' attribute");
   const std::int64_t version = f.read_int64_attribute("schema_version");
-  if (version != kResultSchemaVersion)
-    throw corrupt("schema_version " + std::to_string(version) + " is not supported (expected " +
+  if (version < 1 || version > kResultSchemaVersion)
+    throw corrupt("schema_version " + std::to_string(version) + " is not supported (expected 1 to " +
                   std::to_string(kResultSchemaVersion) + ")");
 
   RunResult r;
@@ -169,6 +264,19 @@ RunResult read_all(const h5::File& f, const std::string& path) {
   const h5::Group t = f.open_group("timings");
   for (const auto& d : kTimingDoubles) r.timings.*d.member = t.read_double_attribute(d.name);
   for (const auto& c : kTimingCounts) r.timings.*c.member = t.read_int64_attribute(c.name);
+
+  // Version 1 predates the axial diagnostics; from version 2 on /axial is optional only
+  // for results that have none (a hand-made RunResult), so a missing group is not corrupt.
+  if (version >= 2 && f.exists("axial")) {
+    r.axial = read_axial(f.open_group("axial"));
+    try {
+      check_axial(r.axial);
+    } catch (const std::invalid_argument& e) {
+      throw corrupt(e.what());
+    }
+  } else {
+    r.axial = absent_axial();
+  }
   return r;
 }
 
@@ -195,6 +303,7 @@ RunStatus run_status_from_string(const std::string& s) {
 
 void write_result(const std::string& path, const RunResult& r) {
   check_curve(r.curve);
+  check_axial(r.axial);
   auto held = h5::lock();
   const std::string tmp = temp_sibling_path(path);
   try {
@@ -264,6 +373,26 @@ nlohmann::json summary_json(const RunResult& r) {
       {"t95_fit_ok", m95.fit_ok},
       {"t95_censored", m95.censored},
   };
+  // The axial diagnostics (null for a record written before them).
+  json axial;
+  if (r.axial.present) {
+    axial = json::object();
+    const auto& s = r.axial.series;
+    axial["convective_share"] = number(r.axial.convective_share);
+    axial["convective_share_until_s"] = number(r.axial.share_until);
+    for (int sp = 0; sp < 2; ++sp) {
+      const std::string x = kSpeciesSuffix[sp];
+      std::int64_t up = 0, down = 0;
+      for (std::size_t k = 0; k < s.time.size(); ++k) {
+        up += s.up[sp][k];
+        down += s.down[sp][k];
+      }
+      axial["D" + x + "_m2_per_s"] = number(r.axial.dispersion[sp].D);
+      axial["D" + x + "_se_m2_per_s"] = number(r.axial.dispersion[sp].D_se);
+      axial["crossings_up" + x] = up;
+      axial["crossings_down" + x] = down;
+    }
+  }
   const Timings& t = r.timings;
   const Provenance& p = r.provenance;
   return json{
@@ -283,6 +412,7 @@ nlohmann::json summary_json(const RunResult& r) {
       {"particle_steps_per_second", number(t.particle_steps_per_second)},
       {"neighbour_rebuilds", r.neighbour_rebuilds},
       {"final_kinetic_energy", number(r.final_kinetic_energy)},
+      {"axial", axial},
       {"provenance", {{"tumbler_version", p.tumbler_version},
                       {"git_commit", p.git_commit},
                       {"physics_version", p.physics_version},

@@ -2,8 +2,11 @@
 // Result files: one RunResult per HDF5 file (DIR/result.h5 of `tumbler run`, and each entry
 // of the point cache results/cache/<hash>.h5), plus the summary.json digest.
 //
-// Layout, schema "tumbler-result" version 1 (bump kResultSchemaVersion on any change a
-// version-1 reader would misread; readers reject other versions):
+// Layout, schema "tumbler-result" version 2 (bump kResultSchemaVersion on any change an
+// older reader would misread; readers accept versions 1 to kResultSchemaVersion and reject
+// newer ones). Version 1 is version 2 without /axial; it reads back with
+// RunResult::axial.present false and NaN axial scalars (cached points written before the
+// axial diagnostics existed keep their cache key and stay valid):
 //
 //   /                      attributes
 //     schema               string  "tumbler-result"
@@ -29,6 +32,21 @@
 //                          settle_wall, mixing_simulated, mixing_wall, total_wall,
 //                          particle_steps_per_second (double); settle_steps,
 //                          mixing_steps (int64)
+//   /axial                 (version 2, when RunResult::axial.present) the axial transport
+//                          diagnostics (objectives/axial_transport.hpp), one entry per
+//                          Lacey sample:
+//     time                           1-D double [s]
+//     crossings_up, crossings_down   1-D int64: mid-plane crossings towards +z / -z in the
+//                                    interval ending at each sample, both species (entry 0
+//                                    is 0); _A and _B: per species
+//     mean_z_A, mean_z_B             1-D double [m]: mean axial position of each species
+//     var_z_A, var_z_B               1-D double [m^2]: variance of the species' positions
+//     disp_var_A, disp_var_B         1-D double [m^2]: variance of the interior particles'
+//                                    displacements since the first sample (D's fit)
+//                          attributes: drum_length, convective_share,
+//                          convective_share_until (double); per species X in {A, B}:
+//                          D_X, D_X_se, D_X_sigma0_2, D_X_t_end (double), D_X_points,
+//                          D_X_ok, count_X, interior_X (int64), D_X_note (string)
 //
 // NaN doubles (t_raw when never reached, a failed fit) are stored as IEEE NaN and read
 // back as NaN.
@@ -42,7 +60,7 @@
 namespace study {
 
 inline constexpr const char* kResultSchema = "tumbler-result";
-inline constexpr int kResultSchemaVersion = 1;
+inline constexpr int kResultSchemaVersion = 2;
 
 // A result file that cannot be trusted: missing, truncated, not HDF5, another schema or
 // version, or lacking a field. The message names the file and what is wrong; the cache

@@ -1,9 +1,12 @@
 #pragma once
 // study::RunResult: everything one evaluated scene produced. It is what `tumbler run`
 // writes to DIR/result.h5 and what the point cache stores per design point.
+#include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 
+#include "objectives/axial_transport.hpp"
 #include "objectives/mixing_time.hpp"
 
 namespace study {
@@ -39,6 +42,18 @@ struct Timings {
   double particle_steps_per_second = 0.0;  // over settling + mixing
 };
 
+// The axial transport diagnostics of the mixing phase (objectives/axial_transport.hpp),
+// sampled with the Lacey index. They do not change the physics, so they are not part of
+// the cache key; a record written before they existed (schema version 1) has none:
+// present is false and the scalars are NaN.
+struct AxialDiagnostics {
+  bool present = false;
+  objectives::AxialSeries series;
+  std::array<objectives::DispersionFit, 2> dispersion;  // species A, B
+  double convective_share = std::numeric_limits<double>::quiet_NaN();  // NaN: unknown
+  double share_until = std::numeric_limits<double>::quiet_NaN();  // end of the share's period [s]
+};
+
 struct RunResult {
   std::string scene_json;   // canonical resolved scene (engine::scene_to_json, dumped)
   std::int64_t particle_count = 0;
@@ -47,6 +62,7 @@ struct RunResult {
   objectives::MixingCurve curve;
   objectives::MixingTime mixing;  // at the scene's target (default 0.9)
   objectives::MixingTime mixing95;  // at 0.95 (a configurable objective)
+  AxialDiagnostics axial;
   long long neighbour_rebuilds = 0;
   double final_kinetic_energy = 0.0;
   Timings timings;

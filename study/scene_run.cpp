@@ -11,6 +11,7 @@
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/version.hpp"
+#include "objectives/axial_transport.hpp"
 #include "objectives/lacey.hpp"
 #include "study/point_cache.hpp"
 
@@ -55,6 +56,8 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   r.mixing.t_raw = r.mixing.t_fit = nan;
   r.mixing95 = r.mixing;
+  r.axial.convective_share = r.axial.share_until = nan;
+  for (auto& f : r.axial.dispersion) f.D = f.D_se = f.sigma0_2 = nan;
 
   const auto start = Clock::now();
   auto sim = engine::make_simulation(scene, options.backend);
@@ -67,7 +70,13 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   const double revolution = scene.drum.omega != 0.0 ? 2.0 * kPi / std::abs(scene.drum.omega) : 0.0;
   const double n = static_cast<double>(scene.particles.count);
 
+  // The axial diagnostics see the same samples as the Lacey index.
+  objectives::AxialTracker axial(scene.drum.length);
+  std::vector<double> z;
   auto sample = [&](const engine::Snapshot& s) {
+    z.resize(s.position.size());
+    for (std::size_t i = 0; i < z.size(); ++i) z[i] = s.position[i].z;
+    axial.add_sample(s.time, z, s.species, s.id);
     const auto m3 = objectives::lacey_index_cells(s.position, s.species, scene.drum.radius,
                                                   scene.drum.length, scene.mixing.cell_size,
                                                   scene.mixing.n_min);
@@ -160,6 +169,13 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     r.mixing = objectives::mixing_time(r.curve, scene.mixing.target, scene.drum.omega);
     r.mixing95 = objectives::mixing_time(r.curve, 0.95, scene.drum.omega);
     r.status = r.mixing.reached ? RunStatus::Ok : RunStatus::Censored;
+    // The share sums over the mixing period: to the raw mixing time, or the whole run if
+    // the target was never reached (axial_transport.hpp says why it stops there).
+    r.axial.share_until = r.mixing.reached ? r.mixing.t_raw : r.curve.time.back();
+    r.axial.convective_share = objectives::convective_share(axial.series(), r.axial.share_until);
+    for (int sp = 0; sp < 2; ++sp)
+      r.axial.dispersion[sp] = objectives::fit_dispersion(
+          axial.series().time, axial.series().disp_var[sp], scene.drum.length);
     const engine::Diagnostics d = sim->diagnostics();
     r.neighbour_rebuilds = d.rebuilds;
     r.final_kinetic_energy = d.kinetic_energy;
@@ -167,6 +183,10 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     r.status = RunStatus::Unstable;
     r.message = e.what();
   }
+  // The series up to the end (or the instability) is kept either way; an unstable run
+  // keeps NaN scalars like its other objectives.
+  r.axial.present = true;
+  r.axial.series = axial.series();
   r.timings.total_wall = seconds_since(start);
   const double steps = static_cast<double>(r.timings.settle_steps + r.timings.mixing_steps);
   r.timings.particle_steps_per_second =

@@ -23,6 +23,7 @@ tumbler_test(unit_tests unit
   test_scene_file.cpp
   test_bad_scenes.cpp
   test_lacey.cpp
+  test_axial_transport.cpp
   test_mixing_time.cpp
   test_angle_of_repose.cpp
   test_result_record.cpp

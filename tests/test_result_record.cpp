@@ -93,6 +93,25 @@ RunResult filled() {
   r.timings = {1.5, 10.25, 150000, 8.0, 60.5, 800000, 71.0, 1.234e8};
   r.provenance = {"0.1.0", "abcdef123456", 3, "cuda", "NVIDIA H100", "node17",
                   "2024-01-02T03:04:05Z", "2024-01-02T03:05:16Z"};
+  r.axial.present = true;
+  auto& s = r.axial.series;
+  s.drum_length = 0.12;
+  s.count = {{600, 612}};
+  s.interior = {{420, 431}};
+  for (int i = 0; i < 7; ++i) {
+    s.time.push_back(0.05 * i);
+    for (int sp = 0; sp < 2; ++sp) {
+      s.up[sp].push_back(i == 0 ? 0 : 3 * i + sp);
+      s.down[sp].push_back(i == 0 ? 0 : i + 5 * sp);
+      s.mean_z[sp].push_back(0.03 + 0.06 * sp + 1e-4 * i);
+      s.var_z[sp].push_back(3e-4 + 1e-6 * i);
+      s.disp_var[sp].push_back(i == 3 && sp == 1 ? kNaN : 2e-6 * i);
+    }
+  }
+  r.axial.dispersion[0] = {1.5e-5, 2e-7, 1e-9, 7, 0.3, true, ""};
+  r.axial.dispersion[1] = {kNaN, kNaN, kNaN, 2, 0.0, false, "fewer than 3 samples"};
+  r.axial.convective_share = 0.625;
+  r.axial.share_until = 0.25;
   return r;
 }
 
@@ -125,6 +144,8 @@ void expect_same(const std::vector<double>& a, const std::vector<double>& b, con
   for (std::size_t i = 0; i < a.size(); ++i) expect_same(a[i], b[i], what);
 }
 
+void expect_same(const study::AxialDiagnostics& a, const study::AxialDiagnostics& b);
+
 void expect_same(const RunResult& a, const RunResult& b) {
   EXPECT_EQ(a.scene_json, b.scene_json);
   EXPECT_EQ(a.particle_count, b.particle_count);
@@ -155,6 +176,37 @@ void expect_same(const RunResult& a, const RunResult& b) {
   EXPECT_EQ(a.provenance.host, b.provenance.host);
   EXPECT_EQ(a.provenance.started_utc, b.provenance.started_utc);
   EXPECT_EQ(a.provenance.finished_utc, b.provenance.finished_utc);
+  if (a.axial.present || b.axial.present) expect_same(a.axial, b.axial);
+}
+
+void expect_same(const std::vector<std::int64_t>& a, const std::vector<std::int64_t>& b,
+                 const char* what) {
+  EXPECT_EQ(a, b) << what;
+}
+
+void expect_same(const study::AxialDiagnostics& a, const study::AxialDiagnostics& b) {
+  EXPECT_EQ(a.present, b.present);
+  expect_same(a.convective_share, b.convective_share, "convective_share");
+  expect_same(a.share_until, b.share_until, "share_until");
+  expect_same(a.series.drum_length, b.series.drum_length, "drum_length");
+  expect_same(a.series.time, b.series.time, "axial time");
+  for (int sp = 0; sp < 2; ++sp) {
+    EXPECT_EQ(a.series.count[sp], b.series.count[sp]);
+    EXPECT_EQ(a.series.interior[sp], b.series.interior[sp]);
+    expect_same(a.series.up[sp], b.series.up[sp], "up");
+    expect_same(a.series.down[sp], b.series.down[sp], "down");
+    expect_same(a.series.mean_z[sp], b.series.mean_z[sp], "mean_z");
+    expect_same(a.series.var_z[sp], b.series.var_z[sp], "var_z");
+    expect_same(a.series.disp_var[sp], b.series.disp_var[sp], "disp_var");
+    const auto &fa = a.dispersion[sp], &fb = b.dispersion[sp];
+    expect_same(fa.D, fb.D, "D");
+    expect_same(fa.D_se, fb.D_se, "D_se");
+    expect_same(fa.sigma0_2, fb.sigma0_2, "sigma0_2");
+    expect_same(fa.t_end, fb.t_end, "t_end");
+    EXPECT_EQ(fa.points, fb.points);
+    EXPECT_EQ(fa.ok, fb.ok);
+    EXPECT_EQ(fa.note, fb.note);
+  }
 }
 
 // read_result must throw CorruptResult, and its message must name the file.
@@ -181,6 +233,46 @@ TEST(ResultRecord, RoundTripsEveryField) {
   const RunResult r = filled();
   study::write_result(dir.file("result.h5"), r);
   expect_same(study::read_result(dir.file("result.h5")), r);
+}
+
+TEST(ResultRecord, AxialTotalsAreTheSumOfTheSpecies) {
+  TempDir dir;
+  const RunResult r = filled();
+  study::write_result(dir.file("result.h5"), r);
+  auto held = study::h5::lock();
+  const study::h5::File f = study::h5::File::open_read_only(dir.file("result.h5"));
+  EXPECT_EQ(f.read_int64_attribute("schema_version"), 2);
+  const study::h5::Group g = f.open_group("axial");
+  // up: 3 i + sp per species -> 6 i + 1 for i > 0; down: i + 5 sp -> 2 i + 5.
+  EXPECT_EQ(g.read_int64s("crossings_up"), (std::vector<std::int64_t>{0, 7, 13, 19, 25, 31, 37}));
+  EXPECT_EQ(g.read_int64s("crossings_down"), (std::vector<std::int64_t>{0, 7, 9, 11, 13, 15, 17}));
+  EXPECT_EQ(g.read_double_attribute("D_A"), 1.5e-5);
+  EXPECT_TRUE(std::isnan(g.read_double_attribute("D_B")));
+}
+
+TEST(ResultRecord, Version1RecordWithoutAxialStillReads) {
+  // A cached point written before the axial diagnostics: schema version 1, no /axial.
+  TempDir dir;
+  RunResult r = filled();
+  r.axial = study::AxialDiagnostics{};
+  const std::string path = dir.file("v1.h5");
+  study::write_result(path, r);
+  {
+    auto held = study::h5::lock();
+    study::h5::File f = study::h5::File::open_read_write(path);
+    EXPECT_FALSE(f.exists("axial"));
+    f.write_int64_attribute("schema_version", 1);
+    f.close();
+  }
+  const RunResult back = study::read_result(path);
+  expect_same(back, r);
+  EXPECT_FALSE(back.axial.present);
+  EXPECT_TRUE(std::isnan(back.axial.convective_share));
+  EXPECT_TRUE(std::isnan(back.axial.dispersion[0].D));
+  EXPECT_TRUE(std::isnan(back.axial.dispersion[1].D_se));
+  // Its summary says the diagnostics are missing rather than inventing numbers.
+  const auto j = study::summary_json(back);
+  EXPECT_TRUE(j.at("axial").is_null());
 }
 
 TEST(ResultRecord, RoundTripsAnEmptyFailedRun) {
@@ -237,10 +329,10 @@ TEST(ResultRecord, WrongSchemaOrVersionIsCorrupt) {
   study::write_result(newer, filled());
   {
     study::h5::File f = study::h5::File::open_read_write(newer);
-    f.write_int64_attribute("schema_version", 2);
+    f.write_int64_attribute("schema_version", study::kResultSchemaVersion + 1);
     f.close();
   }
-  expect_corrupt(newer, "schema_version 2");
+  expect_corrupt(newer, "schema_version " + std::to_string(study::kResultSchemaVersion + 1));
 }
 
 TEST(ResultRecord, MissingFieldsAreCorrupt) {
