@@ -120,7 +120,8 @@ DispersionFit fit_dispersion(const std::vector<double>& time, const std::vector<
 // leaves a net count. Over a whole mixing period a dispersive motion must still move N/4
 // particles of each species net (the species end up spread evenly), but it needs many
 // more crossings for it: for a random walk with step s = sqrt(2 D dt_sample) per sample
-// the share is of order s / L, small whenever a step is much shorter than the drum. So the share is near 1 for convection, near 0 (of order
+// the share is of order s / L (about 1.2 s / L for random walks from the split, unit test),
+// small whenever a step is much shorter than the drum. So the share is near 1 for convection, near 0 (of order
 // s / L) for dispersion. It ends at t_end (the mixing time) because after mixing both
 // mechanisms keep exchanging particles both ways with no net transport, which would dilute
 // the share with time spent mixed. Like the gross counts it depends on the sample

@@ -208,8 +208,10 @@ TEST(AxialTransport, RandomWalkFromTheSplitHasASmallShare) {
     tr.add_sample(k * 1.0, w.z, w.species, w.id);
   }
   const double share = convective_share(tr.series(), 1e9);
-  EXPECT_GT(share, 0.2 * sigma / L);
-  EXPECT_LT(share, 5.0 * sigma / L);
+  // An estimate from the crossing rate of a sampled walk, 2 (N/L) sigma / sqrt(2 pi) per
+  // step, over the mixing time, against the N/4 net of each species, gives about 1.4 s / L.
+  EXPECT_GT(share, 0.5 * sigma / L);
+  EXPECT_LT(share, 2.5 * sigma / L);
 }
 
 TEST(AxialTransport, FitOnExactLineAndItsWindow) {
