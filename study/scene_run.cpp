@@ -75,8 +75,15 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   std::vector<double> z;
   auto sample = [&](const engine::Snapshot& s) {
     z.resize(s.position.size());
-    for (std::size_t i = 0; i < z.size(); ++i) z[i] = s.position[i].z;
-    axial.add_sample(s.time, z, s.species, s.id);
+    bool finite = true;
+    for (std::size_t i = 0; i < z.size(); ++i) {
+      z[i] = s.position[i].z;
+      finite = finite && std::isfinite(z[i]);
+    }
+    // A non-finite position means an instability the engine's check is about to report
+    // (status Unstable); the diagnostics skip that sample rather than end the run with a
+    // different error. Ids and species are the engine's contract: a violation throws.
+    if (finite) axial.add_sample(s.time, z, s.species, s.id);
     const auto m3 = objectives::lacey_index_cells(s.position, s.species, scene.drum.radius,
                                                   scene.drum.length, scene.mixing.cell_size,
                                                   scene.mixing.n_min);

@@ -27,6 +27,7 @@ tumbler_test(unit_tests unit
   test_mixing_time.cpp
   test_angle_of_repose.cpp
   test_result_record.cpp
+  test_report.cpp
   test_snapshot_writer.cpp
   test_neighbour_list.cpp
   test_sampling.cpp

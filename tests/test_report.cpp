@@ -1,0 +1,77 @@
+// The report's axial columns (study/report.hpp): the last three columns hold D_A, D_B and
+// the convective share; a point cached before the axial diagnostics existed (and a point
+// not evaluated) shows empty cells there rather than zeros or "nan".
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "study/report.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::vector<std::string> split_line(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  bool quoted = false;
+  for (char c : line) {
+    if (c == '"') {
+      quoted = !quoted;
+    } else if (c == ',' && !quoted) {
+      out.push_back(cell);
+      cell.clear();
+    } else {
+      cell += c;
+    }
+  }
+  out.push_back(cell);
+  return out;
+}
+
+}  // namespace
+
+TEST(Report, AxialColumnsComeLastAndAreEmptyForOldRecords) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("tumbler_report_test_" + std::to_string(::getpid()) + "_" +
+                        std::to_string(std::random_device{}()));
+  study::Study s;
+  s.name = "report_test";
+  std::vector<study::Evaluation> ev(3);
+  for (auto& e : ev) e.evaluated = true;
+  // 0: a result with the diagnostics; 1: one read from a version-1 record; 2: not evaluated.
+  ev[0].result.axial.present = true;
+  ev[0].result.axial.dispersion[0].D = 1.5e-5;
+  ev[0].result.axial.dispersion[1].D = 2.5e-5;
+  ev[0].result.axial.convective_share = 0.75;
+  ev[1].result.axial.present = false;
+  ev[2].evaluated = false;
+  study::write_report(s, ev, {-1, -1, -1}, dir.string());
+
+  std::ifstream csv(dir / "evaluations.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  const auto header = split_line(line);
+  ASSERT_GE(header.size(), 3u);
+  const std::size_t n = header.size();
+  EXPECT_EQ(header[n - 3], "D_A_m2_per_s");
+  EXPECT_EQ(header[n - 2], "D_B_m2_per_s");
+  EXPECT_EQ(header[n - 1], "convective_share");
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(csv, line)) rows.push_back(split_line(line));
+  ASSERT_EQ(rows.size(), 3u);
+  for (const auto& r : rows) ASSERT_EQ(r.size(), n);
+  EXPECT_EQ(std::stod(rows[0][n - 3]), 1.5e-5);
+  EXPECT_EQ(std::stod(rows[0][n - 2]), 2.5e-5);
+  EXPECT_EQ(std::stod(rows[0][n - 1]), 0.75);
+  for (int r : {1, 2})
+    for (std::size_t c = n - 3; c < n; ++c) EXPECT_EQ(rows[r][c], "") << "row " << r << " " << header[c];
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
