@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -23,6 +24,7 @@
 
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
+#include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
 
 namespace {
@@ -294,6 +296,34 @@ TEST(CliRun, TinySceneEndToEnd) {
   EXPECT_EQ(r.particle_count, count);
   EXPECT_EQ(static_cast<long long>(r.curve.time.size()), points);
   EXPECT_EQ(study::to_string(r.status), status);
+  // The axial diagnostics: one entry per Lacey sample, every particle counted, and the
+  // net crossings of each species equal to the change of its count above z = L/2 between
+  // the first and the last sample, read independently from the snapshot frames at the same
+  // times (0 and 0.2 s).
+  ASSERT_TRUE(r.axial.present);
+  EXPECT_EQ(r.axial.series.time, r.curve.time);
+  EXPECT_EQ(r.axial.series.count[0] + r.axial.series.count[1], count);
+  EXPECT_TRUE(summary.at("axial").is_object());
+  {
+    const double half = 0.5 * 0.012;
+    auto above = [&](const std::string& frame) {
+      auto held = study::h5::lock();
+      const study::h5::File f = study::h5::File::open_read_only((out / "snapshots.h5").string());
+      const study::h5::Group g = f.open_group("frames").open_group(frame);
+      const std::vector<double> pos = g.read_doubles_2d("position", 3);
+      const std::vector<std::uint8_t> sp = g.read_uint8s("species");
+      std::array<long long, 2> n{{0, 0}};
+      for (std::size_t i = 0; i < sp.size(); ++i) n[sp[i]] += pos[3 * i + 2] >= half;
+      return n;
+    };
+    const auto first = above("000000"), last = above("000002");
+    for (int sp = 0; sp < 2; ++sp) {
+      long long net = 0;
+      for (std::size_t k = 0; k < r.axial.series.time.size(); ++k)
+        net += r.axial.series.up[sp][k] - r.axial.series.down[sp][k];
+      EXPECT_EQ(net, last[sp] - first[sp]) << "species " << sp;
+    }
+  }
 
   // Snapshots: one frame at the start of mixing and one every 0.1 s.
   ASSERT_TRUE(fs::exists(out / "snapshots.h5"));
