@@ -110,8 +110,8 @@ def main():
         top.set_ylabel("x [m]")
     handles = [plt.Line2D([], [], marker="o", ls="", color=COLOURS[i], label=s)
                for i, s in enumerate(("A", "B"))]
-    fig.legend(handles=handles, loc="upper right")
-    fig.tight_layout()
+    fig.legend(handles=handles, loc="lower center", ncol=2)
+    fig.tight_layout(rect=(0, 0.05 / len(a.runs), 1, 1))
     fig.savefig(a.out, dpi=120)
     print(a.out)
 
