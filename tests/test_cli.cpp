@@ -338,6 +338,16 @@ TEST(CliRun, TinySceneEndToEnd) {
   EXPECT_NEAR(times[0], 0.0, 1e-9);
   EXPECT_NEAR(times[1], 0.1, 1e-6);
   EXPECT_NEAR(times[2], 0.2, 1e-6);
+
+  // scripts/plot_bed.py draws the last frame (where Debian's h5py and matplotlib exist).
+  if (std::system("/usr/bin/python3 -c 'import h5py, matplotlib' > /dev/null 2>&1") == 0) {
+    const fs::path png = tmp / "bed.png";
+    const std::string cmd = "/usr/bin/python3 '" + std::string(TUMBLER_SOURCE_DIR) +
+                            "/scripts/plot_bed.py' '" + png.string() + "' '" + out.string() +
+                            "' > /dev/null 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    EXPECT_TRUE(fs::exists(png) && fs::file_size(png) > 1000) << png;
+  }
 }
 
 // ---------------------------------------------------------------------------------------
