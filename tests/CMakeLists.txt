@@ -23,9 +23,11 @@ tumbler_test(unit_tests unit
   test_scene_file.cpp
   test_bad_scenes.cpp
   test_lacey.cpp
+  test_axial_transport.cpp
   test_mixing_time.cpp
   test_angle_of_repose.cpp
   test_result_record.cpp
+  test_report.cpp
   test_snapshot_writer.cpp
   test_neighbour_list.cpp
   test_sampling.cpp
