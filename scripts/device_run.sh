@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
-#   cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu
+#   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
+#   overheads sanitizers cpu_tests bench_cpu
 set -u
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
@@ -23,12 +24,19 @@ for s in $stages; do
     sizes_persistent) step bench_sizes_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 --path persistent ;;
     concurrent_persistent) step bench_concurrent_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 1 4 16 --path persistent ;;
     concurrent) step bench_concurrent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 1 4 16 32 ;;
-    ncu) step ncu_1e6 ncu --clock-control none -k regex:step_kernel -s 1130 -c 3 \
-           --metrics gpu__time_duration.sum,dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,sm__throughput.avg.pct_of_peak_sustained_elapsed,launch__registers_per_thread,sm__warps_active.avg.pct_of_peak_sustained_active \
-           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --sizes 1e6
-         step ncu_base ncu --clock-control none -k regex:step_kernel -s 1130 -c 3 \
-           --metrics gpu__time_duration.sum,dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,sm__throughput.avg.pct_of_peak_sustained_elapsed,sm__warps_active.avg.pct_of_peak_sustained_active \
-           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 ;;
+    # ncu cannot profile kernel nodes of graphs with conditional nodes: profile the plain
+    # path (settle 1000 step kernels + 100 warm-up, then the timed ones).
+    ncu) M=gpu__time_duration.sum,dram__bytes_read.sum,dram__bytes_write.sum,lts__t_bytes.sum,sm__warps_active.avg.pct_of_peak_sustained_active,smsp__inst_executed.sum,sm__pipe_fp64_cycles_active.avg.pct_of_peak_sustained_active
+         step ncu_base ncu --clock-control none -k regex:step_kernel -s 1150 -c 1 --metrics $M --section WarpStateStats \
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --lanes 4
+         step ncu_1e6 ncu --clock-control none -k regex:step_kernel -s 1150 -c 1 --metrics $M \
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --sizes 1e6 --path plain --lanes 1 ;;
+    # GPU time per 100 steps of the graph and persistent paths (warm caches), to separate
+    # the in-graph overhead from the host round trip every 100 steps.
+    overheads) T="$B/tumbler bench --backend cuda --skip-base --settle-time 0.001 --steps 200 --repeats 1 --concurrent 1 --lanes 4"
+         step ncu_persistent ncu --clock-control none --cache-control none -k regex:persistent -s 12 -c 3 --metrics gpu__time_duration.sum $T --path persistent
+         step ncu_graph ncu --clock-control none --cache-control none --graph-profiling graph -c 40 --metrics gpu__time_duration.sum $T --path graph
+         step bench_json "$B/tumbler" bench --backend cuda --steps 2000 --repeats 3 --json --lanes 4 --path persistent ;;
     sanitizers)
       step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
       step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
