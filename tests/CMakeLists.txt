@@ -11,10 +11,12 @@ function(tumbler_test name label)
   target_compile_definitions(${name} PRIVATE
     TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     TUMBLER_EXECUTABLE="$<TARGET_FILE:tumbler>")
-  # ctest runs the tests side by side (-j): one OpenMP thread each, and threads that sleep
-  # rather than spin while they wait, so parallel tests never oversubscribe the cores.
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60
-    ENVIRONMENT "OMP_NUM_THREADS=1;OMP_WAIT_POLICY=PASSIVE")
+  # ctest runs the tests side by side (-j): one OpenMP thread each, so parallel tests never
+  # oversubscribe the cores. DISCOVERY_TIMEOUT comes before PROPERTIES (after it, it ends
+  # the property list and ENVIRONMENT was never applied), and ENVIRONMENT holds one entry:
+  # gtest_discover_tests loses the second entry of a list-valued property.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label}
+    ENVIRONMENT "OMP_NUM_THREADS=1")
 endfunction()
 
 tumbler_test(unit_tests unit
