@@ -1,5 +1,4 @@
 // tumbler validate: the physics validation cases as a table (or JSON); exit 0 iff all pass.
-#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -7,10 +6,8 @@
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
-#include "engine/backends.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/validation/validation_cases.hpp"
-#include "objectives/angle_of_repose.hpp"
 
 namespace app {
 
@@ -24,29 +21,16 @@ struct ValidateArgs {
   std::string repose_scene;  // set: measure the dynamic angle of repose of this scene instead
 };
 
-// The dynamic angle of repose of one revolution (the protocol of tests/test_cuda_backend.cpp
-// and test_drum_repose.cpp): settle, turn half a revolution into the steady rolling
-// regime, then average the angle over five snapshots a tenth of a revolution apart. A
+// The dynamic angle of repose of one revolution (engine::validation's protocol): a
 // measurement for comparing backends on scenes too large for a test, not a pass/fail case.
 int repose(const ValidateArgs& a) {
   const engine::Scene s = engine::read_scene_file(a.repose_scene);
-  auto sim = engine::make_simulation(s, resolve_backend(a.backend));
-  sim->settle();
-  sim->start_mixing();
-  const long long steps = std::llround(2.0 * 3.141592653589793 / s.drum.omega / s.time.dt);
-  sim->advance(steps / 2);
-  double angle = 0.0;
-  for (int k = 0; k < 5; ++k) {
-    sim->advance(steps / 10);
-    const engine::Snapshot snap = sim->snapshot(false);
-    const double a_k =
-        objectives::dynamic_angle_of_repose(snap.position, snap.radius, s.drum.radius).angle_degrees;
-    std::printf("after %.2f revolutions: %.3f deg\n", 0.5 + 0.1 * (k + 1), a_k);
-    angle += a_k / 5.0;
+  const auto m = engine::validation::revolution_angle_of_repose(s, resolve_backend(a.backend));
+  for (std::size_t k = 0; k < m.samples.size(); ++k) {
+    std::printf("after %.2f revolutions: %.3f deg\n", 0.6 + 0.1 * k, m.samples[k]);
   }
-  std::printf("%s, %s backend (%s), %lld particles: dynamic angle of repose %.3f deg\n",
-              s.name.c_str(), sim->backend_name().c_str(), sim->device_name().c_str(),
-              static_cast<long long>(sim->particle_count()), angle);
+  std::printf("%s, %s, %lld particles: dynamic angle of repose %.3f deg\n", s.name.c_str(),
+              m.device.c_str(), static_cast<long long>(s.particles.count), m.angle_degrees);
   return kExitOk;
 }
 

@@ -8,7 +8,6 @@
 #include "engine/backends.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/validation/validation_cases.hpp"
-#include "objectives/angle_of_repose.hpp"
 
 using namespace engine;
 
@@ -34,6 +33,22 @@ double max_relative_difference(const Snapshot& a, const Snapshot& b) {
   return worst;
 }
 
+// A bed settled on the device: the common start of every backend compared below.
+Snapshot settled_on_device(const Scene& s) {
+  auto sim = make_simulation(s, Backend::Cuda);
+  sim->settle();
+  return sim->snapshot(true);
+}
+
+// A simulation of s on backend b from the settled bed, the drum turning.
+std::unique_ptr<Simulation> started_from(const Scene& s, Backend b, const Snapshot& bed,
+                                         const CudaExecution& e = {}) {
+  auto sim = make_simulation(s, b, e);
+  sim->set_state(bed.position, bed.velocity, bed.angular_velocity, bed.radius);
+  sim->start_mixing();
+  return sim;
+}
+
 }  // namespace
 
 // The first 1,000 steps of the base case after the same settled start agree with the CPU
@@ -46,20 +61,14 @@ TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   s.settling.max_time = 0.2;
   const long long steps = 1050;
-  auto first = make_simulation(s, Backend::Cuda);
-  first->settle();
-  const Snapshot settled = first->snapshot(true);
-  auto cpu = make_simulation(s, Backend::Cpu);
-  cpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
-  cpu->start_mixing();
+  const Snapshot settled = settled_on_device(s);
+  auto cpu = started_from(s, Backend::Cpu, settled);
   cpu->advance(steps);
   const Snapshot a = cpu->snapshot(false);
   const Diagnostics cpu_diag = cpu->diagnostics();
   for (const StepPath path : {StepPath::Graph, StepPath::Persistent, StepPath::Plain}) {
     for (const int lanes : {1, 2, 4, 8}) {
-      auto gpu = make_simulation(s, Backend::Cuda, CudaExecution{lanes, path});
-      gpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
-      gpu->start_mixing();
+      auto gpu = started_from(s, Backend::Cuda, settled, CudaExecution{lanes, path});
       gpu->advance(steps);
       const double diff = max_relative_difference(a, gpu->snapshot(false));
       std::printf("%s, %d threads/particle: max relative position difference after %lld "
@@ -84,12 +93,8 @@ TEST(CudaBackend, RebuildsMatchCpu) {
   s.settling.max_time = 0.2;
   s.neighbours.skin = s.particles.diameter / 30.0;
   const long long steps = 2000;
-  auto first = make_simulation(s, Backend::Cuda);
-  first->settle();
-  const Snapshot settled = first->snapshot(true);
-  auto cpu = make_simulation(s, Backend::Cpu);
-  cpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
-  cpu->start_mixing();
+  const Snapshot settled = settled_on_device(s);
+  auto cpu = started_from(s, Backend::Cpu, settled);
   const long long rebuilds_before = cpu->diagnostics().rebuilds;
   cpu->advance(steps);
   const Snapshot a = cpu->snapshot(false);
@@ -98,9 +103,7 @@ TEST(CudaBackend, RebuildsMatchCpu) {
   for (const CudaExecution e : {CudaExecution{1, StepPath::Graph}, CudaExecution{4, StepPath::Graph},
                                 CudaExecution{4, StepPath::Persistent}, CudaExecution{1, StepPath::Persistent},
                                 CudaExecution{8, StepPath::Plain}}) {
-    auto gpu = make_simulation(s, Backend::Cuda, e);
-    gpu->set_state(settled.position, settled.velocity, settled.angular_velocity, settled.radius);
-    gpu->start_mixing();
+    auto gpu = started_from(s, Backend::Cuda, settled, e);
     gpu->advance(steps);
     const double diff = max_relative_difference(a, gpu->snapshot(false));
     std::printf("skin d/30, %s, %d threads/particle: %lld rebuilds, max relative difference %.3e\n",
@@ -126,21 +129,8 @@ TEST(CudaBackend, AngleOfReposeMatchesCpu) {
   REQUIRE_DEVICE();
   const Scene s =
       read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/repose_drum.json");
-  double angle[2] = {0, 0};
-  const Backend backends[2] = {Backend::Cpu, Backend::Cuda};
-  for (int b = 0; b < 2; ++b) {
-    auto sim = make_simulation(s, backends[b]);
-    sim->settle();
-    sim->start_mixing();
-    const long long steps = std::llround(2.0 * 3.141592653589793 / s.drum.omega / s.time.dt);
-    sim->advance(steps / 2);
-    for (int k = 0; k < 5; ++k) {
-      sim->advance(steps / 10);
-      const Snapshot snap = sim->snapshot(false);
-      angle[b] += objectives::dynamic_angle_of_repose(snap.position, snap.radius, s.drum.radius)
-                      .angle_degrees / 5.0;
-    }
-  }
+  const double angle[2] = {validation::revolution_angle_of_repose(s, Backend::Cpu).angle_degrees,
+                           validation::revolution_angle_of_repose(s, Backend::Cuda).angle_degrees};
   std::printf("angle of repose: cpu %.2f deg, cuda %.2f deg\n", angle[0], angle[1]);
   EXPECT_NEAR(angle[1], angle[0], 1.0);
 }

@@ -7,7 +7,7 @@
 
 #include "engine/scene_file.hpp"
 #include "engine/backends.hpp"
-#include "objectives/angle_of_repose.hpp"
+#include "engine/validation/validation_cases.hpp"
 
 using namespace engine;
 
@@ -21,23 +21,9 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
       read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/repose_drum.json");
   ASSERT_GT(s.particles.count, 1800);
   ASSERT_LT(s.particles.count, 2300);
-  auto sim = make_simulation(s, Backend::Cpu);
-  sim->settle();
-  sim->start_mixing();
-  const double revolution = 2.0 * 3.141592653589793 / s.drum.omega;
-  const long long steps = std::llround(revolution / s.time.dt);
-  sim->advance(steps / 2);  // the bed reaches its steady rolling shape
-  double sum = 0.0;
-  const int samples = 5;
-  for (int k = 0; k < samples; ++k) {
-    sim->advance(steps / 10);
-    const Snapshot snap = sim->snapshot(false);
-    const objectives::ReposeResult r =
-        objectives::dynamic_angle_of_repose(snap.position, snap.radius, s.drum.radius);
-    ASSERT_GE(r.columns_used, 4);
-    sum += r.angle_degrees;
-  }
-  const double angle = sum / samples;
+  const validation::ReposeMeasurement m = validation::revolution_angle_of_repose(s, Backend::Cpu);
+  ASSERT_GE(m.min_columns, 4);
+  const double angle = m.angle_degrees;
   RecordProperty("angle_degrees", std::to_string(angle));
   std::printf("dynamic angle of repose: %.1f deg\n", angle);
   EXPECT_GT(angle, 15.0);

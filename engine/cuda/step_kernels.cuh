@@ -124,7 +124,8 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   // 2. Evaluate the touching contacts, L at a time.
   const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, d.inv_inertia[i], d.contacts[cur][i]};
   const double inv_d = 0.5 / ri;
-  double max_ratio = r == 0 ? d.overlap_max[i] : 0.0;
+  const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
+  double max_ratio = ratio_before;
   Vec3 f{}, t{};
   double stiffness_pp = 0.0, stiffness_pw = 0.0;
   for (int base = 0; base < tasks; base += L) {
@@ -197,7 +198,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   d.v[nxt][i] = v;
   d.w[nxt][i] = w;
   // Running maxima, written only when they grow (most steps they do not).
-  if (max_ratio > d.overlap_max[i] || max_ratio != max_ratio) d.overlap_max[i] = max_ratio;
+  if (max_ratio > ratio_before || max_ratio != max_ratio) d.overlap_max[i] = max_ratio;
   const double stability = leapfrog_stability_number(
       stiffness_pp * d.lag_pp + stiffness_pw * d.lag_pw, d.inv_mass[i], d.dt);
   if (stability > d.stability_max[i]) d.stability_max[i] = stability;

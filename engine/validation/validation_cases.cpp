@@ -1,10 +1,13 @@
 #include "engine/validation/validation_cases.hpp"
 
 #include <cmath>
+#include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 #include "engine/backends.hpp"
 #include "engine/scene_file.hpp"
+#include "objectives/angle_of_repose.hpp"
 
 namespace engine::validation {
 
@@ -285,6 +288,27 @@ std::vector<CaseResult> run_all(Backend b, const std::string& base_case_path) {
                          r.overlap, 0.01, true, false, "Hertz static overlap"}));
   }
   return out;
+}
+
+ReposeMeasurement revolution_angle_of_repose(const Scene& scene, Backend b) {
+  auto sim = make_simulation(scene, b);
+  sim->settle();
+  sim->start_mixing();
+  const long long steps = std::llround(2.0 * 3.141592653589793 / scene.drum.omega / scene.time.dt);
+  sim->advance(steps / 2);
+  ReposeMeasurement m;
+  m.device = sim->device_name();
+  m.min_columns = std::numeric_limits<int>::max();
+  for (int k = 0; k < 5; ++k) {
+    sim->advance(steps / 10);
+    const Snapshot snap = sim->snapshot(false);
+    const objectives::ReposeResult r =
+        objectives::dynamic_angle_of_repose(snap.position, snap.radius, scene.drum.radius);
+    m.samples.push_back(r.angle_degrees);
+    m.min_columns = std::min(m.min_columns, r.columns_used);
+    m.angle_degrees += r.angle_degrees / 5.0;
+  }
+  return m;
 }
 
 }  // namespace engine::validation

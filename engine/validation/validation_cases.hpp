@@ -57,4 +57,15 @@ std::vector<CaseResult> base_case_checks(const std::string& base_case_path);
 // Every case, judged; the backend selects the engine under test.
 std::vector<CaseResult> run_all(Backend b, const std::string& base_case_path);
 
+// The dynamic angle of repose of one revolution of a drum scene: settle, turn half a
+// revolution into the steady rolling regime, then average the angle over five snapshots a
+// tenth of a revolution apart. One protocol for the tests and `tumbler validate --repose`.
+struct ReposeMeasurement {
+  double angle_degrees = 0.0;   // the mean of the samples
+  std::vector<double> samples;  // [deg], one per snapshot
+  int min_columns = 0;          // fewest bed-surface columns any sample's fit used
+  std::string device;           // the backend's device name
+};
+ReposeMeasurement revolution_angle_of_repose(const Scene& scene, Backend b);
+
 }  // namespace engine::validation
