@@ -22,7 +22,9 @@
 #include "app/bench_scenes.hpp"
 #include "app/commands.hpp"
 #include "engine/backends.hpp"
+#include "engine/json_file.hpp"
 #include "engine/scene_file.hpp"
+#include "study/fidelity_levels.hpp"
 
 namespace app {
 
@@ -41,8 +43,11 @@ struct BenchArgs {
   int check_interval = 0;  // 0: the scene's
   std::string path = "graph";
   int lanes = 0;  // 0: chosen from the particle count
+  int blocks_per_sm = 0;  // 0: the default register budget
   std::vector<double> sizes;
   std::vector<int> concurrent;
+  bool phases = false;
+  std::string fidelity;  // "": the base case as written
 };
 
 struct Figure {
@@ -54,10 +59,11 @@ struct Figure {
   double us_per_step_min = 0.0;
   double us_per_step_max = 0.0;
   double particle_steps_per_second = 0.0;  // all scenes together
-  long long rebuilds = 0;
+  double rebuilds_per_1000_steps = 0.0;  // during the timed repeats
   int max_neighbours = 0;
   double contacts_per_particle = 0.0;
   double device_bytes_per_particle = 0.0;
+  std::vector<engine::PhaseTime> phases;  // --phases, one scene only
 };
 
 std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
@@ -69,6 +75,7 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
   } else {
     s << e.threads_per_particle << " threads/particle";
   }
+  if (e.blocks_per_sm > 0) s << ", " << e.blocks_per_sm << " blocks/SM";
   return s.str();
 }
 
@@ -88,7 +95,7 @@ engine::Snapshot settled_bed(const engine::Scene& scene, engine::Backend backend
 // Times `scenes` simulations of the same scene, each from the same bed, the drum turning.
 Figure time_scenes(const std::string& name, const engine::Scene& scene, const BedState& bed,
                    engine::Backend backend, const engine::CudaExecution& execution, int scenes,
-                   long long steps, int repeats) {
+                   long long steps, int repeats, bool phases = false) {
   std::vector<std::unique_ptr<engine::Simulation>> sims;
   for (int k = 0; k < scenes; ++k) {
     sims.push_back(engine::make_simulation(scene, backend, execution));
@@ -105,6 +112,7 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
     for (auto& t : pool) t.join();
   };
   advance_all(std::max(100LL, steps / 10));  // warm-up (graphs built, caches warm)
+  const long long rebuilds_before = sims[0]->diagnostics().rebuilds;
   std::vector<double> us;
   for (int r = 0; r < repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -125,15 +133,26 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
   f.particle_steps_per_second =
       static_cast<double>(f.particles) * scenes / (f.us_per_step * 1e-6);
   const engine::Diagnostics d = sims[0]->diagnostics();
-  f.rebuilds = d.rebuilds;
+  f.rebuilds_per_1000_steps = 1000.0 * static_cast<double>(d.rebuilds - rebuilds_before) /
+                              static_cast<double>(steps * repeats);
   f.max_neighbours = d.max_neighbours;
   f.contacts_per_particle = static_cast<double>(d.contacts) / static_cast<double>(f.particles);
   f.device_bytes_per_particle =
       static_cast<double>(sims[0]->device_memory_bytes()) / static_cast<double>(f.particles);
+  // Last: the breakdown forces extra rebuilds.
+  if (phases && scenes == 1) f.phases = sims[0]->phase_times(steps);
   return f;
 }
 
 BedState as_bed(const engine::Snapshot& s) { return tile_along_axis(s, 1, 0.0); }
+
+// The base case at a study fidelity level (study/fidelity_levels.hpp), as a study at that
+// level evaluates it: softened grains, the level's time step.
+engine::Scene scene_at_fidelity(const std::string& file, const std::string& level_name) {
+  const nlohmann::json user = engine::read_json_file(file, "scene");
+  const study::FidelityLevel& level = study::fidelity_level(level_name, file, "--fidelity");
+  return engine::scene_from_json(study::apply_fidelity(level, user, file), file);
+}
 
 void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
   if (a.json) {
@@ -151,25 +170,37 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
                             {"us_per_step_min", f.us_per_step_min},
                             {"us_per_step_max", f.us_per_step_max},
                             {"particle_steps_per_second", f.particle_steps_per_second},
-                            {"rebuilds", f.rebuilds},
+                            {"rebuilds_per_1000_steps", f.rebuilds_per_1000_steps},
                             {"max_neighbours", f.max_neighbours},
                             {"contacts_per_particle", f.contacts_per_particle},
                             {"device_bytes_per_particle", f.device_bytes_per_particle}});
+      for (const engine::PhaseTime& p : f.phases) {
+        j["cases"].back()["phases"].push_back({{"name", p.name}, {"value", p.value}, {"unit", p.unit}});
+      }
     }
     std::cout << j.dump(2) << "\n";
     return;
   }
   std::printf("backend %s, %lld steps x %d repeats (median; min, max)\n", engine::to_string(backend),
               a.steps, a.repeats);
-  std::printf("%-24s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s\n", "case", "execution",
+  std::printf("%-24s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s\n", "case", "execution",
               "particles", "scenes", "us/step", "min", "max", "particle-steps/s", "contacts/p",
-              "max nbr", "dev B/p");
+              "max nbr", "dev B/p", "rebuilds/1k");
   for (const Figure& f : figures) {
-    std::printf("%-24s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f\n",
+    std::printf("%-24s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f\n",
                 f.name.c_str(), f.execution.c_str(), f.particles, f.scenes, f.us_per_step,
                 f.us_per_step_min, f.us_per_step_max, f.particle_steps_per_second,
-                f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle);
+                f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle,
+                f.rebuilds_per_1000_steps);
     std::fflush(stdout);
+  }
+  for (const Figure& f : figures) {
+    if (f.phases.empty()) continue;
+    std::printf("\nwhere the time goes: %s, %lld particles, %s\n", f.name.c_str(), f.particles,
+                f.execution.c_str());
+    for (const engine::PhaseTime& p : f.phases) {
+      std::printf("  %-72s %10.2f %s\n", p.name.c_str(), p.value, p.unit.c_str());
+    }
   }
 }
 
@@ -177,10 +208,11 @@ int bench(const BenchArgs& a) {
   apply_threads(a.threads);
   const engine::Backend backend = resolve_backend(a.backend);
   const bool cuda = backend == engine::Backend::Cuda;
-  engine::Scene base = engine::read_scene_file(a.base_case);
+  engine::Scene base = a.fidelity.empty() ? engine::read_scene_file(a.base_case)
+                                          : scene_at_fidelity(a.base_case, a.fidelity);
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   const engine::Scene eighth = eighth_scene(base);
-  const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path)};
+  const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm};
   const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
   const BedState bed = as_bed(base_bed);
 
@@ -191,7 +223,7 @@ int bench(const BenchArgs& a) {
                               figures.back().execution.c_str(), figures.back().us_per_step);
   };
   if (!a.skip_base) {
-    add(time_scenes("base case", base, bed, backend, automatic, 1, a.steps, a.repeats));
+    add(time_scenes("base case", base, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
     add(time_scenes("1/8-size base case", eighth,
                     as_bed(settled_bed(eighth, backend, automatic, a.settle_time)), backend, automatic, 1,
                     a.steps, a.repeats));
@@ -200,7 +232,7 @@ int bench(const BenchArgs& a) {
     for (const engine::StepPath path :
          {engine::StepPath::Graph, engine::StepPath::Persistent, engine::StepPath::Plain}) {
       for (const int lanes : {1, 2, 4, 8}) {
-        add(time_scenes("base case", base, bed, backend, engine::CudaExecution{lanes, path}, 1,
+        add(time_scenes("base case", base, bed, backend, engine::CudaExecution{lanes, path, a.blocks_per_sm}, 1,
                         a.steps, a.repeats));
       }
     }
@@ -212,11 +244,12 @@ int bench(const BenchArgs& a) {
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
     const std::vector<engine::CudaExecution> runs =
-        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path}, {4, automatic.path}}
+        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm},
+                                                                   {4, automatic.path, a.blocks_per_sm}}
              : std::vector<engine::CudaExecution>{automatic};
     for (const engine::CudaExecution& e : runs) {
       add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
-                      std::min(a.repeats, 3)));
+                      std::min(a.repeats, 3), a.phases));
     }
   }
   for (const int k : a.concurrent) {
@@ -250,6 +283,13 @@ Command add_bench_command(CLI::App& root) {
       ->check(CLI::IsMember({"graph", "persistent", "plain"}));
   cmd->add_option("--lanes", args->lanes, "CUDA threads per particle (1, 2, 4, 8; default: by size)")
       ->check(CLI::IsMember({0, 1, 2, 4, 8}));
+  cmd->add_flag("--phases", args->phases,
+                "CUDA: after timing each single scene, the device time of each part of a step");
+  cmd->add_option("--fidelity", args->fidelity,
+                  "time the base case at a study fidelity level (screening, production)");
+  cmd->add_option("--blocks-per-sm", args->blocks_per_sm,
+                  "CUDA: register budget of the step kernel in resident blocks per SM (4, 6, 8)")
+      ->check(CLI::IsMember({0, 4, 6, 8}));
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")

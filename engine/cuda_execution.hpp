@@ -17,6 +17,10 @@ struct CudaExecution {
   // particle count (several for small, latency-bound scenes, one for large ones).
   int threads_per_particle = 0;
   StepPath path = StepPath::Graph;
+  // Resident blocks per SM the step kernel's registers are budgeted for: 4 (0 = default,
+  // no spills), or 6 / 8 (graph and plain paths, 1 or 4 threads per particle): more warps
+  // to hide memory latency, some registers spilled. Measured in bench/RESULTS.md.
+  int blocks_per_sm = 0;
 };
 
 inline const char* to_string(StepPath p) {

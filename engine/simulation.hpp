@@ -51,6 +51,13 @@ struct SettleReport {
   bool reached_rest = false;  // false: stopped at settling.max_time
 };
 
+// One measured part of a step (`tumbler bench --phases`): what, how much, in which unit.
+struct PhaseTime {
+  std::string name;
+  double value = 0.0;
+  std::string unit;  // "us/step", "us", "per 1000 steps"
+};
+
 enum class Backend { Cpu, Cuda };
 const char* to_string(Backend b);
 
@@ -94,6 +101,16 @@ class Simulation {
   virtual std::string device_name() const = 0;
   // Bytes of accelerator memory the simulation holds (0 for the CPU backend).
   virtual std::size_t device_memory_bytes() const { return 0; }
+
+  // For the benchmark: advances about `steps` steps (no instability checks) while timing
+  // each part of a step on the device (the step kernel, the neighbour rebuild, the step
+  // path's overhead, the host's share). Empty where the backend has no such breakdown. A
+  // benchmark tool only: it forces extra neighbour rebuilds, which no physics depends on
+  // but which move the run off the CPU reference's rebuild steps.
+  virtual std::vector<PhaseTime> phase_times(long long steps) {
+    (void)steps;
+    return {};
+  }
 
   // For validation scenes: replace the whole particle state (positions, velocities,
   // angular velocities, radii). Contact history is cleared.

@@ -2,7 +2,12 @@
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
-#   overheads sanitizers cpu_tests bench_cpu
+#   overheads phases sanitizers cpu_tests bench_cpu paper
+# paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
+# points at once (default 16), each stage at most PAPER_TIMEOUT s (finished points stay in
+# the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz.
+# occupancy: the step kernel's register budgets (4, 6, 8 blocks/SM) on one scene, 16
+# concurrent scenes and 1e6 particles.
 set -u
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
@@ -13,12 +18,25 @@ mkdir -p /work/main/build/app && ln -sf "$B/tumbler" /work/main/build/app/tumble
 L=$OUT/logs; mkdir -p "$L"
 nvidia-smi > "$L/nvidia-smi.txt" 2>&1
 nproc > "$L/nproc.txt"
-step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s); timeout "${STAGE_TIMEOUT:-300}" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"; }
+# STOP_ON_FAIL=1: a failing stage ends the run (e.g. no campaign on an engine whose device
+# tests failed); the logs are tarred either way.
+pack() { tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"; }
+step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s); timeout "${STAGE_TIMEOUT:-300}" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"
+  if [ $rc -ne 0 ] && [ -n "${STOP_ON_FAIL:-}" ]; then echo "stopping: $name failed"; pack; exit 1; fi; }
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
 for s in $stages; do
   case $s in
     cuda_tests) step cuda_tests "$B/cuda_tests" ;;
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
+    # Where the time goes: each single scene's step split into its parts (bench --phases),
+    # at the reference and the screening fidelity, and for 1e6 particles.
+    phases) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases
+         step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening
+         step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
+    occupancy) for b in 4 6 8; do
+           step occupancy_base_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes 4 --blocks-per-sm $b --concurrent 1 16 --skip-base
+           step occupancy_1e6_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --blocks-per-sm $b
+         done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;
     sizes_persistent) step bench_sizes_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 --path persistent ;;
@@ -46,8 +64,14 @@ for s in $stages; do
       step unit_tests "$B/unit_tests"
       step physics_tests "$B/physics_tests"
       step cli_tests "$B/cli_tests" ;;
+    paper)
+      for p in ${PAPER:-arrangements}; do
+        driver=sweep; grep -q '"driver": *"optimise"' studies/paper/$p.json && driver=optimise
+        STOP_ON_FAIL= STAGE_TIMEOUT=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}} step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" --no-plots --quiet
+      done
+      tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     bench_cpu) step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3 --sizes 1e5 ;;
     *) echo "unknown stage $s" ;;
   esac
 done
-tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"
+pack

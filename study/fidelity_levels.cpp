@@ -11,9 +11,11 @@ namespace study {
 // each choice are in docs/speed_accuracy.md (keep the two tables identical).
 const std::vector<FidelityLevel>& fidelity_levels() {
   static const std::vector<FidelityLevel> levels = {
-      {"screening", 0.25, 0.8, engine::ForcePrecision::Double,
-       "rank designs cheaply (grains softened 4x, dt just inside the Hertz criterion); "
-       "confirm the best at production"},
+      // The material as it is (no softening: softened 4x, the baffled base case overlapped
+      // more than 5 % of d in every run, see the doc) and a coarse step, 1.6 dt_H.
+      {"screening", 1.0, 1.6, engine::ForcePrecision::Double,
+       "rank designs cheaply (the grains as they are, dt = 1.6 dt_Hertz, 20x the reference "
+       "step); confirm the best at production"},
       {"production", 1.0, 0.08, engine::ForcePrecision::Double,
        "the reference settings (base case: Y = 2e7 Pa, dt = 1e-6 s, double)"},
   };

@@ -100,14 +100,17 @@ TEST(CudaBackend, RebuildsMatchCpu) {
   const Snapshot a = cpu->snapshot(false);
   const Diagnostics cpu_diag = cpu->diagnostics();
   ASSERT_GE(cpu_diag.rebuilds - rebuilds_before, 3) << "the run should cross several rebuilds";
+  // The other register budgets (spilling kernels) compute the same arithmetic too.
   for (const CudaExecution e : {CudaExecution{1, StepPath::Graph}, CudaExecution{4, StepPath::Graph},
                                 CudaExecution{4, StepPath::Persistent}, CudaExecution{1, StepPath::Persistent},
-                                CudaExecution{8, StepPath::Plain}}) {
+                                CudaExecution{8, StepPath::Plain}, CudaExecution{4, StepPath::Graph, 6},
+                                CudaExecution{1, StepPath::Graph, 8}, CudaExecution{4, StepPath::Plain, 8}}) {
     auto gpu = started_from(s, Backend::Cuda, settled, e);
     gpu->advance(steps);
     const double diff = max_relative_difference(a, gpu->snapshot(false));
-    std::printf("skin d/30, %s, %d threads/particle: %lld rebuilds, max relative difference %.3e\n",
-                to_string(e.path), e.threads_per_particle,
+    std::printf("skin d/30, %s, %d threads/particle, %d blocks/SM: %lld rebuilds, max relative "
+                "difference %.3e\n",
+                to_string(e.path), e.threads_per_particle, e.blocks_per_sm,
                 static_cast<long long>(cpu_diag.rebuilds - rebuilds_before), diff);
     EXPECT_LE(diff, 1e-9);
     EXPECT_EQ(cpu_diag.rebuilds, gpu->diagnostics().rebuilds);

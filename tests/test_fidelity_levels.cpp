@@ -79,7 +79,7 @@ TEST(FidelityLevels, DocumentedTableIsTheCodeTable) {
 }
 
 // On the base case (Y = 2e7 Pa, nu = 0.3, d = 3 mm, rho = 2500, sample interval 0.05 s):
-// production is the reference (dt = 1e-6 s, double) and screening Y = 5e6 Pa at
+// production is the reference (dt = 1e-6 s, double) and screening the same grains at
 // dt = 2e-5 s, each the largest 1-2-5 step at or below its multiple of dt_H.
 TEST(FidelityLevels, LevelsResolveTheBaseCaseToTheDocumentedSettings) {
   const json base = engine::read_json_file(kSource + "/studies/base_case.json", "scene file");
@@ -119,7 +119,11 @@ TEST(FidelityLevels, StudyNamesALevelAndUnknownLevelsAreRefused) {
   EXPECT_EQ(s.fidelity, "screening");
   const engine::Scene point = study::scene_for_point(s, {2.0}, 1);
   EXPECT_EQ(point.fidelity, "screening");
-  EXPECT_EQ(point.particle_particle.youngs_modulus, 5e6 * 0.25);  // tiny_baffled: Y = 5e6
+  const study::FidelityLevel& level = study::fidelity_level("screening", "test", "/fidelity");
+  EXPECT_EQ(point.particle_particle.youngs_modulus, 5e6 * level.youngs_scale);  // tiny_baffled: Y = 5e6
+  const engine::TimeStepCriteria c = engine::time_step_criteria(point);
+  EXPECT_LE(point.time.dt, level.dt_over_dt_hertz * c.hertz);
+  EXPECT_GT(point.time.dt, 0.4 * level.dt_over_dt_hertz * c.hertz);  // the 1-2-5 step below
   EXPECT_EQ(point.baffles.count, 2);
 
   const std::string unknown = write("fidelity_unknown.json", R"({"base_scene": ")" + base + R"(",

@@ -2,7 +2,7 @@
 // a few reduced diagnostics are the only traffic.
 //
 // One step, on the Simulation's own stream:
-//   rebuild   clear_cells, bin_particles, build_neighbours, finish_rebuild
+//   rebuild   a counting sort of the particles by cell, then the neighbour rows
 //             (neighbour_kernels.cuh), only when the previous step flagged it
 //   step      gather with L threads per particle (step_kernels.cuh): sums the force on
 //             particle i from its neighbour row and the walls with the shared physics
@@ -26,6 +26,7 @@
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <stdexcept>
@@ -34,6 +35,7 @@
 
 #include "engine/cuda/cuda_check.hpp"
 #include "engine/cuda/cuda_simulation.hpp"
+#include "engine/cuda/cuda_events.hpp"
 #include "engine/cuda/device_array.hpp"
 #include "engine/cuda/device_view.cuh"
 #include "engine/cuda/neighbour_kernels.cuh"
@@ -102,14 +104,23 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
 int blocks_for(int n) { return std::max(1, (n + kBlock - 1) / kBlock); }
 
 // The step kernel, and the persistent kernel, for L threads per particle.
-void* step_function(int lanes) {
-  switch (lanes) {
-    case 1: return reinterpret_cast<void*>(&step_kernel<1>);
-    case 2: return reinterpret_cast<void*>(&step_kernel<2>);
-    case 4: return reinterpret_cast<void*>(&step_kernel<4>);
-    case 8: return reinterpret_cast<void*>(&step_kernel<8>);
-    default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
+// Other register budgets (blocks_per_sm 6, 8) exist for the default lane counts only.
+void* step_function(int lanes, int blocks_per_sm) {
+  if (blocks_per_sm == kStepBlocksPerSm) {
+    switch (lanes) {
+      case 1: return reinterpret_cast<void*>(&step_kernel<1>);
+      case 2: return reinterpret_cast<void*>(&step_kernel<2>);
+      case 4: return reinterpret_cast<void*>(&step_kernel<4>);
+      case 8: return reinterpret_cast<void*>(&step_kernel<8>);
+      default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
+    }
   }
+  if (blocks_per_sm == 6 && lanes == 1) return reinterpret_cast<void*>(&step_kernel<1, 6>);
+  if (blocks_per_sm == 6 && lanes == 4) return reinterpret_cast<void*>(&step_kernel<4, 6>);
+  if (blocks_per_sm == 8 && lanes == 1) return reinterpret_cast<void*>(&step_kernel<1, 8>);
+  if (blocks_per_sm == 8 && lanes == 4) return reinterpret_cast<void*>(&step_kernel<4, 8>);
+  throw std::invalid_argument("CUDA backend: blocks_per_sm must be 4, or 6 or 8 with 1 or 4 "
+                              "threads per particle");
 }
 
 void* persistent_function(int lanes) {
@@ -141,7 +152,12 @@ class CudaSimulation final : public Simulation {
     const std::size_t n = packing.position.size();
     lanes_ = execution.threads_per_particle > 0 ? execution.threads_per_particle
                                                 : default_lanes(static_cast<int>(n));
-    step_function(lanes_);  // validates it
+    blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
+    step_function(lanes_, blocks_per_sm_);  // validates it
+    if (path_ == StepPath::Persistent && blocks_per_sm_ != kStepBlocksPerSm) {
+      throw std::invalid_argument("CUDA backend: the persistent path has one register budget "
+                                  "(blocks_per_sm 0 or 4)");
+    }
     allocate(n);
     if (path_ == StepPath::Persistent) {
       // A cooperative launch must fit the card at once: at most the resident blocks.
@@ -271,6 +287,82 @@ class CudaSimulation final : public Simulation {
     return d;
   }
 
+  std::vector<PhaseTime> phase_times(long long steps) override {
+    using Clock = std::chrono::steady_clock;
+    const int chunks = static_cast<int>(std::max<long long>(1, steps / kGraphSteps));
+    const int total = chunks * kGraphSteps;
+    std::vector<PhaseTime> out;
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+
+    // 1. The configured path as advance() drives it (without the checks): device time
+    //    from the first to the last step, and wall time with the host's enqueueing.
+    const int built0 = rebuilds_done();
+    Events span(2);
+    const auto t0 = Clock::now();
+    span.record(0, stream_);
+    step_n(total);
+    span.record(1, stream_);
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    const double wall = std::chrono::duration<double, std::micro>(Clock::now() - t0).count();
+    const int built1 = rebuilds_done();
+    const std::string path = to_string(path_);
+    out.push_back({path + " path: device time", span.microseconds(0, 1) / total, "us/step"});
+    out.push_back({path + " path: wall time (host enqueueing included)", wall / total, "us/step"});
+    out.push_back({"neighbour rebuilds", 1000.0 * (built1 - built0) / total, "per 1000 steps"});
+
+    // 2. Plain launches with an event before the rebuild kernels, between them and the
+    //    step kernel, and after it: the step kernel's own time, and the rebuild kernels'
+    //    when not due (eight launches that return at once) and when due.
+    const int plain = kGraphSteps * std::min(chunks, 5);
+    Events marks(3 * static_cast<std::size_t>(plain));
+    for (int c = 0; c < plain / kGraphSteps; ++c) {
+      fill_plate_table(kGraphSteps);
+      enqueue_steps(kGraphSteps, &marks, c * kGraphSteps);
+    }
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    const int due = rebuilds_done() - built1;
+    std::vector<double> kernel(plain), check(plain);
+    for (int k = 0; k < plain; ++k) {
+      check[k] = marks.microseconds(3 * k, 3 * k + 1);
+      kernel[k] = marks.microseconds(3 * k + 1, 3 * k + 2);
+    }
+    std::sort(check.begin(), check.end());  // the `due` longest are the rebuilds
+    out.push_back({"step kernel (plain launch), median", median(kernel), "us"});
+    out.push_back({"rebuild kernels when not due (8 launches returning at once), median",
+                   median(std::vector<double>(check.begin(), check.end() - due)), "us"});
+    if (due > 0) {
+      out.push_back({"rebuild kernels when due (" + std::to_string(due) + " seen), mean",
+                     std::accumulate(check.end() - due, check.end(), 0.0) / due, "us"});
+    }
+
+    // 3. Forced rebuilds (extra ones: harmless to the physics, see the declaration).
+    constexpr int kForced = 5;
+    Events forced(2 * kForced);
+    const DeviceView d = view();
+    const int due_flag = 1;
+    for (int r = 0; r < kForced; ++r) {
+      TUMBLER_CUDA_CHECK(cudaMemcpyAsync(flags_.get(), &due_flag, sizeof(int), cudaMemcpyHostToDevice,
+                                         stream_));
+      forced.record(2 * r, stream_);
+      enqueue_rebuild(d);
+      forced.record(2 * r + 1, stream_);
+    }
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    std::vector<double> rebuild(kForced);
+    for (int r = 0; r < kForced; ++r) rebuild[r] = forced.microseconds(2 * r, 2 * r + 1);
+    out.push_back({"neighbour rebuild (forced, 8 kernels), median", median(rebuild), "us"});
+
+    // 4. The instability check's device work and read-back, as the host waits for it.
+    std::vector<double> diag(kForced);
+    for (double& t : diag) {
+      const auto a = Clock::now();
+      diagnostics();
+      t = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
+    }
+    out.push_back({"diagnostics kernel + read-back (host wall), median", median(diag), "us"});
+    return out;
+  }
+
  protected:
   void set_species(const std::vector<std::uint8_t>& species) override { species_ = species; }
   void reset_overlap_record() override {
@@ -344,15 +436,19 @@ class CudaSimulation final : public Simulation {
       grid_.dims[a] = static_cast<int>(std::floor(ext[a] / cell)) + 1;
     }
     grid_.cell = cell;
-    cell_head_ = DeviceArray<int>(grid_.cells());
-    cell_next_ = DeviceArray<int>(n);
+    cell_start_ = DeviceArray<int>(cell_entries(grid_));
+    particle_cell_ = DeviceArray<int>(n);
+    particle_rank_ = DeviceArray<int>(n);
+    sorted_ = DeviceArray<unsigned>(n);
+    scan_sums_ = DeviceArray<int>(scan_chunks(grid_));
     device_bytes_ = 0;
     for (int b = 0; b < 2; ++b) device_bytes_ += x_[b].bytes() + v_[b].bytes() + w_[b].bytes();
     device_bytes_ += x_build_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
                      nbr_count_.bytes() + nbr_idx_.bytes() + hist_.bytes() + wall_hist_.bytes() + touched_.bytes() +
                      overlap_max_.bytes() + stability_max_.bytes() + pair_contacts_.bytes() + wall_contacts_.bytes() +
-                     contacts_[0].bytes() + contacts_[1].bytes() + cell_head_.bytes() +
-                     cell_next_.bytes() + flags_.bytes() + partials_.bytes() +
+                     contacts_[0].bytes() + contacts_[1].bytes() + cell_start_.bytes() +
+                     particle_cell_.bytes() + particle_rank_.bytes() + sorted_.bytes() +
+                     scan_sums_.bytes() + flags_.bytes() + partials_.bytes() +
                      plate_table_.bytes();
   }
 
@@ -381,8 +477,11 @@ class CudaSimulation final : public Simulation {
     d.wall_contacts = wall_contacts_.get();
     d.contacts[0] = contacts_[0].get();
     d.contacts[1] = contacts_[1].get();
-    d.cell_head = cell_head_.get();
-    d.cell_next = cell_next_.get();
+    d.cell_start = cell_start_.get();
+    d.particle_cell = particle_cell_.get();
+    d.particle_rank = particle_rank_.get();
+    d.sorted = sorted_.get();
+    d.scan_sums = scan_sums_.get();
     d.flags = flags_.get();
     d.plate_dir = plate_table_.get();
     d.pp = contact_params(scene_.particle_particle);
@@ -427,34 +526,74 @@ class CudaSimulation final : public Simulation {
                                        table_.size() * sizeof(double2), cudaMemcpyHostToDevice,
                                        stream_));
     const DeviceView d = view();
-    const int blocks = blocks_for(n_);
-    clear_cells<<<cell_blocks(), kBlock, 0, stream_>>>(d);
-    bin_particles<<<blocks, kBlock, 0, stream_>>>(d, cur_);
-    build_neighbours<<<blocks, kBlock, 0, stream_>>>(d, cur_);
-    count_contacts_kernel<<<blocks, kBlock, 0, stream_>>>(d, cur_);
+    enqueue_rebuild(d, false);
+    count_contacts_kernel<<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
     TUMBLER_CUDA_LAUNCHED("count_initial_contacts");
   }
 
-  int cell_blocks() const { return std::min(1024, blocks_for(grid_.cells())); }
+  int cell_blocks() const { return std::min(1024, blocks_for(cell_entries(grid_))); }
+
+  // The kernels of one neighbour rebuild, in order (neighbour_kernels.cuh); with finish,
+  // the last one clears the rebuild flag.
+  struct RebuildKernel {
+    void* func;
+    int blocks, threads;
+    bool takes_cur;  // (DeviceView, int cur) rather than (DeviceView)
+  };
+  std::vector<RebuildKernel> rebuild_kernels(bool finish) const {
+    const int chunks = scan_chunks(grid_);
+    std::vector<RebuildKernel> k = {
+        {reinterpret_cast<void*>(&clear_cells), cell_blocks(), kBlock, false},
+        {reinterpret_cast<void*>(&count_particles), blocks_for(n_), kBlock, true},
+        {reinterpret_cast<void*>(&sum_chunks), chunks, kBlock, false},
+        {reinterpret_cast<void*>(&scan_sums_kernel), 1, kBlock, false},
+        {reinterpret_cast<void*>(&scan_chunks_kernel), chunks, kBlock, false},
+        {reinterpret_cast<void*>(&scatter_particles), blocks_for(n_), kBlock, false},
+        {reinterpret_cast<void*>(&build_neighbours), blocks_for(n_), kBlock, true},
+    };
+    if (finish) k.push_back({reinterpret_cast<void*>(&finish_rebuild), 1, 32, false});
+    return k;
+  }
   int step_blocks() const {
     return std::max(1, static_cast<int>((static_cast<long long>(n_) * lanes_ + kBlock - 1) / kBlock));
   }
 
-  void enqueue_steps(int steps) {
+  // The rebuild kernels (each returns at once unless flags[0] says a rebuild is due).
+  void enqueue_rebuild(const DeviceView& view, bool finish = true) {
+    DeviceView d = view;
+    int cur = cur_;
+    void* args[] = {&d, &cur};
+    for (const RebuildKernel& k : rebuild_kernels(finish)) {
+      TUMBLER_CUDA_CHECK(cudaLaunchKernel(k.func, dim3(k.blocks), dim3(k.threads), args, 0, stream_));
+    }
+  }
+
+  // Plain launches of `steps` steps; with marks, events 3 (first + s) + 0/1/2 are recorded
+  // before the rebuild kernels, before the step kernel and after it (phase_times).
+  void enqueue_steps(int steps, Events* marks = nullptr, int first = 0) {
     DeviceView d = view();
     RebuildSignal none{};
-    void* func = step_function(lanes_);
+    void* func = step_function(lanes_, blocks_per_sm_);
     for (int s = 0; s < steps; ++s) {
-      clear_cells<<<cell_blocks(), kBlock, 0, stream_>>>(d);
-      bin_particles<<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
-      build_neighbours<<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
-      finish_rebuild<<<1, 32, 0, stream_>>>(d);
+      const std::size_t m = 3 * static_cast<std::size_t>(first + s);
+      if (marks) marks->record(m, stream_);
+      enqueue_rebuild(d);
+      if (marks) marks->record(m + 1, stream_);
       int row = s;
       void* args[] = {&d, &cur_, &row, &omega_, &none};
       TUMBLER_CUDA_CHECK(cudaLaunchKernel(func, dim3(step_blocks()), dim3(kBlock), args, 0, stream_));
+      if (marks) marks->record(m + 2, stream_);
       cur_ = 1 - cur_;
     }
     TUMBLER_CUDA_LAUNCHED("the step kernels");
+  }
+
+  int rebuilds_done() const { return flags_.download(stream_)[2]; }
+
+  static double median(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
   }
 
   void run_persistent(int steps) {
@@ -483,7 +622,7 @@ class CudaSimulation final : public Simulation {
 
   // kGraphSteps steps as one graph, starting from buffer cur_: a node that loads the
   // pending rebuild flag into the first condition, then per step a conditional node with
-  // the four rebuild kernels and the step kernel, which opens the next step's condition
+  // the rebuild kernels and the step kernel, which opens the next step's condition
   // when it flags a rebuild. Every condition resets to 0 at launch.
   cudaGraphExec_t build_graph() {
     cudaGraph_t graph;
@@ -500,7 +639,7 @@ class CudaSimulation final : public Simulation {
     }
     int cur = cur_;
     double omega = omega_;
-    void* step = step_function(lanes_);
+    void* step = step_function(lanes_, blocks_per_sm_);
     for (int s = 0; s < kGraphSteps; ++s) {
       cudaGraphNodeParams cp{};
       cp.type = cudaGraphNodeTypeConditional;
@@ -512,12 +651,10 @@ class CudaSimulation final : public Simulation {
       cudaGraph_t body = cp.conditional.phGraph_out[0];
       void* view_args[] = {&d};
       void* view_cur_args[] = {&d, &cur};
-      cudaGraphNode_t b = add_kernel(body, nullptr, reinterpret_cast<void*>(&clear_cells),
-                                     cell_blocks(), kBlock, view_args);
-      b = add_kernel(body, b, reinterpret_cast<void*>(&bin_particles), blocks_for(n_), kBlock, view_cur_args);
-      b = add_kernel(body, b, reinterpret_cast<void*>(&build_neighbours), blocks_for(n_), kBlock,
-                     view_cur_args);
-      add_kernel(body, b, reinterpret_cast<void*>(&finish_rebuild), 1, 32, view_args);
+      cudaGraphNode_t b = nullptr;
+      for (const RebuildKernel& k : rebuild_kernels(true)) {
+        b = add_kernel(body, b, k.func, k.blocks, k.threads, k.takes_cur ? view_cur_args : view_args);
+      }
       RebuildSignal sig{};
       if (s + 1 < kGraphSteps) sig = RebuildSignal{handle[s + 1], 1};
       int row = s;
@@ -549,7 +686,7 @@ class CudaSimulation final : public Simulation {
   StepPath path_ = StepPath::Graph;
   int persistent_blocks_ = 1;
   double graph_omega_[2] = {0.0, 0.0};
-  int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1;
+  int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   WallSet walls_;
   GridSpec grid_{};
   std::vector<double2> table_;
@@ -557,9 +694,10 @@ class CudaSimulation final : public Simulation {
   std::size_t device_bytes_ = 0;
   DeviceArray<Vec3> x_[2], v_[2], w_[2], x_build_, hist_, wall_hist_;
   DeviceArray<double> radius_, inv_mass_, inv_inertia_, overlap_max_, stability_max_;
-  DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, cell_head_, cell_next_, flags_;
+  DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, flags_;
+  DeviceArray<int> cell_start_, particle_cell_, particle_rank_, scan_sums_;
   DeviceArray<int> contacts_[2];
-  DeviceArray<unsigned> nbr_idx_;
+  DeviceArray<unsigned> nbr_idx_, sorted_;
   DeviceArray<unsigned long long> touched_;
   DeviceArray<Partial> partials_;
   DeviceArray<double2> plate_table_;

@@ -21,10 +21,9 @@ constexpr int kMaxNeighbours = 44;
 constexpr int kWallBit = kMaxNeighbours;
 static_assert(kWallBit + kFixedWalls + kMaxPlates <= 64, "one 64-bit mask per particle");
 
-// Uniform grid of cubic cells over the drum's box. Each cell is the head of a singly
-// linked list of the particles in it (head[cell], next[particle]): 4 bytes per cell and
-// per particle, and no capacity that a dense cell could overflow. The order inside a cell
-// does not matter: a rebuilt row is sorted by partner index.
+// Uniform grid of cubic cells over the drum's box (x fastest, then y, then z). The
+// particles are counting-sorted by cell at each rebuild (neighbour_kernels.cuh): no
+// capacity that a dense cell could overflow.
 struct GridSpec {
   double origin[3];
   double cell;
@@ -48,8 +47,11 @@ struct DeviceView {
   int* wall_contacts;
   int* contacts[2];  // touching contacts of i, ping-pong with the state: the step reads
                      // the previous step's counts (rolling-friction cap) from [cur]
-  int* cell_head;
-  int* cell_next;
+  int* cell_start;     // [cells + 1]: cell c holds sorted[cell_start[c] .. cell_start[c + 1])
+  int* particle_cell;  // [n]: the cell of i at the last rebuild
+  int* particle_rank;  // [n]: i's place among its cell's particles
+  unsigned* sorted;    // [n]: particle indices by cell
+  int* scan_sums;      // [scan chunks]: the prefix-sum passes' chunk sums
   int* flags;  // [0] rebuild due, [1] neighbour row full, [2] rebuilds done
   const double2* plate_dir;  // [step of the chunk][plate]: (cos, sin) of phi_k + theta
   ContactParams pp, pw;

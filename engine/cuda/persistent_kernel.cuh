@@ -19,6 +19,7 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
     persistent_steps(DeviceView d, int cur, int steps, double omega) {
   namespace cg = cooperative_groups;
   __shared__ StepShared<L> sh;
+  __shared__ ScanShared scan;
   const cg::grid_group grid = cg::this_grid();
   const auto tile = cg::tiled_partition<L>(cg::this_thread_block());
   const int tid = threadIdx.x / L;
@@ -32,9 +33,18 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
     if (*rebuild_due) {
       clear_cells_from(d, thread, threads);
       grid.sync();
-      for (int i = thread; i < d.n; i += threads) bin_particle(d, cur, i);
+      for (int i = thread; i < d.n; i += threads) count_particle(d, cur, i);
       grid.sync();
-      for (int i = thread; i < d.n; i += threads) build_row(d, cur, i);
+      const int chunks = scan_chunks(d.grid);
+      for (int b = blockIdx.x; b < chunks; b += gridDim.x) sum_chunk(d, b, scan);
+      grid.sync();
+      if (blockIdx.x == 0) scan_chunk_sums(d, scan);
+      grid.sync();
+      for (int b = blockIdx.x; b < chunks; b += gridDim.x) scan_chunk(d, b, scan);
+      grid.sync();
+      for (int i = thread; i < d.n; i += threads) scatter_particle(d, i);
+      grid.sync();
+      for (int i = thread; i < d.n; i += threads) build_row_any(d, cur, i);
       if (thread == 0) {
         d.flags[0] = 0;
         d.flags[2] += 1;

@@ -48,9 +48,12 @@ __device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, R
 
 // A block's shared memory for L threads per particle: each tile's task queue and the
 // contributions of one round.
+// The touching pairs' partner indices ride along in the queue (partner[tile][p] for
+// p < pairs), so the evaluation does not load the neighbour row a second time.
 template <int L>
 struct StepShared {
   unsigned char queue[kBlock / L][kMaxTasks];
+  unsigned partner[kBlock / L][kMaxNeighbours];
   double part[kBlock / L][L][7];  // force, torque, normal stiffness
 };
 
@@ -100,7 +103,11 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       const bool touch = k < count && spheres_touch(xi, ri, xj[q], rj[q]);
       if (k < count && !touch && ((was >> k) & 1ull)) d.hist[k * n + i] = Vec3{};
       const unsigned m = tile.ballot(touch);
-      if (touch) queue[tid][tasks + __popc(m & below)] = static_cast<unsigned char>(k);
+      if (touch) {
+        const int p = tasks + __popc(m & below);
+        queue[tid][p] = static_cast<unsigned char>(k);
+        sh.partner[tid][p] = cand[q];
+      }
       tasks += __popc(m);
       now |= static_cast<unsigned long long>(m) << base;
     }
@@ -134,7 +141,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     if (p < tasks) {
       const int task = queue[tid][p];
       if (task < kWallTask) {
-        const unsigned j = d.nbr_idx[task * n + i];
+        const unsigned j = sh.partner[tid][p];
         const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j],
                                d.inv_inertia[j], d.contacts[cur][j]};
         ContactKinematics ck;
@@ -209,8 +216,11 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   flag_rebuild_if_due(d, i, x, sig);
 }
 
-template <int L>
-__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm) step_kernel(DeviceView d, int cur, int table_row,
+// B: the resident blocks per SM the kernel is compiled for (registers <= 64K / (128 B));
+// more blocks hide more latency when several scenes share the card, at the price of
+// spilled registers (CudaExecution::blocks_per_sm, measured in bench/RESULTS.md).
+template <int L, int B = kStepBlocksPerSm>
+__global__ void __launch_bounds__(kBlock, B) step_kernel(DeviceView d, int cur, int table_row,
                                                       double omega, RebuildSignal sig) {
   __shared__ StepShared<L> sh;
   const auto tile = cooperative_groups::tiled_partition<L>(cooperative_groups::this_thread_block());

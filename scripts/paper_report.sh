@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The paper tables (issue 7) from the committed cache, without a GPU: for every table of
+# studies/paper/, `tumbler report` reads its points from results/paper/cache and writes
+# results/paper/<table>/ (evaluations.csv, curves.csv, the plots); then
+# scripts/paper_tables.py writes results/paper/tables.md (mean +- sd over the seeds per
+# point) and the combined charts. Points not in the cache yet are listed as missing.
+#
+#   bash scripts/paper_report.sh            # after the build (scripts/build.sh)
+#
+# The cache itself comes from the GPU machine: scripts/device_run.sh's `paper` stage runs
+# studies/paper/campaign_*.json (or single tables) with --cache results/paper/cache.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tumbler="${TUMBLER:-build/app/tumbler}"
+python=/usr/bin/python3
+[ -x "$python" ] || python=python3
+cache=results/paper/cache
+for table in arrangements baffle_length baffle_width baffle_count fill speed diameter drum_size optimum; do
+  "$tumbler" report "studies/paper/$table.json" --cache "$cache" --out "results/paper/$table" --quiet || true
+done
+"$python" scripts/paper_tables.py results/paper
