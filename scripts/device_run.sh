@@ -2,7 +2,7 @@
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
-#   overheads phases sanitizers cpu_tests bench_cpu paper
+#   overheads phases occupancy sanitizers cpu_tests bench_cpu bed paper
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s (finished points stay in
 # the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz.
@@ -70,6 +70,11 @@ for s in $stages; do
         STOP_ON_FAIL= STAGE_TIMEOUT=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}} step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" --no-plots --quiet
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
+    # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
+    # 10 s of rotation, snapshots every 5 s (scripts/plot_bed.py draws them).
+    bed) for a in none traditional alternate; do
+           step bed_$a "$B/tumbler" run studies/paper/bed_$a.json --backend cuda --snapshot-interval 5 --out results/paper_bed/$a --quiet
+         done ;;
     bench_cpu) step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3 --sizes 1e5 ;;
     *) echo "unknown stage $s" ;;
   esac

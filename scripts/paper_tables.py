@@ -165,15 +165,17 @@ def errorbar(ax, xs, ms, label=None, **kw):
 
 
 def plot_design(out_dir, summaries):
-    panels = [("baffle_length", "/baffles/length_ratio", "L_b/L"),
-              ("baffle_width", "/baffles/width_ratio", "W_b/R"),
-              ("baffle_count", "/baffles/count", "N_b")]
+    panels = [("baffle_length", ("L_b/L", "/baffles/length_ratio")),
+              ("baffle_width", ("W_b/R", "/baffles/width_ratio")),
+              ("baffle_count", ("N_b", "/baffles/count"))]
     have = [p for p in panels if p[0] in summaries]
     if not have:
         return
     fig, axes = plt.subplots(1, len(have), figsize=(4.2 * len(have), 3.6), squeeze=False)
-    for ax, (table, path, label) in zip(axes[0], have):
-        _, points = summaries[table]
+    for ax, (table, names) in zip(axes[0], have):
+        params, points = summaries[table]
+        path = next(n for n in names if n in params)  # a named parameter or its pointer
+        label = names[0]
         xs = [number(pt["values"][path]) for pt in points]
         errorbar(ax, xs, [pt["t90_fit"] for pt in points])
         ax.set_xlabel(label)
