@@ -73,8 +73,11 @@ for s in $stages; do
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
     # 10 s of rotation, snapshots every 5 s (scripts/plot_bed.py draws them).
     bed) for a in none traditional alternate; do
-           step bed_$a "$B/tumbler" run studies/paper/bed_$a.json --backend cuda --snapshot-interval 5 --out results/paper_bed/$a --quiet
-         done ;;
+           STOP_ON_FAIL= step bed_$a "$B/tumbler" run studies/paper/bed_$a.json --backend cuda --snapshot-interval 5 --out results/paper_bed/$a --quiet
+         done
+         # The machine's python3 has matplotlib and h5py.
+         STOP_ON_FAIL= step bed_plot python3 scripts/plot_bed.py results/paper_bed/bed.png results/paper_bed/none results/paper_bed/traditional results/paper_bed/alternate --label none --label traditional --label alternate
+         STOP_ON_FAIL= step bed_plot_start python3 scripts/plot_bed.py results/paper_bed/bed_start.png results/paper_bed/none results/paper_bed/traditional results/paper_bed/alternate --label none --label traditional --label alternate --frame 0 ;;
     bench_cpu) step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3 --sizes 1e5 ;;
     *) echo "unknown stage $s" ;;
   esac
