@@ -33,7 +33,7 @@ for s in $stages; do
     phases) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases
          step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening
          step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
-    occupancy) for b in 4 6 8; do
+    occupancy) for b in ${BLOCKS:-4 6 8}; do
            step occupancy_base_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes 4 --blocks-per-sm $b --concurrent 1 16 --skip-base
            step occupancy_1e6_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --blocks-per-sm $b
          done ;;
