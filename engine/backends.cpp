@@ -4,7 +4,6 @@
 #include <string>
 
 #include "engine/cpu/cpu_simulation.hpp"
-#include "engine/errors.hpp"
 
 #ifdef TUMBLER_HAVE_CUDA
 #include "engine/cuda/bandwidth_probe.hpp"
@@ -65,14 +64,6 @@ int select_cuda_device_for_local_rank(int local_rank) {
 std::unique_ptr<Simulation> make_simulation(const Scene& scene, Backend backend,
                                             const CudaExecution& cuda) {
   if (backend == Backend::Cpu) return std::make_unique<CpuSimulation>(scene);
-  // Features of the CPU reference that the CUDA kernels do not have yet: refused here, so
-  // that no CUDA run silently ignores them.
-  if (scene.numerics.force_precision != ForcePrecision::Double) {
-    throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
-                     "force precision \"" + std::string(to_string(scene.numerics.force_precision)) +
-                         "\" is not supported on the cuda backend yet; use \"double\" or the "
-                         "cpu backend");
-  }
   std::string why;
   if (!cuda_backend_available(&why)) throw std::runtime_error("CUDA backend unavailable: " + why);
 #ifdef TUMBLER_HAVE_CUDA

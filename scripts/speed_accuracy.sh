@@ -8,7 +8,7 @@
 # Default: studies/speed_accuracy_small.json (reduced drum, about 10 minutes on 2 CPU
 # cores). The base-case version, studies/speed_accuracy.json, wants the GPU:
 #   bash scripts/speed_accuracy.sh studies/speed_accuracy.json --backend cuda --concurrent 8
-# (no float points there yet: the CUDA backend refuses numerics.force_precision "float").
+# (its float points run on the CUDA backend's graph path, the default).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 study="${1:-studies/speed_accuracy_small.json}"

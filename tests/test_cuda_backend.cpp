@@ -6,6 +6,7 @@
 #include <map>
 
 #include "engine/backends.hpp"
+#include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/validation/validation_cases.hpp"
 
@@ -81,6 +82,42 @@ TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
       EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
       EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
     }
+  }
+}
+
+// Float forces (numerics.force_precision "float"): the device evaluates each contact in
+// float exactly as the CPU backend does (same template of the shared law, same casts at
+// the contact's boundary, sums in double), so the two agree bit for bit here too. The
+// persistent path has no float kernel and says so by the field's name.
+TEST(CudaBackend, FloatForcesMatchCpuFloat) {
+  REQUIRE_DEVICE();
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  s.numerics.force_precision = ForcePrecision::Float;
+  const long long steps = 1050;
+  const Snapshot settled = settled_on_device(s);
+  auto cpu = started_from(s, Backend::Cpu, settled);
+  cpu->advance(steps);
+  const Snapshot a = cpu->snapshot(false);
+  const Diagnostics cpu_diag = cpu->diagnostics();
+  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph}, CudaExecution{1, StepPath::Plain}}) {
+    auto gpu = started_from(s, Backend::Cuda, settled, e);
+    gpu->advance(steps);
+    const double diff = max_relative_difference(a, gpu->snapshot(false));
+    std::printf("float forces, %s, %d threads/particle: max relative position difference after "
+                "%lld steps: %.3e\n", to_string(e.path), e.threads_per_particle, steps, diff);
+    EXPECT_LE(diff, 1e-9);
+    const Diagnostics d = gpu->diagnostics();
+    EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
+    EXPECT_EQ(cpu_diag.contacts, d.contacts);
+    EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
+    EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
+  }
+  try {
+    make_simulation(s, Backend::Cuda, CudaExecution{4, StepPath::Persistent});
+    FAIL() << "the persistent path accepted float forces";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.json_path(), "/numerics/force_precision");
   }
 }
 

@@ -276,18 +276,3 @@ TEST(EngineInvariants, RollingFrictionNeverReversesSpinWithSixNeighbours) {
   expect_spin_decays_without_reversal(sim, 0, w0);
 }
 
-// The CUDA kernels evaluate the contact law in double only for now: a float scene must be
-// refused there by name, never run in double behind the user's back.
-TEST(EngineInvariants, CudaBackendRefusesFloatForces) {
-  Scene s = small_drum();
-  s.numerics.force_precision = ForcePrecision::Float;
-  try {
-    make_simulation(s, Backend::Cuda);
-    FAIL() << "the cuda backend accepted force_precision float";
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.json_path(), "/numerics/force_precision");
-    EXPECT_NE(std::string(e.what()).find("not supported on the cuda backend yet"),
-              std::string::npos)
-        << e.what();
-  }
-}

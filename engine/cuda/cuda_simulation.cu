@@ -41,6 +41,7 @@
 #include "engine/cuda/neighbour_kernels.cuh"
 #include "engine/cuda/persistent_kernel.cuh"
 #include "engine/cuda/step_kernels.cuh"
+#include "engine/errors.hpp"
 #include "engine/packing.hpp"
 #include "engine/physics/walls.hpp"
 #include "engine/physics_setup.hpp"
@@ -104,8 +105,22 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
 int blocks_for(int n) { return std::max(1, (n + kBlock - 1) / kBlock); }
 
 // The step kernel, and the persistent kernel, for L threads per particle.
-// Other register budgets (blocks_per_sm 6, 8) exist for the default lane counts only.
-void* step_function(int lanes, int blocks_per_sm) {
+// Other register budgets (blocks_per_sm 6, 8) exist for the default lane counts only, and
+// float forces for the default budget only.
+void* step_function(int lanes, int blocks_per_sm, bool float_forces) {
+  if (float_forces) {
+    if (blocks_per_sm != kStepBlocksPerSm) {
+      throw std::invalid_argument("CUDA backend: float forces have one register budget "
+                                  "(blocks_per_sm 0 or 4)");
+    }
+    switch (lanes) {
+      case 1: return reinterpret_cast<void*>(&step_kernel<1, kStepBlocksPerSm, float>);
+      case 2: return reinterpret_cast<void*>(&step_kernel<2, kStepBlocksPerSm, float>);
+      case 4: return reinterpret_cast<void*>(&step_kernel<4, kStepBlocksPerSm, float>);
+      case 8: return reinterpret_cast<void*>(&step_kernel<8, kStepBlocksPerSm, float>);
+      default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
+    }
+  }
   if (blocks_per_sm == kStepBlocksPerSm) {
     switch (lanes) {
       case 1: return reinterpret_cast<void*>(&step_kernel<1>);
@@ -146,6 +161,12 @@ class CudaSimulation final : public Simulation {
       throw std::invalid_argument(
           "the CUDA backend rebuilds on displacement only: neighbours.rebuild_every must be 0");
     }
+    float_forces_ = scene.numerics.force_precision == ForcePrecision::Float;
+    if (float_forces_ && path_ == StepPath::Persistent) {
+      throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
+                       "float forces run on the graph and plain CUDA step paths, not on the "
+                       "persistent one; use \"double\" or another path");
+    }
     TUMBLER_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
     walls_ = make_wall_set(scene);
     InitialPacking packing = initial_packing(scene);
@@ -153,7 +174,7 @@ class CudaSimulation final : public Simulation {
     lanes_ = execution.threads_per_particle > 0 ? execution.threads_per_particle
                                                 : default_lanes(static_cast<int>(n));
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
-    step_function(lanes_, blocks_per_sm_);  // validates it
+    step_function(lanes_, blocks_per_sm_, float_forces_);  // validates it
     if (path_ == StepPath::Persistent && blocks_per_sm_ != kStepBlocksPerSm) {
       throw std::invalid_argument("CUDA backend: the persistent path has one register budget "
                                   "(blocks_per_sm 0 or 4)");
@@ -527,7 +548,11 @@ class CudaSimulation final : public Simulation {
                                        stream_));
     const DeviceView d = view();
     enqueue_rebuild(d, false);
-    count_contacts_kernel<<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
+    if (float_forces_) {
+      count_contacts_kernel<float><<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
+    } else {
+      count_contacts_kernel<double><<<blocks_for(n_), kBlock, 0, stream_>>>(d, cur_);
+    }
     TUMBLER_CUDA_LAUNCHED("count_initial_contacts");
   }
 
@@ -573,7 +598,7 @@ class CudaSimulation final : public Simulation {
   void enqueue_steps(int steps, Events* marks = nullptr, int first = 0) {
     DeviceView d = view();
     RebuildSignal none{};
-    void* func = step_function(lanes_, blocks_per_sm_);
+    void* func = step_function(lanes_, blocks_per_sm_, float_forces_);
     for (int s = 0; s < steps; ++s) {
       const std::size_t m = 3 * static_cast<std::size_t>(first + s);
       if (marks) marks->record(m, stream_);
@@ -639,7 +664,7 @@ class CudaSimulation final : public Simulation {
     }
     int cur = cur_;
     double omega = omega_;
-    void* step = step_function(lanes_, blocks_per_sm_);
+    void* step = step_function(lanes_, blocks_per_sm_, float_forces_);
     for (int s = 0; s < kGraphSteps; ++s) {
       cudaGraphNodeParams cp{};
       cp.type = cudaGraphNodeTypeConditional;
@@ -687,6 +712,7 @@ class CudaSimulation final : public Simulation {
   int persistent_blocks_ = 1;
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
+  bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   WallSet walls_;
   GridSpec grid_{};
   std::vector<double2> table_;

@@ -57,8 +57,11 @@ struct StepShared {
   double part[kBlock / L][L][7];  // force, torque, normal stiffness
 };
 
-// One step of particle i by its tile (slot tid of the block's tiles).
-template <int L>
+// One step of particle i by its tile (slot tid of the block's tiles). Real is the
+// precision of each contact's touching test, kinematics and law (numerics.force_precision),
+// exactly as in the CPU backend: history, sums and state stay double, the contact converts
+// at its boundary. For double every cast is the identity.
+template <int L, class Real = double>
 __device__ void step_particle(const DeviceView& d, int cur, int table_row, double omega,
                               RebuildSignal sig, int i, int tid, StepShared<L>& sh,
                               const cooperative_groups::thread_block_tile<L>& tile) {
@@ -100,7 +103,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       const int base = batch + q * L;
       if (base >= count) break;
       const int k = base + r;
-      const bool touch = k < count && spheres_touch(xi, ri, xj[q], rj[q]);
+      const bool touch = k < count && spheres_touch<Real>(xi, ri, xj[q], rj[q]);
       if (k < count && !touch && ((was >> k) & 1ull)) d.hist[k * n + i] = Vec3{};
       const unsigned m = tile.ballot(touch);
       if (touch) {
@@ -118,7 +121,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     const int wi = base + r;
     bool touch = false;
     if (wi < nw) {
-      touch = wall_at(d, wi, xi, ri, table_row).touching;
+      touch = wall_at(d, wi, xi, ri, table_row).touching;  // the geometry is double
       if (!touch && ((was >> (kWallBit + wi)) & 1ull)) d.wall_hist[wi * n + i] = Vec3{};
     }
     const unsigned m = tile.ballot(touch);
@@ -132,6 +135,9 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, d.inv_inertia[i], d.contacts[cur][i]};
   const double inv_d = 0.5 / ri;
   const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
+  const ContactParamsT<Real> pp = contact_params_cast<Real>(d.pp);
+  const ContactParamsT<Real> pw = contact_params_cast<Real>(d.pw);
+  const Real dt = static_cast<Real>(d.dt);
   double max_ratio = ratio_before;
   Vec3 f{}, t{};
   double stiffness_pp = 0.0, stiffness_pw = 0.0;
@@ -144,19 +150,26 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         const unsigned j = sh.partner[tid][p];
         const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j],
                                d.inv_inertia[j], d.contacts[cur][j]};
-        ContactKinematics ck;
+        ContactKinematicsT<Real> ck;
         pair_kinematics(si, sj, ck);  // touches: the same test as above
-        Vec3 h = d.hist[task * n + i];
-        cf = contact_force(d.pp, ck, d.dt, h);
-        d.hist[task * n + i] = h;
-        max_ratio = fmax(max_ratio, ck.overlap * inv_d);
+        Vec3T<Real> h = vec3_cast<Real>(d.hist[task * n + i]);
+        const ContactForceT<Real> c = contact_force(pp, ck, dt, h);
+        d.hist[task * n + i] = vec3_cast<double>(h);
+        cf.force = vec3_cast<double>(c.force);
+        cf.torque = vec3_cast<double>(c.torque);
+        cf.stiffness = static_cast<double>(c.stiffness);
+        max_ratio = fmax(max_ratio, static_cast<double>(ck.overlap) * inv_d);
       } else {
         const int wi = task - kWallTask;
-        const ContactKinematics ck = wall_kinematics(si, wall_at(d, wi, xi, ri, table_row), omega);
-        Vec3 h = d.wall_hist[wi * n + i];
-        cf = contact_force(d.pw, ck, d.dt, h);
-        d.wall_hist[wi * n + i] = h;
-        max_ratio = fmax(max_ratio, ck.overlap * inv_d);
+        const WallContact wc = wall_at(d, wi, xi, ri, table_row);
+        const ContactKinematicsT<Real> ck = wall_kinematics<Real>(si, wc, omega);
+        Vec3T<Real> h = vec3_cast<Real>(d.wall_hist[wi * n + i]);
+        const ContactForceT<Real> c = contact_force(pw, ck, dt, h);
+        d.wall_hist[wi * n + i] = vec3_cast<double>(h);
+        cf.force = vec3_cast<double>(c.force);
+        cf.torque = vec3_cast<double>(c.torque);
+        cf.stiffness = static_cast<double>(c.stiffness);
+        max_ratio = fmax(max_ratio, wc.overlap * inv_d);  // the geometry's, as on the CPU
       }
     }
     // The stiffness sums follow the CPU's order too: pairs, then walls (queue order).
@@ -219,14 +232,14 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
 // B: the resident blocks per SM the kernel is compiled for (registers <= 64K / (128 B));
 // more blocks hide more latency when several scenes share the card, at the price of
 // spilled registers (CudaExecution::blocks_per_sm, measured in bench/RESULTS.md).
-template <int L, int B = kStepBlocksPerSm>
+template <int L, int B = kStepBlocksPerSm, class Real = double>
 __global__ void __launch_bounds__(kBlock, B) step_kernel(DeviceView d, int cur, int table_row,
                                                       double omega, RebuildSignal sig) {
   __shared__ StepShared<L> sh;
   const auto tile = cooperative_groups::tiled_partition<L>(cooperative_groups::this_thread_block());
   const int tid = threadIdx.x / L;
   const int i = blockIdx.x * (kBlock / L) + tid;
-  if (i < d.n) step_particle<L>(d, cur, table_row, omega, sig, i, tid, sh, tile);
+  if (i < d.n) step_particle<L, Real>(d, cur, table_row, omega, sig, i, tid, sh, tile);
 }
 
 // The graph's first node: the first step's conditional node opens when a rebuild is due
@@ -235,7 +248,9 @@ __global__ void load_rebuild_condition(DeviceView d, cudaGraphConditionalHandle 
   if (threadIdx.x == 0 && blockIdx.x == 0) cudaGraphSetConditional(first, d.flags[0] ? 1 : 0);
 }
 
-// After a new state: the contacts of the state as it is (the first step's rolling cap).
+// After a new state: the contacts of the state as it is (the first step's rolling cap),
+// touching in the force precision, as in the step.
+template <class Real = double>
 __global__ void count_contacts_kernel(DeviceView d, int cur) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= d.n) return;
@@ -243,7 +258,7 @@ __global__ void count_contacts_kernel(DeviceView d, int cur) {
   int touching = 0;
   for (int k = 0; k < d.nbr_count[i]; ++k) {
     const unsigned j = d.nbr_idx[k * d.n + i];
-    if (spheres_touch(si.x, si.radius, d.x[cur][j], d.radius[j])) ++touching;
+    if (spheres_touch<Real>(si.x, si.radius, d.x[cur][j], d.radius[j])) ++touching;
   }
   for (int wi = 0; wi < kFixedWalls + d.plates; ++wi) {
     touching += wall_at(d, wi, si.x, si.radius, 0).touching;
