@@ -39,6 +39,7 @@ struct StudyArgs {
   std::string shard;  // "I/N", or from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT
   bool quiet = false;
   bool no_plots = false;
+  engine::CudaExecution cuda;  // --lanes, --blocks-per-sm
 };
 
 using Clock = std::chrono::steady_clock;
@@ -232,6 +233,7 @@ int run_study_serial(const StudyArgs& a, const StudySetup& st) {
   const study::Study& s = st.study;
   study::Evaluator ev(s);
   ev.set_quiet(a.quiet);
+  ev.set_cuda_execution(a.cuda);
   // Progress within a point only when one point runs at a time (lines would interleave).
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
@@ -313,6 +315,7 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
       }
       ev.emplace(st->study);  // backend cuda without a device fails here, before any work
       ev->set_quiet(a.quiet);
+      ev->set_cuda_execution(a.cuda);
     } catch (...) {
       failure = std::current_exception();
     }
@@ -398,6 +401,14 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "they share the GPU, each on its own stream); the search of each N_b is one "
                   "stream of points for optimise; under mpirun, per worker rank")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--lanes", a.cuda.threads_per_particle,
+                  "CUDA threads per particle (1, 2, 4, 8; default: by the scene's size); with "
+                  "many concurrent points 1 may be faster (bench --concurrent K --lanes N)")
+      ->check(CLI::IsMember({0, 1, 2, 4, 8}));
+  cmd->add_option("--blocks-per-sm", a.cuda.blocks_per_sm,
+                  "CUDA step kernel's register budget in resident blocks per SM (4, 6, 8; "
+                  "default 4; 6 and 8 with 1 or 4 lanes)")
+      ->check(CLI::IsMember({0, 4, 6, 8}));
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "
                   "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");

@@ -5,9 +5,10 @@
 #   overheads phases occupancy sanitizers cpu_tests bench_cpu bed paper
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s (finished points stay in
-# the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz.
-# occupancy: the step kernel's register budgets (4, 6, 8 blocks/SM) on one scene, 16
-# concurrent scenes and 1e6 particles.
+# the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
+# BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage).
+# occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
+# and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles.
 set -u
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
@@ -34,7 +35,9 @@ for s in $stages; do
          step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening
          step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
-           step occupancy_base_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes 4 --blocks-per-sm $b --concurrent 1 16 --skip-base
+           for l in 1 4; do
+             step occupancy_base_${l}_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes $l --blocks-per-sm $b --concurrent 1 16 --skip-base
+           done
            step occupancy_1e6_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --blocks-per-sm $b
          done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
@@ -67,7 +70,7 @@ for s in $stages; do
     paper)
       for p in ${PAPER:-arrangements}; do
         driver=sweep; grep -q '"driver": *"optimise"' studies/paper/$p.json && driver=optimise
-        STOP_ON_FAIL= STAGE_TIMEOUT=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}} step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" --no-plots --quiet
+        STOP_ON_FAIL= STAGE_TIMEOUT=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}} step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} --no-plots --quiet
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,

@@ -34,6 +34,7 @@ Evaluator::Evaluator(const Study& study, Runner runner)
     runner_ = [this, backend](const engine::Scene& scene) {
       RunOptions options;
       options.backend = backend;
+      options.cuda = cuda_;
       if (run_progress_) options.on_progress = run_progress_;
       return run_scene(scene, options);
     };

@@ -48,6 +48,8 @@ class Evaluator {
   void set_quiet(bool on) { quiet_ = on; }
   // Progress within one point (settling, mixing, ETA), for the default runner.
   void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
+  // CUDA step execution for the default runner (speed only; results are identical).
+  void set_cuda_execution(const engine::CudaExecution& e) { cuda_ = e; }
 
   // Thread-safe: several points may be evaluated at once (concurrent simulations, each
   // with its own CUDA stream on one GPU); history() then holds them in completion order.
@@ -69,6 +71,7 @@ class Evaluator {
   int hits_ = 0, misses_ = 0;
   std::vector<Evaluation> history_;
   std::function<void(const RunProgress&)> run_progress_;
+  engine::CudaExecution cuda_;
 };
 
 }  // namespace study

@@ -60,7 +60,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   for (auto& f : r.axial.dispersion) f.D = f.D_se = f.sigma0_2 = nan;
 
   const auto start = Clock::now();
-  auto sim = engine::make_simulation(scene, options.backend);
+  auto sim = engine::make_simulation(scene, options.backend, options.cuda);
   r.provenance.device = sim->device_name();
   r.provenance.backend = sim->backend_name();
   const double dt = scene.time.dt;

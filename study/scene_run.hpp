@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 
+#include "engine/cuda_execution.hpp"
 #include "engine/simulation.hpp"
 #include "study/run_result.hpp"
 
@@ -23,6 +24,9 @@ struct RunProgress {
 
 struct RunOptions {
   engine::Backend backend = engine::Backend::Cpu;
+  // How the CUDA backend runs its steps (threads per particle, register budget): speed
+  // only, every choice gives the same results, so it is not part of a point's cache key.
+  engine::CudaExecution cuda;
   std::function<void(const RunProgress&)> on_progress;         // after every sample
   std::function<void(const engine::Snapshot&)> on_snapshot;    // every snapshot_interval
 };

@@ -271,3 +271,17 @@ TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
   EXPECT_EQ(unstable, 2);
   EXPECT_EQ(stable, 2);
 }
+
+// The CUDA execution options are checked at the command line (exit 2 naming the option),
+// like every other bad input, before anything is evaluated.
+TEST(StudyCli, CudaExecutionOptionsAreChecked) {
+  TempDir tmp;
+  const std::string study = std::string(TUMBLER_SOURCE_DIR) + "/studies/paper/baffle_count.json";
+  for (const char* bad : {"--lanes 3", "--blocks-per-sm 5"}) {
+    const Outcome o = run(std::string("sweep '") + study + "' --cache cache --out out " + bad, tmp.path);
+    EXPECT_EQ(o.code, 2) << bad << ": " << o.err;
+    const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));
+    EXPECT_NE(o.err.find(option), std::string::npos) << o.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "cache")) << bad;
+  }
+}
