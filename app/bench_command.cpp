@@ -232,7 +232,11 @@ int bench(const BenchArgs& a) {
     for (const engine::StepPath path :
          {engine::StepPath::Graph, engine::StepPath::Persistent, engine::StepPath::Plain}) {
       for (const int lanes : {1, 2, 4, 8}) {
-        add(time_scenes("base case", base, bed, backend, engine::CudaExecution{lanes, path, a.blocks_per_sm}, 1,
+        // A register budget other than the default exists for 1 or 4 lanes off the
+        // persistent path only; the other variants keep the default.
+        const bool budget = (lanes == 1 || lanes == 4) && path != engine::StepPath::Persistent;
+        add(time_scenes("base case", base, bed, backend,
+                        engine::CudaExecution{lanes, path, budget ? a.blocks_per_sm : 0}, 1,
                         a.steps, a.repeats));
       }
     }

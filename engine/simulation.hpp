@@ -102,7 +102,9 @@ class Simulation {
   // Bytes of accelerator memory the simulation holds (0 for the CPU backend).
   virtual std::size_t device_memory_bytes() const { return 0; }
 
-  // For the benchmark: advances about `steps` steps (no instability checks) while timing
+  // For the benchmark: advances the state (no instability checks; the CUDA backend takes
+  // `steps` rounded up to whole 100-step chunks through its step path, then up to 500
+  // more as plain launches) while timing
   // each part of a step on the device (the step kernel, the neighbour rebuild, the step
   // path's overhead, the host's share). Empty where the backend has no such breakdown. A
   // benchmark tool only: it forces extra neighbour rebuilds, which no physics depends on

@@ -12,13 +12,14 @@ namespace engine::cuda {
 class Events {
  public:
   explicit Events(std::size_t n) : events_(n, nullptr) {
-    for (cudaEvent_t& e : events_) TUMBLER_CUDA_CHECK(cudaEventCreate(&e));
-  }
-  ~Events() {
-    for (cudaEvent_t e : events_) {
-      if (e) cudaEventDestroy(e);
+    try {
+      for (cudaEvent_t& e : events_) TUMBLER_CUDA_CHECK(cudaEventCreate(&e));
+    } catch (...) {
+      destroy();  // no destructor runs for a constructor that throws
+      throw;
     }
   }
+  ~Events() { destroy(); }
   Events(const Events&) = delete;
   Events& operator=(const Events&) = delete;
 
@@ -35,6 +36,12 @@ class Events {
   std::size_t size() const { return events_.size(); }
 
  private:
+  void destroy() {
+    for (cudaEvent_t& e : events_) {
+      if (e) cudaEventDestroy(e);
+      e = nullptr;
+    }
+  }
   std::vector<cudaEvent_t> events_;
 };
 

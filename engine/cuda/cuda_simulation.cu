@@ -167,7 +167,6 @@ class CudaSimulation final : public Simulation {
                        "float forces run on the graph and plain CUDA step paths, not on the "
                        "persistent one; use \"double\" or another path");
     }
-    TUMBLER_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
     walls_ = make_wall_set(scene);
     InitialPacking packing = initial_packing(scene);
     const std::size_t n = packing.position.size();
@@ -179,7 +178,24 @@ class CudaSimulation final : public Simulation {
       throw std::invalid_argument("CUDA backend: the persistent path has one register budget "
                                   "(blocks_per_sm 0 or 4)");
     }
+    // Everything that may refuse the scene has run: from here the stream is owned, and a
+    // later failure destroys it before the exception leaves (no destructor runs then).
+    TUMBLER_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));
+    try {
+      construct_on_device(packing);
+    } catch (...) {
+      cudaStreamDestroy(stream_);
+      throw;
+    }
+  }
+
+ private:
+  // The rest of the constructor: device memory, the persistent grid, the first state.
+  void construct_on_device(const InitialPacking& packing) {
+    const std::size_t n = packing.position.size();
     allocate(n);
+    // The arrays were zeroed on the legacy stream, which the scene's stream does not wait for.
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(cudaStreamLegacy));
     if (path_ == StepPath::Persistent) {
       // A cooperative launch must fit the card at once: at most the resident blocks.
       int dev = 0, sms = 0, per_sm = 0, cooperative = 0;
@@ -194,6 +210,7 @@ class CudaSimulation final : public Simulation {
     set_state(packing.position, std::vector<Vec3>(n), std::vector<Vec3>(n), packing.radius);
   }
 
+ public:
   ~CudaSimulation() override {
     for (cudaGraphExec_t g : graph_exec_) {
       if (g) cudaGraphExecDestroy(g);
@@ -229,12 +246,12 @@ class CudaSimulation final : public Simulation {
     }
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
     cur_ = 0;
-    x_[0].upload(position);
-    v_[0].upload(velocity);
-    w_[0].upload(angular_velocity);
-    radius_.upload(radius);
-    inv_mass_.upload(inv_mass);
-    inv_inertia_.upload(inv_inertia);
+    x_[0].upload(position, stream_);
+    v_[0].upload(velocity, stream_);
+    w_[0].upload(angular_velocity, stream_);
+    radius_.upload(radius, stream_);
+    inv_mass_.upload(inv_mass, stream_);
+    inv_inertia_.upload(inv_inertia, stream_);
     nbr_count_.zero(stream_);
     hist_.zero(stream_);
     wall_hist_.zero(stream_);

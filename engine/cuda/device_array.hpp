@@ -30,8 +30,17 @@ class DeviceArray {
   T* get() const { return p_; }
   std::size_t size() const { return n_; }
   std::size_t bytes() const { return n_ * sizeof(T); }
-  void upload(const std::vector<T>& h) {
-    TUMBLER_CUDA_CHECK(cudaMemcpy(p_, h.data(), h.size() * sizeof(T), cudaMemcpyHostToDevice));
+  // On stream s, ordered with the kernels that follow there (a plain cudaMemcpy runs on
+  // the legacy stream, which a non-blocking stream does not wait for, and may return
+  // before the data has reached the device). From pageable memory the call returns once
+  // h is staged, so h may go at once. No stream: the legacy stream, synchronously.
+  void upload(const std::vector<T>& h, cudaStream_t s = nullptr) {
+    if (s) {
+      TUMBLER_CUDA_CHECK(cudaMemcpyAsync(p_, h.data(), h.size() * sizeof(T), cudaMemcpyHostToDevice, s));
+    } else {
+      TUMBLER_CUDA_CHECK(cudaMemcpy(p_, h.data(), h.size() * sizeof(T), cudaMemcpyHostToDevice));
+      TUMBLER_CUDA_CHECK(cudaDeviceSynchronize());
+    }
   }
   std::vector<T> download(cudaStream_t s) const {
     std::vector<T> h(n_);

@@ -47,14 +47,21 @@ __device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, R
 }
 
 // A block's shared memory for L threads per particle: each tile's task queue and the
-// contributions of one round.
-// The touching pairs' partner indices ride along in the queue (partner[tile][p] for
-// p < pairs), so the evaluation does not load the neighbour row a second time.
+// contributions of one round. With several lanes the touching pairs' partner indices ride
+// along in the queue (partner[tile][p] for p < pairs), so the evaluation does not load
+// the neighbour row a second time (the lane that evaluates a pair is not the one that
+// loaded it). One lane per particle keeps the queue only (it sums in registers, and the
+// partner array would cost 22 KB per block, holding the card to 6 blocks per SM); it
+// reloads the row's index, from L1.
 template <int L>
 struct StepShared {
   unsigned char queue[kBlock / L][kMaxTasks];
   unsigned partner[kBlock / L][kMaxNeighbours];
   double part[kBlock / L][L][7];  // force, torque, normal stiffness
+};
+template <>
+struct StepShared<1> {
+  unsigned char queue[kBlock][kMaxTasks];
 };
 
 // One step of particle i by its tile (slot tid of the block's tiles). Real is the
@@ -66,7 +73,6 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
                               RebuildSignal sig, int i, int tid, StepShared<L>& sh,
                               const cooperative_groups::thread_block_tile<L>& tile) {
   auto& queue = sh.queue;
-  auto& part = sh.part;
   const int r = static_cast<int>(tile.thread_rank());
   const int n = d.n;
   const unsigned below = (1u << r) - 1u;
@@ -109,7 +115,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       if (touch) {
         const int p = tasks + __popc(m & below);
         queue[tid][p] = static_cast<unsigned char>(k);
-        sh.partner[tid][p] = cand[q];
+        if constexpr (L > 1) sh.partner[tid][p] = cand[q];
       }
       tasks += __popc(m);
       now |= static_cast<unsigned long long>(m) << base;
@@ -147,7 +153,12 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     if (p < tasks) {
       const int task = queue[tid][p];
       if (task < kWallTask) {
-        const unsigned j = sh.partner[tid][p];
+        unsigned j;
+        if constexpr (L > 1) {
+          j = sh.partner[tid][p];
+        } else {
+          j = d.nbr_idx[task * n + i];
+        }
         const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j],
                                d.inv_inertia[j], d.contacts[cur][j]};
         ContactKinematicsT<Real> ck;
@@ -173,7 +184,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       }
     }
     // The stiffness sums follow the CPU's order too: pairs, then walls (queue order).
-    if (L == 1) {
+    if constexpr (L == 1) {
       if (p < tasks) {
         f += cf.force;
         t += cf.torque;
@@ -184,7 +195,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         }
       }
     } else {
-      double* mine = part[tid][r];
+      double* mine = sh.part[tid][r];
       mine[0] = cf.force.x, mine[1] = cf.force.y, mine[2] = cf.force.z;
       mine[3] = cf.torque.x, mine[4] = cf.torque.y, mine[5] = cf.torque.z;
       mine[6] = cf.stiffness;
@@ -192,7 +203,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       if (r == 0) {
         const int in_round = tasks - base < L ? tasks - base : L;
         for (int q = 0; q < in_round; ++q) {
-          const double* c = part[tid][q];
+          const double* c = sh.part[tid][q];
           f += Vec3{c[0], c[1], c[2]};
           t += Vec3{c[3], c[4], c[5]};
           if (base + q < pairs) {
