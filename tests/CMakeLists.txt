@@ -38,6 +38,7 @@ tumbler_test(unit_tests unit
   test_drivers.cpp
   test_fidelity_levels.cpp
   test_farm_drivers.cpp
+  test_paper_studies.cpp
 )
 
 tumbler_test(physics_tests physics
