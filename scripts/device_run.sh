@@ -2,7 +2,7 @@
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
-#   overheads phases occupancy sanitizers cpu_tests bench_cpu bed paper
+#   overheads phases occupancy sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s (finished points stay in
 # the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
@@ -81,6 +81,20 @@ for s in $stages; do
          # The machine's python3 has matplotlib and h5py.
          STOP_ON_FAIL= step bed_plot python3 scripts/plot_bed.py results/paper_bed/bed.png results/paper_bed/none results/paper_bed/traditional results/paper_bed/alternate --label none --label traditional --label alternate
          STOP_ON_FAIL= step bed_plot_start python3 scripts/plot_bed.py results/paper_bed/bed_start.png results/paper_bed/none results/paper_bed/traditional results/paper_bed/alternate --label none --label traditional --label alternate --frame 0 ;;
+    # Issue 8 on a one-GPU machine: the baffle-count table (screening) once in one process
+    # (CONC points at once) and once as mpirun -n RANKS (rank 0 hands out points; the
+    # workers share the GPU, each point on its own stream); wall times in the logs, and
+    # the two tables compared column by column (every column but wall times and hosts).
+    mpi_one_gpu)
+      mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
+      STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep studies/paper/baffle_count.json --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots --quiet
+      STOP_ON_FAIL= step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep studies/paper/baffle_count.json --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots --quiet
+      STOP_ON_FAIL= step mpi_compare python3 -c "
+import csv,sys
+a=list(csv.DictReader(open('$L/mpi_serial/evaluations.csv'))); b=list(csv.DictReader(open('$L/mpi_ranks/evaluations.csv')))
+skip={'settle_wall_s','mixing_wall_s','total_wall_s','particle_steps_per_s','cache_hit','host','finished_utc'}
+bad=[(i,k) for i,(x,y) in enumerate(zip(a,b)) for k in x if k not in skip and x[k]!=y.get(k)]
+print(len(a),'rows each' if len(a)==len(b) else 'rows differ', len(bad),'cells differ', bad[:5]); sys.exit(1 if bad or len(a)!=len(b) else 0)" ;;
     bench_cpu) step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3 --sizes 1e5 ;;
     *) echo "unknown stage $s" ;;
   esac
