@@ -3,7 +3,8 @@
 # studies/paper/, `tumbler report` reads its points from results/paper/cache and writes
 # results/paper/<table>/ (evaluations.csv, curves.csv, the plots); then
 # scripts/paper_tables.py writes results/paper/tables.md (mean +- sd over the seeds per
-# point) and the combined charts. Points not in the cache yet are listed as missing.
+# point) and the combined charts. Points not in the cache yet are listed as "not
+# evaluated" (not an error); a broken study file or cache stops the script.
 #
 #   bash scripts/paper_report.sh            # after the build (scripts/build.sh)
 #
@@ -16,6 +17,6 @@ python=/usr/bin/python3
 [ -x "$python" ] || python=python3
 cache=results/paper/cache
 for table in arrangements baffle_length baffle_width baffle_count fill speed diameter drum_size optimum; do
-  "$tumbler" report "studies/paper/$table.json" --cache "$cache" --out "results/paper/$table" --quiet || true
+  "$tumbler" report "studies/paper/$table.json" --cache "$cache" --out "results/paper/$table" --quiet
 done
 "$python" scripts/paper_tables.py results/paper

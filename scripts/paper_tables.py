@@ -26,6 +26,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+# The report tables' readers, shared with the per-study plots (this script's folder is on
+# sys.path when it runs).
+from plot_study import number, parameters, read_csv  # noqa: E402
+
 TABLES = [
     ("arrangements", "1. Arrangements (N_b = 4, W_b/R = 5/6)"),
     ("baffle_length", "2. Baffle length (W_b/R = 5/6, N_b = 4)"),
@@ -36,24 +40,6 @@ TABLES = [
     ("diameter", "5c. Particle diameter, none against alternate"),
     ("drum_size", "6. Drum size (L/R = 2), none against alternate"),
 ]
-FIXED = {"index", "search"}
-
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def number(s):
-    try:
-        return float(s)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-def parameters(rows):
-    cols = list(rows[0].keys())
-    return [c for c in cols[: cols.index("seed")] if c not in FIXED]
 
 
 def short(name):
@@ -209,7 +195,8 @@ def plot_arrangements(out_dir, summaries):
     a.axhline(0.9, color="k", lw=0.6, ls="--")
     a.set_xlabel("t [s]")
     a.set_ylabel("Lacey index M")
-    a.legend()
+    if series:
+        a.legend()
     a.grid(alpha=0.3)
     _, points = summaries["arrangements"]
     names = [pt["values"]["/baffles/arrangement"] for pt in points]
@@ -241,7 +228,8 @@ def plot_systems(out_dir, summaries):
         ax.set_ylabel("t90 (fit) [s]")
         ax.set_yscale("log")
         ax.grid(alpha=0.3)
-        ax.legend()
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend()
     fig.tight_layout()
     fig.savefig(os.path.join(out_dir, "systems.png"), dpi=120)
     plt.close(fig)

@@ -34,7 +34,7 @@ def read_csv(path):
 def number(s):
     try:
         return float(s)
-    except ValueError:
+    except (TypeError, ValueError):  # TypeError: a column the row lacks (None)
         return math.nan
 
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <vector>
 
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
@@ -52,37 +53,55 @@ std::unique_ptr<Simulation> started_from(const Scene& s, Backend b, const Snapsh
 
 }  // namespace
 
-// The first 1,000 steps of the base case after the same settled start agree with the CPU
-// backend, for every way the CUDA backend can run a step (1, 2, 4, 8 threads per particle;
-// graph, persistent kernel or plain launches). They all run the same double arithmetic in the same order,
-// so they agree bit for bit; the bound of the issue is 1e-9 relative. 1,050 steps: ten
-// 100-step graphs, then a 50-step plain chunk.
-TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
-  REQUIRE_DEVICE();
-  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
-  s.settling.max_time = 0.2;
+namespace {
+
+// 1,050 steps (ten 100-step graphs, then a 50-step plain chunk) of scene s from the same
+// settled start on the CPU and on the device for each execution: positions within 1e-9
+// relative (the issue's bound; the same arithmetic in the same order gives 0), and the
+// same rebuilds, contacts, stability number and largest overlap (the run-time checks see
+// the same numbers on both backends).
+void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>& runs,
+                               const char* label) {
   const long long steps = 1050;
   const Snapshot settled = settled_on_device(s);
   auto cpu = started_from(s, Backend::Cpu, settled);
   cpu->advance(steps);
   const Snapshot a = cpu->snapshot(false);
   const Diagnostics cpu_diag = cpu->diagnostics();
-  for (const StepPath path : {StepPath::Graph, StepPath::Persistent, StepPath::Plain}) {
-    for (const int lanes : {1, 2, 4, 8}) {
-      auto gpu = started_from(s, Backend::Cuda, settled, CudaExecution{lanes, path});
-      gpu->advance(steps);
-      const double diff = max_relative_difference(a, gpu->snapshot(false));
-      std::printf("%s, %d threads/particle: max relative position difference after %lld "
-                  "steps: %.3e\n", to_string(path), lanes, steps, diff);
-      EXPECT_LE(diff, 1e-9) << to_string(path) << ", " << lanes << " lanes";
-      const Diagnostics d = gpu->diagnostics();
-      EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
-      EXPECT_EQ(cpu_diag.contacts, d.contacts);
-      // The run-time stability checks see the same numbers on both backends.
-      EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
-      EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
-    }
+  for (const CudaExecution& e : runs) {
+    auto gpu = started_from(s, Backend::Cuda, settled, e);
+    gpu->advance(steps);
+    const double diff = max_relative_difference(a, gpu->snapshot(false));
+    std::printf("%s, %s, %d threads/particle: max relative position difference after %lld "
+                "steps: %.3e\n", label, to_string(e.path), e.threads_per_particle, steps, diff);
+    EXPECT_LE(diff, 1e-9) << label << ", " << to_string(e.path) << ", " << e.threads_per_particle
+                          << " lanes";
+    const Diagnostics d = gpu->diagnostics();
+    EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
+    EXPECT_EQ(cpu_diag.contacts, d.contacts);
+    EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
+    EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
   }
+}
+
+Scene base_case_for_comparison() {
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  return s;
+}
+
+}  // namespace
+
+// Every way the CUDA backend can run a step (1, 2, 4, 8 threads per particle; graph,
+// persistent kernel or plain launches) runs the same double arithmetic in the same order
+// as the CPU backend, so they agree bit for bit.
+TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
+  REQUIRE_DEVICE();
+  std::vector<CudaExecution> runs;
+  for (const StepPath path : {StepPath::Graph, StepPath::Persistent, StepPath::Plain}) {
+    for (const int lanes : {1, 2, 4, 8}) runs.push_back(CudaExecution{lanes, path});
+  }
+  expect_device_matches_cpu(base_case_for_comparison(), runs, "double forces");
 }
 
 // Float forces (numerics.force_precision "float"): the device evaluates each contact in
@@ -91,28 +110,10 @@ TEST(CudaBackend, BaseCaseThousandStepsMatchCpu) {
 // persistent path has no float kernel and says so by the field's name.
 TEST(CudaBackend, FloatForcesMatchCpuFloat) {
   REQUIRE_DEVICE();
-  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
-  s.settling.max_time = 0.2;
+  Scene s = base_case_for_comparison();
   s.numerics.force_precision = ForcePrecision::Float;
-  const long long steps = 1050;
-  const Snapshot settled = settled_on_device(s);
-  auto cpu = started_from(s, Backend::Cpu, settled);
-  cpu->advance(steps);
-  const Snapshot a = cpu->snapshot(false);
-  const Diagnostics cpu_diag = cpu->diagnostics();
-  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph}, CudaExecution{1, StepPath::Plain}}) {
-    auto gpu = started_from(s, Backend::Cuda, settled, e);
-    gpu->advance(steps);
-    const double diff = max_relative_difference(a, gpu->snapshot(false));
-    std::printf("float forces, %s, %d threads/particle: max relative position difference after "
-                "%lld steps: %.3e\n", to_string(e.path), e.threads_per_particle, steps, diff);
-    EXPECT_LE(diff, 1e-9);
-    const Diagnostics d = gpu->diagnostics();
-    EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
-    EXPECT_EQ(cpu_diag.contacts, d.contacts);
-    EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
-    EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
-  }
+  expect_device_matches_cpu(s, {CudaExecution{4, StepPath::Graph}, CudaExecution{1, StepPath::Plain}},
+                            "float forces");
   try {
     make_simulation(s, Backend::Cuda, CudaExecution{4, StepPath::Persistent});
     FAIL() << "the persistent path accepted float forces";

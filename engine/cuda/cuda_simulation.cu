@@ -104,6 +104,18 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
 
 int blocks_for(int n) { return std::max(1, (n + kBlock - 1) / kBlock); }
 
+// The step kernel of the default register budget for L threads per particle.
+template <class Real>
+void* default_budget_step(int lanes) {
+  switch (lanes) {
+    case 1: return reinterpret_cast<void*>(&step_kernel<1, kStepBlocksPerSm, Real>);
+    case 2: return reinterpret_cast<void*>(&step_kernel<2, kStepBlocksPerSm, Real>);
+    case 4: return reinterpret_cast<void*>(&step_kernel<4, kStepBlocksPerSm, Real>);
+    case 8: return reinterpret_cast<void*>(&step_kernel<8, kStepBlocksPerSm, Real>);
+    default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
+  }
+}
+
 // The step kernel, and the persistent kernel, for L threads per particle.
 // Other register budgets (blocks_per_sm 6, 8) exist for the default lane counts only, and
 // float forces for the default budget only.
@@ -113,23 +125,9 @@ void* step_function(int lanes, int blocks_per_sm, bool float_forces) {
       throw std::invalid_argument("CUDA backend: float forces have one register budget "
                                   "(blocks_per_sm 0 or 4)");
     }
-    switch (lanes) {
-      case 1: return reinterpret_cast<void*>(&step_kernel<1, kStepBlocksPerSm, float>);
-      case 2: return reinterpret_cast<void*>(&step_kernel<2, kStepBlocksPerSm, float>);
-      case 4: return reinterpret_cast<void*>(&step_kernel<4, kStepBlocksPerSm, float>);
-      case 8: return reinterpret_cast<void*>(&step_kernel<8, kStepBlocksPerSm, float>);
-      default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
-    }
+    return default_budget_step<float>(lanes);
   }
-  if (blocks_per_sm == kStepBlocksPerSm) {
-    switch (lanes) {
-      case 1: return reinterpret_cast<void*>(&step_kernel<1>);
-      case 2: return reinterpret_cast<void*>(&step_kernel<2>);
-      case 4: return reinterpret_cast<void*>(&step_kernel<4>);
-      case 8: return reinterpret_cast<void*>(&step_kernel<8>);
-      default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
-    }
-  }
+  if (blocks_per_sm == kStepBlocksPerSm) return default_budget_step<double>(lanes);
   if (blocks_per_sm == 6 && lanes == 1) return reinterpret_cast<void*>(&step_kernel<1, 6>);
   if (blocks_per_sm == 6 && lanes == 4) return reinterpret_cast<void*>(&step_kernel<4, 6>);
   if (blocks_per_sm == 8 && lanes == 1) return reinterpret_cast<void*>(&step_kernel<1, 8>);
@@ -479,6 +477,7 @@ class CudaSimulation final : public Simulation {
     particle_rank_ = DeviceArray<int>(n);
     sorted_ = DeviceArray<unsigned>(n);
     scan_sums_ = DeviceArray<int>(scan_chunks(grid_));
+    rebuild_kernels_ = make_rebuild_kernels();
     device_bytes_ = 0;
     for (int b = 0; b < 2; ++b) device_bytes_ += x_[b].bytes() + v_[b].bytes() + w_[b].bytes();
     device_bytes_ += x_build_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
@@ -575,16 +574,17 @@ class CudaSimulation final : public Simulation {
 
   int cell_blocks() const { return std::min(1024, blocks_for(cell_entries(grid_))); }
 
-  // The kernels of one neighbour rebuild, in order (neighbour_kernels.cuh); with finish,
-  // the last one clears the rebuild flag.
+  // The kernels of one neighbour rebuild, in order (neighbour_kernels.cuh), the last one
+  // (finish_rebuild) clearing the rebuild flag; set once the grid is known (allocate), so
+  // the plain path's every-step launches do not rebuild the list.
   struct RebuildKernel {
     void* func;
     int blocks, threads;
     bool takes_cur;  // (DeviceView, int cur) rather than (DeviceView)
   };
-  std::vector<RebuildKernel> rebuild_kernels(bool finish) const {
+  std::vector<RebuildKernel> make_rebuild_kernels() const {
     const int chunks = scan_chunks(grid_);
-    std::vector<RebuildKernel> k = {
+    return {
         {reinterpret_cast<void*>(&clear_cells), cell_blocks(), kBlock, false},
         {reinterpret_cast<void*>(&count_particles), blocks_for(n_), kBlock, true},
         {reinterpret_cast<void*>(&sum_chunks), chunks, kBlock, false},
@@ -592,9 +592,8 @@ class CudaSimulation final : public Simulation {
         {reinterpret_cast<void*>(&scan_chunks_kernel), chunks, kBlock, false},
         {reinterpret_cast<void*>(&scatter_particles), blocks_for(n_), kBlock, false},
         {reinterpret_cast<void*>(&build_neighbours), blocks_for(n_), kBlock, true},
+        {reinterpret_cast<void*>(&finish_rebuild), 1, 32, false},
     };
-    if (finish) k.push_back({reinterpret_cast<void*>(&finish_rebuild), 1, 32, false});
-    return k;
   }
   int step_blocks() const {
     return std::max(1, static_cast<int>((static_cast<long long>(n_) * lanes_ + kBlock - 1) / kBlock));
@@ -605,7 +604,9 @@ class CudaSimulation final : public Simulation {
     DeviceView d = view;
     int cur = cur_;
     void* args[] = {&d, &cur};
-    for (const RebuildKernel& k : rebuild_kernels(finish)) {
+    const std::size_t kernels = rebuild_kernels_.size() - (finish ? 0 : 1);
+    for (std::size_t i = 0; i < kernels; ++i) {
+      const RebuildKernel& k = rebuild_kernels_[i];
       TUMBLER_CUDA_CHECK(cudaLaunchKernel(k.func, dim3(k.blocks), dim3(k.threads), args, 0, stream_));
     }
   }
@@ -694,7 +695,7 @@ class CudaSimulation final : public Simulation {
       void* view_args[] = {&d};
       void* view_cur_args[] = {&d, &cur};
       cudaGraphNode_t b = nullptr;
-      for (const RebuildKernel& k : rebuild_kernels(true)) {
+      for (const RebuildKernel& k : rebuild_kernels_) {
         b = add_kernel(body, b, k.func, k.blocks, k.threads, k.takes_cur ? view_cur_args : view_args);
       }
       RebuildSignal sig{};
@@ -730,6 +731,7 @@ class CudaSimulation final : public Simulation {
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
+  std::vector<RebuildKernel> rebuild_kernels_;
   WallSet walls_;
   GridSpec grid_{};
   std::vector<double2> table_;

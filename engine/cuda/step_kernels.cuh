@@ -164,22 +164,16 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         ContactKinematicsT<Real> ck;
         pair_kinematics(si, sj, ck);  // touches: the same test as above
         Vec3T<Real> h = vec3_cast<Real>(d.hist[task * n + i]);
-        const ContactForceT<Real> c = contact_force(pp, ck, dt, h);
+        cf = contact_force_cast<double>(contact_force(pp, ck, dt, h));
         d.hist[task * n + i] = vec3_cast<double>(h);
-        cf.force = vec3_cast<double>(c.force);
-        cf.torque = vec3_cast<double>(c.torque);
-        cf.stiffness = static_cast<double>(c.stiffness);
         max_ratio = fmax(max_ratio, static_cast<double>(ck.overlap) * inv_d);
       } else {
         const int wi = task - kWallTask;
         const WallContact wc = wall_at(d, wi, xi, ri, table_row);
         const ContactKinematicsT<Real> ck = wall_kinematics<Real>(si, wc, omega);
         Vec3T<Real> h = vec3_cast<Real>(d.wall_hist[wi * n + i]);
-        const ContactForceT<Real> c = contact_force(pw, ck, dt, h);
+        cf = contact_force_cast<double>(contact_force(pw, ck, dt, h));
         d.wall_hist[wi * n + i] = vec3_cast<double>(h);
-        cf.force = vec3_cast<double>(c.force);
-        cf.torque = vec3_cast<double>(c.torque);
-        cf.stiffness = static_cast<double>(c.stiffness);
         max_ratio = fmax(max_ratio, wc.overlap * inv_d);  // the geometry's, as on the CPU
       }
     }

@@ -79,6 +79,18 @@ struct ContactForceT {
 };
 using ContactForce = ContactForceT<double>;
 
+// A contact's result in another precision (the identity for double): the float law's
+// output, added to double sums.
+template <class To, class From>
+TUMBLER_HD ContactForceT<To> contact_force_cast(const ContactForceT<From>& c) {
+  ContactForceT<To> out;
+  out.force = vec3_cast<To>(c.force);
+  out.torque = vec3_cast<To>(c.torque);
+  out.normal = static_cast<To>(c.normal);
+  out.stiffness = static_cast<To>(c.stiffness);
+  return out;
+}
+
 // E sqrt(Rbar) sqrt(delta): the tangent stiffness of the Hertz law, and the factor that
 // both of its terms share.
 template <class Real>
