@@ -114,6 +114,7 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
   advance_all(std::max(100LL, steps / 10));  // warm-up (graphs built, caches warm)
   const long long rebuilds_before = sims[0]->diagnostics().rebuilds;
   std::vector<double> us;
+  engine::cuda_profiler_range(true);  // ncu --profile-from-start off: the timed steps only
   for (int r = 0; r < repeats; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     advance_all(steps);
@@ -121,6 +122,7 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     us.push_back(1e6 * s / static_cast<double>(steps));
   }
+  engine::cuda_profiler_range(false);
   std::sort(us.begin(), us.end());
   Figure f;
   f.name = name;

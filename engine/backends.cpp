@@ -7,6 +7,7 @@
 
 #ifdef TUMBLER_HAVE_CUDA
 #include "engine/cuda/bandwidth_probe.hpp"
+#include <cuda_profiler_api.h>
 #include <cuda_runtime_api.h>  // cudaSetDevice: tumbler_cuda links the runtime publicly
 
 #include "engine/cuda/cuda_simulation.hpp"
@@ -29,6 +30,20 @@ double cuda_copy_bandwidth() {
   return cuda::copy_bandwidth_bytes_per_second();
 #else
   return 0.0;
+#endif
+}
+
+void cuda_profiler_range(bool on) {
+#ifdef TUMBLER_HAVE_CUDA
+  if (!cuda_backend_available()) return;
+  // Without a profiler attached both calls are no-ops that return success.
+  if (on) {
+    cudaProfilerStart();
+  } else {
+    cudaProfilerStop();
+  }
+#else
+  (void)on;
 #endif
 }
 

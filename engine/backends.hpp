@@ -21,6 +21,11 @@ bool cuda_backend_available(std::string* why_not = nullptr);
 // The CUDA device's copy bandwidth (read + write bytes per second), 0 without a device.
 double cuda_copy_bandwidth();
 
+// Marks the region a profiler started with `ncu --profile-from-start off` looks at
+// (cudaProfilerStart / cudaProfilerStop): the bench brackets its timed steps with it, so
+// the settling before them is not profiled. Does nothing without the CUDA backend.
+void cuda_profiler_range(bool on);
+
 // "cpu", "cuda" (throws std::runtime_error when unavailable) or "auto" (CUDA where this
 // build has it and a device is present, else CPU).
 Backend backend_from_name(const std::string& name);

@@ -2,7 +2,7 @@
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
-#   overheads phases occupancy sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
+#   overheads phases occupancy ncu_settled sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s (finished points stay in
 # the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
@@ -52,6 +52,19 @@ for s in $stages; do
            "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --lanes 4
          step ncu_1e6 ncu --clock-control none -k regex:step_kernel -s 1150 -c 1 --metrics $M \
            "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.001 --steps 100 --repeats 1 --sizes 1e6 --path plain --lanes 1 ;;
+    # The step kernel of the settled bed (bench settles 0.1 s first; ncu looks only at the
+    # timed steps, which bench brackets with cudaProfilerStart/Stop, and skips 10 of them):
+    # its duration with warm caches, the full section set, and per-instruction stall
+    # samples (source page, SASS with line info). The machine code and resource use of
+    # every kernel go along (cuobjdump).
+    ncu_settled) R=$L/step_settled
+         step ncu_settled ncu --clock-control none --cache-control none --profile-from-start off -k regex:step_kernel -s 10 -c 1 --set full -o "$R" \
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.1 --steps 100 --repeats 1 --concurrent 1 --path plain --lanes ${LANES:-4}
+         step ncu_settled_details ncu -i "$R.ncu-rep" --page details
+         step ncu_settled_source ncu -i "$R.ncu-rep" --page source --print-source sass --csv
+         rm -f "$R.ncu-rep"
+         step sass bash -c "cuobjdump -sass '$B/tumbler' | gzip > '$L/sass.txt.gz'"
+         step res_usage cuobjdump -res-usage "$B/tumbler" ;;
     # GPU time per 100 steps of the graph and persistent paths (warm caches), to separate
     # the in-graph overhead from the host round trip every 100 steps.
     overheads) T="$B/tumbler bench --backend cuda --skip-base --settle-time 0.001 --steps 200 --repeats 1 --concurrent 1 --lanes 4"
