@@ -117,3 +117,33 @@ TEST(WallGeometry, ParticleOnRotatingPlateSeesPlateVelocity) {
   expect_vec(k.w_rel, {0, 0, -omega});
   EXPECT_LT(dot(k.v_rel, k.n), 0.0);
 }
+
+// The squared-distance early-outs (kFarMargin) change no decision: close to the contact
+// boundary, on either side by a few parts in 1e10 up to 1e-7, touching is exactly
+// "distance < reach" with the distance as a square root, for the cylinder and a plate.
+TEST(WallGeometry, EarlyOutsKeepTheExactBoundary) {
+  const double R = 0.05;
+  int touching = 0, cases = 0;
+  for (int k = -200; k <= 200; ++k) {
+    const double rel = 5e-10 * k;  // -1e-7 .. 1e-7 around the boundary
+    for (double ang : {0.1, 1.3, 2.9, 4.4}) {
+      // Cylinder: touching iff sqrt(x^2 + y^2) + a - R > 0.
+      const double r = (R - a) * (1.0 + rel);
+      const Vec3 x{r * std::cos(ang), r * std::sin(ang), 0.02};
+      const bool exact = std::sqrt(x.x * x.x + x.y * x.y) + a - R > 0.0;
+      EXPECT_EQ(cylinder_contact(x, a, R).touching, exact) << rel << " " << ang;
+      // Plate face (y = 0, thickness 0.002): touching iff |y| < a + 0.001.
+      const double reach = a + 0.001;
+      const Vec3 p{0.03, reach * (1.0 + rel) * (ang > 2.0 ? -1.0 : 1.0), 0.02 + 0.001 * ang};
+      const bool exact_plate = reach - std::sqrt(p.y * p.y) > 0.0;
+      EXPECT_EQ(plate_contact(p, a, 1.0, 0.0, 0.01, 0.05, 0.0, 0.075, 0.002).touching,
+                exact_plate)
+          << rel << " " << ang;
+      touching += exact + exact_plate;
+      cases += 2;
+    }
+  }
+  // Both sides of the boundary were sampled.
+  EXPECT_GT(touching, cases / 4);
+  EXPECT_LT(touching, 3 * cases / 4);
+}

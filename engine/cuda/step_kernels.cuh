@@ -82,8 +82,13 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   // positions), not twice per round of L; a dense bed's row (<= 13) is one batch. A
   // contact that ended has its history zeroed once (the touched mask).
   constexpr int kRounds = L >= 4 ? 16 / L : 4;  // rounds of L slots per batch
+  // The particle's own state is loaded here, with the row's length, so that its latency
+  // overlaps the candidates' loads instead of following the tests (loads do not move
+  // across the tile's barrier on their own).
   const Vec3 xi = d.x[cur][i];
   const double ri = d.radius[i];
+  const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, d.inv_inertia[i], d.contacts[cur][i]};
+  const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
   const int count = d.nbr_count[i];
   const unsigned long long was = d.touched[i];
   unsigned long long now = 0;
@@ -138,9 +143,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   tile.sync();
 
   // 2. Evaluate the touching contacts, L at a time.
-  const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, d.inv_inertia[i], d.contacts[cur][i]};
   const double inv_d = 0.5 / ri;
-  const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
   const ContactParamsT<Real> pp = contact_params_cast<Real>(d.pp);
   const ContactParamsT<Real> pw = contact_params_cast<Real>(d.pw);
   const Real dt = static_cast<Real>(d.dt);
@@ -151,8 +154,15 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     const int p = base + r;
     ContactForce cf;
     if (p < tasks) {
+      // Only the kinematics differ between a pair and a wall; the law (most of a contact's
+      // square roots and divisions) is one call for both, so a warp whose round mixes
+      // pairs and walls runs it once, not once per branch.
       const int task = queue[tid][p];
-      if (task < kWallTask) {
+      const bool pair = task < kWallTask;
+      ContactKinematicsT<Real> ck;
+      Vec3* history;
+      double ratio;
+      if (pair) {
         unsigned j;
         if constexpr (L > 1) {
           j = sh.partner[tid][p];
@@ -161,21 +171,27 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         }
         const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j],
                                d.inv_inertia[j], d.contacts[cur][j]};
-        ContactKinematicsT<Real> ck;
         pair_kinematics(si, sj, ck);  // touches: the same test as above
-        Vec3T<Real> h = vec3_cast<Real>(d.hist[task * n + i]);
-        cf = contact_force_cast<double>(contact_force(pp, ck, dt, h));
-        d.hist[task * n + i] = vec3_cast<double>(h);
-        max_ratio = fmax(max_ratio, static_cast<double>(ck.overlap) * inv_d);
+        history = &d.hist[task * n + i];
+        ratio = static_cast<double>(ck.overlap) * inv_d;
       } else {
         const int wi = task - kWallTask;
         const WallContact wc = wall_at(d, wi, xi, ri, table_row);
-        const ContactKinematicsT<Real> ck = wall_kinematics<Real>(si, wc, omega);
-        Vec3T<Real> h = vec3_cast<Real>(d.wall_hist[wi * n + i]);
-        cf = contact_force_cast<double>(contact_force(pw, ck, dt, h));
-        d.wall_hist[wi * n + i] = vec3_cast<double>(h);
-        max_ratio = fmax(max_ratio, wc.overlap * inv_d);  // the geometry's, as on the CPU
+        ck = wall_kinematics<Real>(si, wc, omega);
+        history = &d.wall_hist[wi * n + i];
+        ratio = wc.overlap * inv_d;  // the geometry's, as on the CPU
       }
+      Vec3T<Real> h = vec3_cast<Real>(*history);
+      // Field by field: a select of the two structs would go through the stack.
+      ContactParamsT<Real> prm;
+      prm.e_modulus = pair ? pp.e_modulus : pw.e_modulus;
+      prm.damping = pair ? pp.damping : pw.damping;
+      prm.friction = pair ? pp.friction : pw.friction;
+      prm.rolling = pair ? pp.rolling : pw.rolling;
+      prm.slip_factor = pair ? pp.slip_factor : pw.slip_factor;
+      cf = contact_force_cast<double>(contact_force(prm, ck, dt, h));
+      *history = vec3_cast<double>(h);
+      max_ratio = fmax(max_ratio, ratio);
     }
     // The stiffness sums follow the CPU's order too: pairs, then walls (queue order).
     if constexpr (L == 1) {

@@ -11,15 +11,24 @@ namespace engine {
 
 struct WallContact {
   bool touching = false;
-  double overlap = 0.0;  // > 0 when touching
+  double overlap = 0.0;  // > 0 when touching; when not, 0 or the negative gap (unused)
   Vec3 n;                // unit, wall -> particle
   Vec3 point;            // contact point on the wall surface (its velocity is omega x point)
 };
 
+// Relative margin of the squared-distance early-outs below: far enough from the contact
+// boundary that the exact test (with its square root) could not decide otherwise, so the
+// early-out changes no result, only skips the root and the division for the many grains
+// nowhere near a wall (each is tens of instructions on the GPU).
+constexpr double kFarMargin = 1e-9;
+
 // Inner surface of the cylinder r = R.
 TUMBLER_HD WallContact cylinder_contact(Vec3 x, double radius, double drum_radius) {
   WallContact c;
-  const double r = sqrt(x.x * x.x + x.y * x.y);
+  const double r2 = x.x * x.x + x.y * x.y;
+  const double inner = drum_radius - radius;
+  if (inner > 0.0 && r2 < inner * inner * (1.0 - kFarMargin)) return c;
+  const double r = sqrt(r2);
   c.overlap = r + radius - drum_radius;
   if (c.overlap <= 0.0 || r <= 0.0) return c;
   c.touching = true;
@@ -55,8 +64,11 @@ TUMBLER_HD WallContact plate_contact(Vec3 x, double radius, double cos_a, double
   const double z_c = x.z < z_begin ? z_begin : (x.z > z_end ? z_end : x.z);
   const Vec3 q{s_c * cos_a, s_c * sin_a, z_c};
   const Vec3 d = x - q;
-  const double dist = norm(d);
   const double half = 0.5 * thickness;
+  const double reach = radius + half;
+  const double dist2 = norm2(d);
+  if (dist2 > reach * reach * (1.0 + kFarMargin)) return c;
+  const double dist = sqrt(dist2);
   c.overlap = radius + half - dist;
   if (c.overlap <= 0.0) return c;
   c.touching = true;
