@@ -22,7 +22,14 @@ nproc > "$L/nproc.txt"
 # STOP_ON_FAIL=1: a failing stage ends the run (e.g. no campaign on an engine whose device
 # tests failed); the logs are tarred either way.
 pack() { tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"; }
-step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s); timeout "${STAGE_TIMEOUT:-300}" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"
+# DEADLINE_S (default 570): no stage runs past this many seconds from the start, so the
+# logs are always packed before the device call's own limit (600 s) ends it.
+T_START=$(date +%s)
+step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
+  local left=$(( ${DEADLINE_S:-570} - (t0 - T_START) )) limit=${STAGE_TIMEOUT:-300}
+  [ $left -lt $limit ] && limit=$left
+  if [ $limit -lt 5 ]; then echo "   skipped: deadline"; return; fi
+  timeout "$limit" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"
   if [ $rc -ne 0 ] && [ -n "${STOP_ON_FAIL:-}" ]; then echo "stopping: $name failed"; pack; exit 1; fi; }
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
 for s in $stages; do
