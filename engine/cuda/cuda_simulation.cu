@@ -242,7 +242,17 @@ class CudaSimulation final : public Simulation {
       inv_mass[i] = 1.0 / m;
       inv_inertia[i] = 1.0 / (0.4 * m * radius[i] * radius[i]);
     }
+    // Monodisperse: the kernels read the one radius and inverse inertia from the view.
+    const bool uniform =
+        n > 0 && std::all_of(radius.begin(), radius.end(), [&](double r) { return r == radius[0]; });
+    uniform_radius_ = uniform ? radius[0] : 0.0;
+    uniform_inv_inertia_ = uniform ? inv_inertia[0] : 0.0;
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    // The graphs hold the view by value: rebuilt at the next advance with the new one.
+    for (cudaGraphExec_t& g : graph_exec_) {
+      if (g) TUMBLER_CUDA_CHECK(cudaGraphExecDestroy(g));
+      g = nullptr;
+    }
     cur_ = 0;
     x_[0].upload(position, stream_);
     v_[0].upload(velocity, stream_);
@@ -497,6 +507,8 @@ class CudaSimulation final : public Simulation {
     d.radius = radius_.get();
     d.inv_mass = inv_mass_.get();
     d.inv_inertia = inv_inertia_.get();
+    d.uniform_radius = uniform_radius_;
+    d.uniform_inv_inertia = uniform_inv_inertia_;
     for (int b = 0; b < 2; ++b) {
       d.x[b] = x_[b].get();
       d.v[b] = v_[b].get();
@@ -730,6 +742,7 @@ class CudaSimulation final : public Simulation {
   int persistent_blocks_ = 1;
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
+  double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;
   WallSet walls_;

@@ -34,6 +34,10 @@ struct GridSpec {
 struct DeviceView {
   int n, k_max, plates;
   const double *radius, *inv_mass, *inv_inertia;
+  // > 0 when every particle has this radius / inverse moment of inertia (a monodisperse
+  // scene): the kernels then take it from here instead of gathering it per partner (the
+  // same value, so the same arithmetic).
+  double uniform_radius, uniform_inv_inertia;
   Vec3 *x[2], *v[2], *w[2];  // ping-pong: a step reads [cur] and writes [1 - cur]
   Vec3* x_build;             // positions at the last rebuild
   int* nbr_count;
@@ -61,6 +65,13 @@ struct DeviceView {
   double dt, skin, rebuild_threshold2;
   GridSpec grid;
 };
+
+__device__ inline double radius_of(const DeviceView& d, unsigned j) {
+  return d.uniform_radius > 0.0 ? d.uniform_radius : d.radius[j];
+}
+__device__ inline double inv_inertia_of(const DeviceView& d, unsigned j) {
+  return d.uniform_inv_inertia > 0.0 ? d.uniform_inv_inertia : d.inv_inertia[j];
+}
 
 __device__ inline int cell_coord(const GridSpec& g, double v, int axis) {
   const double c = floor((v - g.origin[axis]) / g.cell);

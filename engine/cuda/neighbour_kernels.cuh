@@ -119,7 +119,7 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
   const int n = d.n;
   const GridSpec& g = d.grid;
   const Vec3 xi = d.x[cur][i];
-  const double ri = d.radius[i];
+  const double ri = radius_of(d, i);
   const int cx = cell_coord(g, xi.x, 0), cy = cell_coord(g, xi.y, 1), cz = cell_coord(g, xi.z, 2);
   const int x_lo = max(cx - 1, 0), x_hi = min(cx + 1, g.dims[0] - 1);
   // The 9 runs of cells (z, y) x [x_lo, x_hi]: all bounds loaded before any is used.
@@ -150,7 +150,7 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
       const unsigned uj = d.sorted[s];
       const int j = static_cast<int>(uj);
       if (j == i) continue;
-      const double reach = ri + d.radius[j] + d.skin;
+      const double reach = ri + radius_of(d, j) + d.skin;
       if (norm2(xi - d.x[cur][j]) >= reach * reach) continue;
       if (count >= d.k_max) {
         atomicOr(&d.flags[1], 1);

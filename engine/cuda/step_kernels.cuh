@@ -86,8 +86,8 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   // overlaps the candidates' loads instead of following the tests (loads do not move
   // across the tile's barrier on their own).
   const Vec3 xi = d.x[cur][i];
-  const double ri = d.radius[i];
-  const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, d.inv_inertia[i], d.contacts[cur][i]};
+  const double ri = radius_of(d, i);
+  const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, inv_inertia_of(d, i), d.contacts[cur][i]};
   const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
   const int count = d.nbr_count[i];
   const unsigned long long was = d.touched[i];
@@ -106,7 +106,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     for (int q = 0; q < kRounds; ++q) {
       if (batch + q * L + r < count) {
         xj[q] = d.x[cur][cand[q]];
-        rj[q] = d.radius[cand[q]];
+        rj[q] = radius_of(d, cand[q]);
       }
     }
 #pragma unroll
@@ -169,8 +169,8 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         } else {
           j = d.nbr_idx[task * n + i];
         }
-        const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], d.radius[j],
-                               d.inv_inertia[j], d.contacts[cur][j]};
+        const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], radius_of(d, j),
+                               inv_inertia_of(d, j), d.contacts[cur][j]};
         pair_kinematics(si, sj, ck);  // touches: the same test as above
         history = &d.hist[task * n + i];
         ratio = static_cast<double>(ck.overlap) * inv_d;
@@ -279,7 +279,7 @@ __global__ void count_contacts_kernel(DeviceView d, int cur) {
   int touching = 0;
   for (int k = 0; k < d.nbr_count[i]; ++k) {
     const unsigned j = d.nbr_idx[k * d.n + i];
-    if (spheres_touch<Real>(si.x, si.radius, d.x[cur][j], d.radius[j])) ++touching;
+    if (spheres_touch<Real>(si.x, si.radius, d.x[cur][j], radius_of(d, j))) ++touching;
   }
   for (int wi = 0; wi < kFixedWalls + d.plates; ++wi) {
     touching += wall_at(d, wi, si.x, si.radius, 0).touching;
