@@ -16,6 +16,7 @@ Command add_optimise_command(CLI::App& root);
 Command add_sweep_command(CLI::App& root);
 Command add_sample_command(CLI::App& root);
 Command add_report_command(CLI::App& root);
+Command add_confirm_command(CLI::App& root);
 
 // kExitOk when `verb` may run as started; kExitBadInput (after saying why, on rank 0) when
 // an MPI launcher started several ranks of a verb or build that cannot share the work.

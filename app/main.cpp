@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   const app::Command sweep = app::add_sweep_command(root);
   const app::Command sample = app::add_sample_command(root);
   const app::Command report = app::add_report_command(root);
+  const app::Command confirm = app::add_confirm_command(root);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -39,6 +40,7 @@ int main(int argc, char** argv) {
       if (sub->get_name() == "sweep") return sweep();
       if (sub->get_name() == "sample") return sample();
       if (sub->get_name() == "report") return report();
+      if (sub->get_name() == "confirm") return confirm();
     }
   } catch (const engine::InputError& e) {
     std::cerr << "tumbler: error: " << e.what() << "\n";

@@ -19,6 +19,7 @@
 #include "app/progress_printer.hpp"
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
+#include "study/confirm.hpp"
 #include "study/drivers.hpp"
 #include "study/farm_drivers.hpp"
 #include "study/mpi_task_farm.hpp"
@@ -387,6 +388,61 @@ int run_report(const StudyArgs& a) {
   return report_files(a, s, run);
 }
 
+struct ConfirmArgs {
+  StudyArgs study;
+  int best = 1;
+  std::string fidelity = "production";
+  int replicates = 3;
+};
+
+void print_designs(const char* what, const study::Study& s, const std::vector<study::DesignSummary>& ds) {
+  std::fprintf(stderr, "%s:\n", what);
+  for (const study::DesignSummary& d : ds) {
+    std::fprintf(stderr, "  %s  %s = %.4g s (mean of %d seeds)\n", study::describe(s, d.values).c_str(),
+                 s.objective.c_str(), d.mean, d.finite);
+  }
+}
+
+// The K best designs of a study, from the cache, evaluated again at another fidelity with
+// R seeds (study/confirm.hpp), on this process (several points at once with --concurrent).
+int run_confirm(const ConfirmArgs& c) {
+  const StudyArgs& a = c.study;
+  const study::Study s = load(a);
+  study::Evaluator reader(s);
+  reader.set_cache_only(true);
+  reader.set_quiet(true);
+  const DriverRun screened = run_driver(s, reader, {}, 1, points_of(s, {0, 1}));
+  const std::vector<study::DesignSummary> best = study::best_designs(screened.evaluations, c.best);
+  if (best.empty()) {
+    throw engine::InputError(s.file, "", "no design of this study has a " + s.objective +
+                                             " in the cache " + s.cache_dir +
+                                             " yet: run the study first, then confirm its best");
+  }
+  const study::Study cs = study::confirmation_study(s, best, c.fidelity, c.replicates);
+  if (!a.quiet) print_designs(("the best of " + s.name + " (" + (s.fidelity.empty() ? "as given" : s.fidelity) +
+                               "), to confirm at " + cs.fidelity).c_str(), s, best);
+  StudyArgs ca = a;
+  ca.out = a.out.empty() ? (std::filesystem::path("results") / cs.name).string() : a.out;
+  StudySetup st;
+  st.study = cs;
+  st.points = study::sweep_points(cs);
+  study::Evaluator ev(st.study);
+  ev.set_quiet(a.quiet);
+  ev.set_cuda_execution(a.cuda);
+  auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
+  ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
+  StudyProgress progress(st.study, a.quiet, point_progress);
+  const DriverRun run = run_driver(st.study, ev, std::ref(progress), a.concurrent, st.points);
+  const int code = finish_study(ca, st, run);
+  const std::vector<study::DesignSummary> confirmed = study::summarise_designs(run.evaluations);
+  const std::string table = study::write_confirmation_table(s, best, confirmed, cs.fidelity, ca.out);
+  if (!a.quiet) {
+    print_designs(("confirmed at " + cs.fidelity).c_str(), cs, confirmed);
+    std::fprintf(stderr, "wrote %s\n", table.c_str());
+  }
+  return code;
+}
+
 void add_common(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("study", a.study, "study file (JSON)")->required();
   cmd->add_option("--cache", a.cache, "cache directory (default: the study's, results/cache)");
@@ -435,6 +491,17 @@ Command add_sweep_command(CLI::App& root) {
 Command add_sample_command(CLI::App& root) {
   return add_driver(root, "sample", "Latin hypercube / Sobol design for surrogate data; resumable",
                     study::Driver::Sample);
+}
+
+Command add_confirm_command(CLI::App& root) {
+  auto args = std::make_shared<ConfirmArgs>();
+  CLI::App* cmd = root.add_subcommand(
+      "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
+  add_common(cmd, args->study);
+  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(CLI::PositiveNumber);
+  cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");
+  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(CLI::PositiveNumber);
+  return [args] { return run_confirm(*args); };
 }
 
 Command add_report_command(CLI::App& root) {

@@ -11,6 +11,7 @@ add_library(tumbler_study
   drivers.cpp
   farm_drivers.cpp
   report.cpp
+  confirm.cpp
   atomic_text_file.cpp
   mpi_launch.cpp
 )

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -284,4 +285,80 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
     EXPECT_NE(o.err.find(option), std::string::npos) << o.err;
     EXPECT_FALSE(fs::exists(tmp.path / "cache")) << bad;
   }
+}
+
+// `tumbler confirm` (issue 7's production confirmation): after the tiny sweep, the design
+// with the lowest objective in the sweep's own table (found here from the CSV, not by the
+// code under test) is evaluated again at `production` with 2 seeds; its rows carry that
+// design, seeds 1 and 2, and the level's time step (the largest 1-2-5 value at or below
+// 0.08 dt_Hertz); confirm.csv sets the screening mean beside the confirmed one; the cache
+// keeps both. Bad input exits 2 and writes nothing: an unknown level (naming --fidelity),
+// and a study with nothing in its cache yet.
+TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
+  TempDir tmp;
+  ASSERT_EQ(run("sweep '" + kStudy + "' --cache cache --out sweep --no-plots --threads 2", tmp.path).code, 0);
+  std::ifstream table(tmp.path / "sweep" / "evaluations.csv");
+  std::string line;
+  std::getline(table, line);
+  const std::vector<std::string> head = csv_fields(line);
+  auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(head.begin(), head.end(), name) - head.begin());
+  };
+  std::string best_l, best_n;
+  double best = HUGE_VAL;
+  while (std::getline(table, line)) {
+    const std::vector<std::string> f = csv_fields(line);
+    ASSERT_FALSE(f[col("objective")].empty()) << line;
+    if (std::stod(f[col("objective")]) < best) {
+      best = std::stod(f[col("objective")]);
+      best_l = f[col("L_b/L")];
+      best_n = f[col("N_b")];
+    }
+  }
+  ASSERT_TRUE(std::isfinite(best));
+
+  const Outcome bad_level = run("confirm '" + kStudy + "' --cache cache --out conf --fidelity draft --threads 2", tmp.path);
+  EXPECT_EQ(bad_level.code, 2) << bad_level.err;
+  EXPECT_NE(bad_level.err.find("--fidelity"), std::string::npos) << bad_level.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "conf"));
+  const Outcome empty = run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path);
+  EXPECT_EQ(empty.code, 2) << empty.err;
+  EXPECT_NE(empty.err.find("run the study first"), std::string::npos) << empty.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "conf"));
+
+  const Outcome o = run("confirm '" + kStudy + "' --cache cache --out conf --best 1 --replicates 2 --no-plots --threads 2", tmp.path);
+  ASSERT_EQ(o.code, 0) << o.err;
+  std::ifstream conf(tmp.path / "conf" / "evaluations.csv");
+  std::getline(conf, line);
+  const std::vector<std::string> h = csv_fields(line);
+  auto c = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(h.begin(), h.end(), name) - h.begin());
+  };
+  std::vector<std::string> seeds;
+  while (std::getline(conf, line)) {
+    const std::vector<std::string> f = csv_fields(line);
+    EXPECT_EQ(f[c("L_b/L")], best_l);
+    EXPECT_EQ(f[c("N_b")], best_n);
+    seeds.push_back(f[c("seed")]);
+    const double dt = std::stod(f[c("dt_s")]), dt_h = std::stod(f[c("dt_hertz_s")]);
+    EXPECT_LE(dt, 0.08 * dt_h * (1 + 1e-12));
+    EXPECT_GT(dt, 0.08 * dt_h / 2.5);  // the next 1-2-5 value down is at most 2.5x smaller
+  }
+  EXPECT_EQ(seeds, (std::vector<std::string>{"1", "2"}));
+  EXPECT_EQ(cache_files(tmp.path / "cache").size(), 6u);  // 4 screened + 2 confirmed
+
+  std::ifstream summary(tmp.path / "conf" / "confirm.csv");
+  std::getline(summary, line);
+  const std::vector<std::string> sh = csv_fields(line);
+  std::getline(summary, line);
+  const std::vector<std::string> row = csv_fields(line);
+  ASSERT_EQ(row.size(), sh.size());
+  auto s = [&](const std::string& name) {
+    return row[static_cast<std::size_t>(std::find(sh.begin(), sh.end(), name) - sh.begin())];
+  };
+  EXPECT_EQ(s("L_b/L"), best_l);
+  EXPECT_DOUBLE_EQ(std::stod(s("screening_mean")), best);
+  EXPECT_EQ(s("confirm_fidelity"), "production");
+  EXPECT_EQ(s("confirm_seeds"), "2");
+  EXPECT_FALSE(s("confirm_mean").empty());
 }
