@@ -91,12 +91,12 @@ TUMBLER_HD ContactForceT<To> contact_force_cast(const ContactForceT<From>& c) {
   return out;
 }
 
-// E sqrt(Rbar) sqrt(delta): the tangent stiffness of the Hertz law, and the factor that
-// both of its terms share.
+// E sqrt(Rbar delta): the tangent stiffness of the Hertz law, and the factor that both of
+// its terms share (one square root of the product, not two).
 template <class Real>
 TUMBLER_HD Real hertz_stiffness(const ContactParamsT<Real>& p, NonDeducedT<Real> overlap,
                                 NonDeducedT<Real> rbar) {
-  return p.e_modulus * real_sqrt(rbar) * real_sqrt(overlap);
+  return p.e_modulus * real_sqrt(rbar * overlap);
 }
 
 // Normal force magnitude (2/3) E sqrt(Rbar) delta^1.5 - gamma_n E sqrt(Rbar) sqrt(delta) vn
@@ -117,15 +117,17 @@ TUMBLER_HD Real normal_force(const ContactParamsT<Real>& p, NonDeducedT<Real> ov
 }
 
 // Rotates the stored tangential displacement onto the current tangent plane, keeping its
-// length (the contact frame turned with the particles), then adds this step's slip.
+// length (the contact frame turned with the particles), then adds this step's slip. The
+// length ratio is one root of the squared lengths' ratio (one root and one division on
+// the contact's chain of dependent operations, instead of two roots and a division).
 template <class Real>
 TUMBLER_HD Vec3T<Real> advance_tangential_history(Vec3T<Real> delta_s, Vec3T<Real> n,
                                                   Vec3T<Real> v_tangential,
                                                   NonDeducedT<Real> dt) {
-  const Real len_old = norm(delta_s);
+  const Real old2 = norm2(delta_s);
   Vec3T<Real> projected = delta_s - dot(delta_s, n) * n;
-  const Real len_proj = norm(projected);
-  projected = len_proj > Real(0) ? (len_old / len_proj) * projected : Vec3T<Real>{};
+  const Real proj2 = norm2(projected);
+  projected = proj2 > Real(0) ? real_sqrt(old2 / proj2) * projected : Vec3T<Real>{};
   return projected + dt * v_tangential;
 }
 
@@ -143,20 +145,29 @@ TUMBLER_HD ContactForceT<Real> contact_force(const ContactParamsT<Real>& p,
   out.force = fn * c.n;
 
   // Tangential: Mindlin-Deresiewicz, F_s = -mu_s |F_n| [1 - (1 - s/s_max)^1.5] delta_s/s.
+  // 1/s_max depends on the overlap alone, so its division runs beside the history's chain
+  // instead of after it; s/s_max and ft/s are then products.
   const Vec3T<Real> v_t = c.v_rel - vn * c.n;
   Vec3T<Real> ds = advance_tangential_history(delta_s, c.n, v_t, dt);
   const Real s_max = p.friction * c.overlap * p.slip_factor;
+  const Real inv_s_max = s_max > Real(0) ? Real(1) / s_max : Real(0);
   Real s = norm(ds);
-  if (s > s_max) {  // sliding: the history stays on the Coulomb limit
-    ds = (s_max / s) * ds;
+  Real inv_s = s > Real(0) ? Real(1) / s : Real(0);
+  const bool sliding = s > s_max;
+  if (sliding) {  // the history stays on the Coulomb limit
+    ds = (s_max * inv_s) * ds;
     s = s_max;
+    inv_s = inv_s_max;
   }
   delta_s = ds;
   Vec3T<Real> f_s{};
   if (s > Real(0) && s_max > Real(0)) {
-    const Real slack = Real(1) - s / s_max;
+    // Sliding: exactly the Coulomb limit; sticking: 0 <= slack <= 1 (the product can round
+    // just past 1 when s is at s_max).
+    Real slack = sliding ? Real(0) : Real(1) - s * inv_s_max;
+    slack = slack > Real(0) ? slack : Real(0);
     const Real ft = p.friction * fn * (Real(1) - slack * real_sqrt(slack));
-    f_s = (-ft / s) * ds;
+    f_s = (-ft * inv_s) * ds;
   }
   out.force += f_s;
   out.torque = cross((-c.arm) * c.n, f_s);
@@ -165,13 +176,13 @@ TUMBLER_HD ContactForceT<Real> contact_force(const ContactParamsT<Real>& p,
   // at most stop the relative rotation within the step, never reverse it: each of the c_i
   // contacts of i takes a 1/c_i share, |M| dt (c_i/I_i + c_j/I_j) <= |w_rel|, so that k
   // contacts acting on the same spin cannot add up to a reversal. The cap is symmetric in
-  // i and j.
+  // i and j. As a factor of w_rel: M = -min(mu_r |F_n| / |w_rel|, 1 / (dt (c_i/I_i +
+  // c_j/I_j))) w_rel, whose second term does not wait for |w_rel|.
   const Real w = norm(c.w_rel);
   if (w > Real(0)) {
-    Real m = p.rolling * fn;
-    const Real stop = w / (dt * c.inv_inertia_sum);
-    m = m < stop ? m : stop;
-    out.torque += (-m / w) * c.w_rel;
+    const Real free_spin = p.rolling * fn / w;
+    const Real stop = Real(1) / (dt * c.inv_inertia_sum);
+    out.torque += (-(free_spin < stop ? free_spin : stop)) * c.w_rel;
   }
   return out;
 }
