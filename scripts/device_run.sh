@@ -38,9 +38,12 @@ for s in $stages; do
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     # Where the time goes: each single scene's step split into its parts (bench --phases),
     # at the reference and the screening fidelity, and for 1e6 particles.
-    phases) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases
-         step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening
-         step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
+    # PHASE_SETS (default: base screening 1e6) picks which.
+    phases) for ps in ${PHASE_SETS:-base screening 1e6}; do case $ps in
+           base) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases ;;
+           screening) step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening ;;
+           1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
+         esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
            for l in 1 4; do
              step occupancy_base_${l}_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes $l --blocks-per-sm $b --concurrent 1 16 --skip-base
