@@ -19,7 +19,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # The physics version enters every cache key: bump it whenever a change alters results.
-set(TUMBLER_PHYSICS_VERSION 2)
+set(TUMBLER_PHYSICS_VERSION 3)  # 3: the contact law's roots and divisions rearranged
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(nlohmann_json 3.10 REQUIRED)
@@ -80,6 +80,9 @@ endif()
 add_library(tumbler_warnings INTERFACE)
 target_compile_options(tumbler_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
+# No fused multiply-add contraction in host code (the CUDA side builds with --fmad=false):
+# the CPU backend is the reference the GPU is compared with bit for bit, on any -march.
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>)
 if(TUMBLER_SANITIZE)
   target_compile_options(tumbler_warnings INTERFACE
     $<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>)

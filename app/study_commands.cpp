@@ -407,7 +407,12 @@ void print_designs(const char* what, const study::Study& s, const std::vector<st
 // R seeds (study/confirm.hpp), on this process (several points at once with --concurrent).
 int run_confirm(const ConfirmArgs& c) {
   const StudyArgs& a = c.study;
+  if (!a.shard.empty()) {
+    throw engine::InputError("command line", "--shard", "confirm evaluates its designs in one process; it has no shards");
+  }
   const study::Study s = load(a);
+  // The level and the study's parameters are checked before the cache is even opened.
+  study::confirmation_study(s, {}, c.fidelity, c.replicates);
   study::Evaluator reader(s);
   reader.set_cache_only(true);
   reader.set_quiet(true);

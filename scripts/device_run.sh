@@ -9,7 +9,10 @@
 # BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage).
 # occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
 # and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles.
-set -u
+set -u -o pipefail
+# DEADLINE_S (default 570): no stage runs past this many seconds from the start, so the
+# logs are always packed before the device call's own limit (600 s) ends it.
+T_START=$(date +%s)
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
 # The test binaries were configured with /work/main as the source tree and
@@ -22,14 +25,11 @@ nproc > "$L/nproc.txt"
 # STOP_ON_FAIL=1: a failing stage ends the run (e.g. no campaign on an engine whose device
 # tests failed); the logs are tarred either way.
 pack() { tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"; }
-# DEADLINE_S (default 570): no stage runs past this many seconds from the start, so the
-# logs are always packed before the device call's own limit (600 s) ends it.
-T_START=$(date +%s)
 step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
   local left=$(( ${DEADLINE_S:-570} - (t0 - T_START) )) limit=${STAGE_TIMEOUT:-300}
   [ $left -lt $limit ] && limit=$left
   if [ $limit -lt 5 ]; then echo "   skipped: deadline"; return; fi
-  timeout "$limit" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"
+  timeout -k 10 "$limit" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"
   if [ $rc -ne 0 ] && [ -n "${STOP_ON_FAIL:-}" ]; then echo "stopping: $name failed"; pack; exit 1; fi; }
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
 for s in $stages; do
@@ -43,6 +43,7 @@ for s in $stages; do
            base) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases ;;
            screening) step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening ;;
            1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
+           *) echo "unknown phase set $ps" ;;
          esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
            for l in 1 4; do
@@ -73,7 +74,7 @@ for s in $stages; do
          step ncu_settled_details ncu -i "$R.ncu-rep" --page details
          step ncu_settled_source ncu -i "$R.ncu-rep" --page source --print-source sass --csv
          rm -f "$R.ncu-rep"
-         step sass bash -c "cuobjdump -sass '$B/tumbler' | gzip > '$L/sass.txt.gz'"
+         step sass bash -c "set -o pipefail; cuobjdump -sass '$B/tumbler' | gzip > '$L/sass.txt.gz'"
          step res_usage cuobjdump -res-usage "$B/tumbler" ;;
     # GPU time per 100 steps of the graph and persistent paths (warm caches), to separate
     # the in-graph overhead from the host round trip every 100 steps.

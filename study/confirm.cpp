@@ -54,6 +54,22 @@ Study confirmation_study(const Study& screening, const std::vector<DesignSummary
                          const std::string& fidelity, int replicates,
                          const std::string& fidelity_pointer) {
   const FidelityLevel& level = fidelity_level(fidelity, "command line", fidelity_pointer);
+  if (level.name == screening.fidelity) {
+    throw engine::InputError("command line", fidelity_pointer,
+                             "the study is already at level \"" + level.name +
+                                 "\": its cache holds these very runs; confirm at another level");
+  }
+  // A study that varies a field the level sets (dt, Y, precision) would have every design
+  // collapse onto the level's value: its designs cannot be confirmed at a level.
+  for (std::size_t i = 0; i < screening.parameters.size(); ++i) {
+    for (const std::string& field : fidelity_fields()) {
+      if (screening.parameters[i].pointer == field) {
+        throw engine::InputError(screening.file, "/parameters/" + std::to_string(i),
+                                 "the study varies " + field + ", which fidelity level \"" +
+                                     level.name + "\" sets: its designs cannot be confirmed at a level");
+      }
+    }
+  }
   Study s = screening;
   s.name = screening.name + "_confirm";
   s.fidelity = level.name;

@@ -39,7 +39,9 @@ std::vector<DesignSummary> summarise_designs(const std::vector<Evaluation>& eval
 std::vector<DesignSummary> best_designs(const std::vector<Evaluation>& evaluations, int count);
 
 // The confirmation study of `designs` (see above). Throws InputError naming
-// `fidelity_pointer` for an unknown level.
+// `fidelity_pointer` for an unknown level or the study's own level (its cache already
+// holds those runs, seeds and all), and naming the parameter when the study varies a field
+// the level sets (every design would become the same scene).
 Study confirmation_study(const Study& screening, const std::vector<DesignSummary>& designs,
                          const std::string& fidelity, int replicates,
                          const std::string& fidelity_pointer = "--fidelity");

@@ -321,6 +321,16 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
   EXPECT_EQ(bad_level.code, 2) << bad_level.err;
   EXPECT_NE(bad_level.err.find("--fidelity"), std::string::npos) << bad_level.err;
   EXPECT_FALSE(fs::exists(tmp.path / "conf"));
+  const Outcome shard = run("confirm '" + kStudy + "' --cache cache --out conf --shard 0/2", tmp.path);
+  EXPECT_EQ(shard.code, 2) << shard.err;
+  EXPECT_NE(shard.err.find("--shard"), std::string::npos) << shard.err;
+  // A study that varies the time step cannot be confirmed at a level that sets it.
+  const Outcome varies_dt = run("confirm '" + std::string(TUMBLER_SOURCE_DIR) +
+                                    "/studies/stability_map.json' --cache cache --out conf",
+                                tmp.path);
+  EXPECT_EQ(varies_dt.code, 2) << varies_dt.err;
+  EXPECT_NE(varies_dt.err.find("/parameters/"), std::string::npos) << varies_dt.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "conf"));
   const Outcome empty = run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path);
   EXPECT_EQ(empty.code, 2) << empty.err;
   EXPECT_NE(empty.err.find("run the study first"), std::string::npos) << empty.err;

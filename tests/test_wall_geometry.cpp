@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "engine/physics/contact_kinematics.hpp"
 #include "engine/physics/walls.hpp"
@@ -119,13 +120,17 @@ TEST(WallGeometry, ParticleOnRotatingPlateSeesPlateVelocity) {
 }
 
 // The squared-distance early-outs (kFarMargin) change no decision: close to the contact
-// boundary, on either side by a few parts in 1e10 up to 1e-7, touching is exactly
+// boundary, on either side by a few ulps up to 1e-7, touching is exactly
 // "distance < reach" with the distance as a square root, for the cylinder and a plate.
+// The probes step by 1e-13 within +-2e-11 (far inside the 1e-9 margin, so a margin of
+// the wrong sign fails here) and by 5e-10 out to +-1e-7.
 TEST(WallGeometry, EarlyOutsKeepTheExactBoundary) {
   const double R = 0.05;
   int touching = 0, cases = 0;
-  for (int k = -200; k <= 200; ++k) {
-    const double rel = 5e-10 * k;  // -1e-7 .. 1e-7 around the boundary
+  std::vector<double> rels;
+  for (int k = -200; k <= 200; ++k) rels.push_back(1e-13 * k);
+  for (int k = -200; k <= 200; ++k) rels.push_back(5e-10 * k);
+  for (const double rel : rels) {
     for (double ang : {0.1, 1.3, 2.9, 4.4}) {
       // Cylinder: touching iff sqrt(x^2 + y^2) + a - R > 0.
       const double r = (R - a) * (1.0 + rel);

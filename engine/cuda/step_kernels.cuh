@@ -275,7 +275,7 @@ template <class Real = double>
 __global__ void count_contacts_kernel(DeviceView d, int cur) {
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= d.n) return;
-  const ParticleState si{d.x[cur][i], d.v[cur][i], d.w[cur][i], d.radius[i], d.inv_inertia[i], 0};
+  const ParticleState si{d.x[cur][i], d.v[cur][i], d.w[cur][i], radius_of(d, i), inv_inertia_of(d, i), 0};
   int touching = 0;
   for (int k = 0; k < d.nbr_count[i]; ++k) {
     const unsigned j = d.nbr_idx[k * d.n + i];

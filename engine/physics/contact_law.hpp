@@ -27,6 +27,9 @@ struct ContactParamsT {
   Real rolling = 0;      // mu_r [m]
   Real slip_factor = 0;  // (2 - nu) / (2 (1 - nu)): delta_s_max = mu_s delta_n slip_factor
 };
+// Copied field by field (contact_params_cast, the CUDA step's pair/wall select): a new
+// field must be added there too.
+static_assert(sizeof(ContactParamsT<double>) == 5 * sizeof(double), "update the field-wise copies");
 using ContactParams = ContactParamsT<double>;
 
 TUMBLER_HD ContactParams make_contact_params(double youngs, double poisson, double friction,
@@ -118,16 +121,16 @@ TUMBLER_HD Real normal_force(const ContactParamsT<Real>& p, NonDeducedT<Real> ov
 
 // Rotates the stored tangential displacement onto the current tangent plane, keeping its
 // length (the contact frame turned with the particles), then adds this step's slip. The
-// length ratio is one root of the squared lengths' ratio (one root and one division on
-// the contact's chain of dependent operations, instead of two roots and a division).
+// ratio of the lengths, not the root of the ratio of their squares: that could overflow
+// for a history almost along n (float), where this cannot.
 template <class Real>
 TUMBLER_HD Vec3T<Real> advance_tangential_history(Vec3T<Real> delta_s, Vec3T<Real> n,
                                                   Vec3T<Real> v_tangential,
                                                   NonDeducedT<Real> dt) {
-  const Real old2 = norm2(delta_s);
+  const Real len_old = norm(delta_s);
   Vec3T<Real> projected = delta_s - dot(delta_s, n) * n;
-  const Real proj2 = norm2(projected);
-  projected = proj2 > Real(0) ? real_sqrt(old2 / proj2) * projected : Vec3T<Real>{};
+  const Real len_proj = norm(projected);
+  projected = len_proj > Real(0) ? (len_old / len_proj) * projected : Vec3T<Real>{};
   return projected + dt * v_tangential;
 }
 
@@ -146,29 +149,27 @@ TUMBLER_HD ContactForceT<Real> contact_force(const ContactParamsT<Real>& p,
 
   // Tangential: Mindlin-Deresiewicz, F_s = -mu_s |F_n| [1 - (1 - s/s_max)^1.5] delta_s/s.
   // 1/s_max depends on the overlap alone, so its division runs beside the history's chain
-  // instead of after it; s/s_max and ft/s are then products.
+  // instead of after it; s/s_max and ft/s are then products. The force's direction is
+  // that of the history before the cap (the same direction; 1/s is finite whenever s > 0,
+  // where 1/s_max of a vanishing s_max may not be).
   const Vec3T<Real> v_t = c.v_rel - vn * c.n;
   Vec3T<Real> ds = advance_tangential_history(delta_s, c.n, v_t, dt);
   const Real s_max = p.friction * c.overlap * p.slip_factor;
   const Real inv_s_max = s_max > Real(0) ? Real(1) / s_max : Real(0);
-  Real s = norm(ds);
-  Real inv_s = s > Real(0) ? Real(1) / s : Real(0);
+  const Real s = norm(ds);
+  const Real inv_s = s > Real(0) ? Real(1) / s : Real(0);
   const bool sliding = s > s_max;
-  if (sliding) {  // the history stays on the Coulomb limit
-    ds = (s_max * inv_s) * ds;
-    s = s_max;
-    inv_s = inv_s_max;
-  }
-  delta_s = ds;
   Vec3T<Real> f_s{};
   if (s > Real(0) && s_max > Real(0)) {
     // Sliding: exactly the Coulomb limit; sticking: 0 <= slack <= 1 (the product can round
-    // just past 1 when s is at s_max).
+    // just past 1 when s is at s_max, and is inf for an s_max whose inverse overflows).
     Real slack = sliding ? Real(0) : Real(1) - s * inv_s_max;
     slack = slack > Real(0) ? slack : Real(0);
     const Real ft = p.friction * fn * (Real(1) - slack * real_sqrt(slack));
     f_s = (-ft * inv_s) * ds;
   }
+  if (sliding) ds = (s_max * inv_s) * ds;  // the history stays on the Coulomb limit
+  delta_s = ds;
   out.force += f_s;
   out.torque = cross((-c.arm) * c.n, f_s);
 
