@@ -412,7 +412,7 @@ int run_confirm(const ConfirmArgs& c) {
   }
   const study::Study s = load(a);
   // The level and the study's parameters are checked before the cache is even opened.
-  study::confirmation_study(s, {}, c.fidelity, c.replicates);
+  study::check_confirmation(s, c.fidelity);
   study::Evaluator reader(s);
   reader.set_cache_only(true);
   reader.set_quiet(true);

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <numeric>
 #include <sstream>
@@ -10,6 +9,7 @@
 #include "engine/errors.hpp"
 #include "study/atomic_text_file.hpp"
 #include "study/fidelity_levels.hpp"
+#include "study/report.hpp"
 
 namespace study {
 
@@ -50,9 +50,8 @@ std::vector<DesignSummary> best_designs(const std::vector<Evaluation>& evaluatio
   return all;
 }
 
-Study confirmation_study(const Study& screening, const std::vector<DesignSummary>& designs,
-                         const std::string& fidelity, int replicates,
-                         const std::string& fidelity_pointer) {
+const FidelityLevel& check_confirmation(const Study& screening, const std::string& fidelity,
+                                        const std::string& fidelity_pointer) {
   const FidelityLevel& level = fidelity_level(fidelity, "command line", fidelity_pointer);
   if (level.name == screening.fidelity) {
     throw engine::InputError("command line", fidelity_pointer,
@@ -70,6 +69,21 @@ Study confirmation_study(const Study& screening, const std::vector<DesignSummary
       }
     }
   }
+  // The level's scene of the base must be valid (as when a study file names it).
+  try {
+    apply_fidelity(level, screening.base_scene, screening.file);
+  } catch (const engine::InputError& e) {
+    throw engine::InputError("command line", fidelity_pointer,
+                             "level \"" + level.name + "\" gives an invalid base scene for " +
+                                 screening.file + ": " + e.json_path() + ": " + e.message());
+  }
+  return level;
+}
+
+Study confirmation_study(const Study& screening, const std::vector<DesignSummary>& designs,
+                         const std::string& fidelity, int replicates,
+                         const std::string& fidelity_pointer) {
+  const FidelityLevel& level = check_confirmation(screening, fidelity, fidelity_pointer);
   Study s = screening;
   s.name = screening.name + "_confirm";
   s.fidelity = level.name;
@@ -80,25 +94,10 @@ Study confirmation_study(const Study& screening, const std::vector<DesignSummary
     s.sweep.points.push_back(d.values);
     s.sweep.replicates.push_back(replicates);
   }
-  // The level's scene of the base must be valid (as when a study file names it).
-  try {
-    apply_fidelity(level, s.base_scene, screening.file);
-  } catch (const engine::InputError& e) {
-    throw engine::InputError("command line", fidelity_pointer,
-                             "level \"" + level.name + "\" gives an invalid base scene for " +
-                                 screening.file + ": " + e.json_path() + ": " + e.message());
-  }
   return s;
 }
 
 namespace {
-
-std::string num(double v) {
-  if (std::isnan(v)) return "";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 // Rank 1, 2, ... by mean (designs without one: empty).
 std::vector<int> ranks(const std::vector<double>& means) {
@@ -139,9 +138,9 @@ std::string write_confirmation_table(const Study& screening, const std::vector<D
     for (std::size_t i = 0; i < d.values.size(); ++i)
       csv << value_text(screening.parameters[i], d.values[i]) << ',';
     const DesignSummary* c = match[k];
-    csv << screening.objective << ',' << level << ',' << num(d.mean) << ',' << num(d.sd) << ','
+    csv << screening.objective << ',' << level << ',' << csv_number(d.mean) << ',' << csv_number(d.sd) << ','
         << d.finite << ',' << screen_rank[k] << ',' << fidelity << ','
-        << (c ? num(c->mean) : "") << ',' << (c ? num(c->sd) : "") << ',' << (c ? c->seeds : 0)
+        << (c ? csv_number(c->mean) : "") << ',' << (c ? csv_number(c->sd) : "") << ',' << (c ? c->seeds : 0)
         << ',' << (c ? c->finite : 0) << ',' << (confirm_rank[k] ? std::to_string(confirm_rank[k]) : "")
         << '\n';
   }

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "study/evaluator.hpp"
+#include "study/fidelity_levels.hpp"
 
 namespace study {
 
@@ -38,10 +39,15 @@ std::vector<DesignSummary> summarise_designs(const std::vector<Evaluation>& eval
 // lowest first; fewer when fewer have one.
 std::vector<DesignSummary> best_designs(const std::vector<Evaluation>& evaluations, int count);
 
-// The confirmation study of `designs` (see above). Throws InputError naming
-// `fidelity_pointer` for an unknown level or the study's own level (its cache already
-// holds those runs, seeds and all), and naming the parameter when the study varies a field
-// the level sets (every design would become the same scene).
+// Whether the screening study's designs can be confirmed at `fidelity`; returns the
+// level. Throws InputError naming `fidelity_pointer` for an unknown level, the study's own
+// level (its cache already holds those runs, seeds and all) or a level that makes the base
+// scene invalid, and naming the parameter when the study varies a field the level sets
+// (every design would become the same scene).
+const FidelityLevel& check_confirmation(const Study& screening, const std::string& fidelity,
+                                        const std::string& fidelity_pointer = "--fidelity");
+
+// The confirmation study of `designs` (see above), after check_confirmation.
 Study confirmation_study(const Study& screening, const std::vector<DesignSummary>& designs,
                          const std::string& fidelity, int replicates,
                          const std::string& fidelity_pointer = "--fidelity");

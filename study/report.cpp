@@ -14,16 +14,16 @@
 
 namespace study {
 
-namespace {
-
 // A value that does not exist (the objective of an unstable point, a mixing time never
-// reached) is an empty cell, never the text "nan" that a reader could take for a result.
-std::string num(double v) {
+// reached) is an empty cell.
+std::string csv_number(double v) {
   if (!std::isfinite(v)) return std::isnan(v) ? "" : (v > 0 ? "inf" : "-inf");
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
+
+namespace {
 
 std::string csv_quoted(const std::string& s) {
   std::string out = "\"";
@@ -137,9 +137,9 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("D_B_m2_per_s", axial ? r.axial.dispersion[1].D : NAN);
     t.put("convective_share", axial ? r.axial.convective_share : NAN);
     for (std::size_t k = 0; k < r.curve.time.size(); ++k) {
-      curves << i << "," << e.request.seed << "," << num(r.curve.time[k]) << ","
-             << num(r.curve.index[k]) << ","
-             << num(k < r.curve.axial_index.size() ? r.curve.axial_index[k] : NAN) << "\n";
+      curves << i << "," << e.request.seed << "," << csv_number(r.curve.time[k]) << ","
+             << csv_number(r.curve.index[k]) << ","
+             << csv_number(k < r.curve.axial_index.size() ? r.curve.axial_index[k] : NAN) << "\n";
     }
   }
 
@@ -148,7 +148,7 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
   csv << "\n";
   for (std::size_t i = 0; i < evaluations.size(); ++i) {
     for (std::size_t c = 0; c < t.names.size(); ++c) {
-      csv << (c ? "," : "") << (t.numeric[c] ? num(t.numbers[c][i]) : csv_quoted(t.texts[c][i]));
+      csv << (c ? "," : "") << (t.numeric[c] ? csv_number(t.numbers[c][i]) : csv_quoted(t.texts[c][i]));
     }
     csv << "\n";
   }

@@ -17,6 +17,10 @@ struct ReportFiles {
   std::string curves_csv;
 };
 
+// A number as a CSV cell: full precision (%.17g); NaN (a value that does not exist) is
+// an empty cell, never the text "nan" that a reader could take for a result.
+std::string csv_number(double v);
+
 // Writes DIR/evaluations.csv, DIR/evaluations.h5 and DIR/curves.csv (each atomically).
 // `search` gives the optimisation search index of each evaluation (-1 for none).
 ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluations,

@@ -203,6 +203,31 @@ std::vector<std::string> csv_fields(const std::string& line) {
   return out;
 }
 
+// A CSV table as rows of column name -> cell (a missing column throws at .at(), which
+// fails the test).
+std::vector<std::map<std::string, std::string>> read_csv_rows(const fs::path& path) {
+  std::ifstream f(path);
+  std::string line;
+  std::vector<std::map<std::string, std::string>> rows;
+  if (!std::getline(f, line)) return rows;
+  const std::vector<std::string> header = csv_fields(line);
+  while (std::getline(f, line)) {
+    const std::vector<std::string> cells = csv_fields(line);
+    EXPECT_EQ(cells.size(), header.size()) << path << ": " << line;
+    std::map<std::string, std::string> row;
+    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i) row[header[i]] = cells[i];
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+// Bad input: exit 2, a message containing `names`, and no report directory `out`.
+void expect_bad_input(const Outcome& o, const std::string& names, const fs::path& out) {
+  EXPECT_EQ(o.code, 2) << o.err;
+  EXPECT_NE(o.err.find(names), std::string::npos) << o.err;
+  EXPECT_FALSE(fs::exists(out)) << out;
+}
+
 }  // namespace
 
 TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
@@ -297,78 +322,50 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
 TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
   TempDir tmp;
   ASSERT_EQ(run("sweep '" + kStudy + "' --cache cache --out sweep --no-plots --threads 2", tmp.path).code, 0);
-  std::ifstream table(tmp.path / "sweep" / "evaluations.csv");
-  std::string line;
-  std::getline(table, line);
-  const std::vector<std::string> head = csv_fields(line);
-  auto col = [&](const std::string& name) {
-    return static_cast<std::size_t>(std::find(head.begin(), head.end(), name) - head.begin());
-  };
   std::string best_l, best_n;
   double best = HUGE_VAL;
-  while (std::getline(table, line)) {
-    const std::vector<std::string> f = csv_fields(line);
-    ASSERT_FALSE(f[col("objective")].empty()) << line;
-    if (std::stod(f[col("objective")]) < best) {
-      best = std::stod(f[col("objective")]);
-      best_l = f[col("L_b/L")];
-      best_n = f[col("N_b")];
+  for (const auto& row : read_csv_rows(tmp.path / "sweep" / "evaluations.csv")) {
+    ASSERT_FALSE(row.at("objective").empty());
+    if (std::stod(row.at("objective")) < best) {
+      best = std::stod(row.at("objective"));
+      best_l = row.at("L_b/L");
+      best_n = row.at("N_b");
     }
   }
   ASSERT_TRUE(std::isfinite(best));
 
-  const Outcome bad_level = run("confirm '" + kStudy + "' --cache cache --out conf --fidelity draft --threads 2", tmp.path);
-  EXPECT_EQ(bad_level.code, 2) << bad_level.err;
-  EXPECT_NE(bad_level.err.find("--fidelity"), std::string::npos) << bad_level.err;
-  EXPECT_FALSE(fs::exists(tmp.path / "conf"));
-  const Outcome shard = run("confirm '" + kStudy + "' --cache cache --out conf --shard 0/2", tmp.path);
-  EXPECT_EQ(shard.code, 2) << shard.err;
-  EXPECT_NE(shard.err.find("--shard"), std::string::npos) << shard.err;
+  const fs::path conf = tmp.path / "conf";
+  expect_bad_input(run("confirm '" + kStudy + "' --cache cache --out conf --fidelity draft --threads 2", tmp.path),
+                   "--fidelity", conf);
+  expect_bad_input(run("confirm '" + kStudy + "' --cache cache --out conf --shard 0/2", tmp.path), "--shard", conf);
   // A study that varies the time step cannot be confirmed at a level that sets it.
-  const Outcome varies_dt = run("confirm '" + std::string(TUMBLER_SOURCE_DIR) +
-                                    "/studies/stability_map.json' --cache cache --out conf",
-                                tmp.path);
-  EXPECT_EQ(varies_dt.code, 2) << varies_dt.err;
-  EXPECT_NE(varies_dt.err.find("/parameters/"), std::string::npos) << varies_dt.err;
-  EXPECT_FALSE(fs::exists(tmp.path / "conf"));
-  const Outcome empty = run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path);
-  EXPECT_EQ(empty.code, 2) << empty.err;
-  EXPECT_NE(empty.err.find("run the study first"), std::string::npos) << empty.err;
-  EXPECT_FALSE(fs::exists(tmp.path / "conf"));
+  expect_bad_input(run("confirm '" + std::string(TUMBLER_SOURCE_DIR) +
+                           "/studies/stability_map.json' --cache cache --out conf",
+                       tmp.path),
+                   "/parameters/", conf);
+  expect_bad_input(run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path),
+                   "run the study first", conf);
 
   const Outcome o = run("confirm '" + kStudy + "' --cache cache --out conf --best 1 --replicates 2 --no-plots --threads 2", tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;
-  std::ifstream conf(tmp.path / "conf" / "evaluations.csv");
-  std::getline(conf, line);
-  const std::vector<std::string> h = csv_fields(line);
-  auto c = [&](const std::string& name) {
-    return static_cast<std::size_t>(std::find(h.begin(), h.end(), name) - h.begin());
-  };
   std::vector<std::string> seeds;
-  while (std::getline(conf, line)) {
-    const std::vector<std::string> f = csv_fields(line);
-    EXPECT_EQ(f[c("L_b/L")], best_l);
-    EXPECT_EQ(f[c("N_b")], best_n);
-    seeds.push_back(f[c("seed")]);
-    const double dt = std::stod(f[c("dt_s")]), dt_h = std::stod(f[c("dt_hertz_s")]);
+  for (const auto& row : read_csv_rows(conf / "evaluations.csv")) {
+    EXPECT_EQ(row.at("L_b/L"), best_l);
+    EXPECT_EQ(row.at("N_b"), best_n);
+    seeds.push_back(row.at("seed"));
+    const double dt = std::stod(row.at("dt_s")), dt_h = std::stod(row.at("dt_hertz_s"));
     EXPECT_LE(dt, 0.08 * dt_h * (1 + 1e-12));
     EXPECT_GT(dt, 0.08 * dt_h / 2.5);  // the next 1-2-5 value down is at most 2.5x smaller
   }
   EXPECT_EQ(seeds, (std::vector<std::string>{"1", "2"}));
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 6u);  // 4 screened + 2 confirmed
 
-  std::ifstream summary(tmp.path / "conf" / "confirm.csv");
-  std::getline(summary, line);
-  const std::vector<std::string> sh = csv_fields(line);
-  std::getline(summary, line);
-  const std::vector<std::string> row = csv_fields(line);
-  ASSERT_EQ(row.size(), sh.size());
-  auto s = [&](const std::string& name) {
-    return row[static_cast<std::size_t>(std::find(sh.begin(), sh.end(), name) - sh.begin())];
-  };
-  EXPECT_EQ(s("L_b/L"), best_l);
-  EXPECT_DOUBLE_EQ(std::stod(s("screening_mean")), best);
-  EXPECT_EQ(s("confirm_fidelity"), "production");
-  EXPECT_EQ(s("confirm_seeds"), "2");
-  EXPECT_FALSE(s("confirm_mean").empty());
+  const auto summary = read_csv_rows(conf / "confirm.csv");
+  ASSERT_EQ(summary.size(), 1u);
+  const auto& row = summary[0];
+  EXPECT_EQ(row.at("L_b/L"), best_l);
+  EXPECT_DOUBLE_EQ(std::stod(row.at("screening_mean")), best);
+  EXPECT_EQ(row.at("confirm_fidelity"), "production");
+  EXPECT_EQ(row.at("confirm_seeds"), "2");
+  EXPECT_FALSE(row.at("confirm_mean").empty());
 }

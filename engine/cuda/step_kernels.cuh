@@ -182,14 +182,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         ratio = wc.overlap * inv_d;  // the geometry's, as on the CPU
       }
       Vec3T<Real> h = vec3_cast<Real>(*history);
-      // Field by field: a select of the two structs would go through the stack.
-      ContactParamsT<Real> prm;
-      prm.e_modulus = pair ? pp.e_modulus : pw.e_modulus;
-      prm.damping = pair ? pp.damping : pw.damping;
-      prm.friction = pair ? pp.friction : pw.friction;
-      prm.rolling = pair ? pp.rolling : pw.rolling;
-      prm.slip_factor = pair ? pp.slip_factor : pw.slip_factor;
-      cf = contact_force_cast<double>(contact_force(prm, ck, dt, h));
+      cf = contact_force_cast<double>(contact_force(select_contact_params(pair, pp, pw), ck, dt, h));
       *history = vec3_cast<double>(h);
       max_ratio = fmax(max_ratio, ratio);
     }

@@ -27,8 +27,8 @@ struct ContactParamsT {
   Real rolling = 0;      // mu_r [m]
   Real slip_factor = 0;  // (2 - nu) / (2 (1 - nu)): delta_s_max = mu_s delta_n slip_factor
 };
-// Copied field by field (contact_params_cast, the CUDA step's pair/wall select): a new
-// field must be added there too.
+// Copied field by field (contact_params_cast, select_contact_params): a new field must be
+// added there too.
 static_assert(sizeof(ContactParamsT<double>) == 5 * sizeof(double), "update the field-wise copies");
 using ContactParams = ContactParamsT<double>;
 
@@ -52,6 +52,20 @@ TUMBLER_HD ContactParamsT<To> contact_params_cast(const ContactParams& p) {
   q.friction = static_cast<To>(p.friction);
   q.rolling = static_cast<To>(p.rolling);
   q.slip_factor = static_cast<To>(p.slip_factor);
+  return q;
+}
+
+// a when `first`, else b, field by field (the CUDA step picks a pair's or a wall's
+// parameters per contact; a select of the whole structs would go through the stack).
+template <class Real>
+TUMBLER_HD ContactParamsT<Real> select_contact_params(bool first, const ContactParamsT<Real>& a,
+                                                      const ContactParamsT<Real>& b) {
+  ContactParamsT<Real> q;
+  q.e_modulus = first ? a.e_modulus : b.e_modulus;
+  q.damping = first ? a.damping : b.damping;
+  q.friction = first ? a.friction : b.friction;
+  q.rolling = first ? a.rolling : b.rolling;
+  q.slip_factor = first ? a.slip_factor : b.slip_factor;
   return q;
 }
 
