@@ -26,5 +26,8 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailed = 1;
 inline constexpr int kExitBadInput = 2;
 inline constexpr int kExitUnstable = 3;
+// A study command stopped by --stop-after before every point was evaluated: the finished
+// points are cached, no table was written, the same command again continues.
+inline constexpr int kExitStopped = 4;
 
 }  // namespace app

@@ -41,9 +41,28 @@ struct StudyArgs {
   bool quiet = false;
   bool no_plots = false;
   engine::CudaExecution cuda;  // --lanes, --blocks-per-sm
+  double stop_after = -1.0;    // --stop-after [s]; negative: never
 };
 
 using Clock = std::chrono::steady_clock;
+
+// When the command began (the --stop-after clock starts here, before the study is read).
+const Clock::time_point kCommandStart = Clock::now();
+
+// --stop-after: no point is started later than this many seconds after the command began.
+void apply_stop_time(const StudyArgs& a, study::Evaluator& ev) {
+  if (a.stop_after < 0.0) return;
+  ev.set_stop_time(kCommandStart +
+                   std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(a.stop_after)));
+}
+
+int report_stop(const StudyArgs& a, const std::string& cache_dir, const study::StopTimeReached& e) {
+  std::fprintf(stderr,
+               "tumbler: stopped by --stop-after %g s: %s. The points that finished are in the cache "
+               "%s; no table was written. Run the same command again to continue.\n",
+               a.stop_after, e.what(), cache_dir.c_str());
+  return kExitStopped;
+}
 
 // One line per evaluation, with the study's ETA from the mean time of the misses so far.
 class StudyProgress {
@@ -235,6 +254,7 @@ int run_study_serial(const StudyArgs& a, const StudySetup& st) {
   study::Evaluator ev(s);
   ev.set_quiet(a.quiet);
   ev.set_cuda_execution(a.cuda);
+  apply_stop_time(a, ev);
   // Progress within a point only when one point runs at a time (lines would interleave).
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
@@ -286,6 +306,9 @@ bool agree_on_setup(const study::mpi::Session& session, const study::Study* s, s
   return true;
 }
 
+int run_farm(const StudyArgs& a, const StudySetup& st, study::Evaluator* worker, study::TaskFarm& farm,
+             const study::mpi::World& w);
+
 // Under mpirun: rank 0 manages (hands out the points, or the N_b searches of optimise, and
 // writes the report), ranks 1.. evaluate; see study/mpi_task_farm.hpp for the choices.
 int run_study_distributed(const StudyArgs& a, study::Driver expected, const char* verb) {
@@ -317,6 +340,7 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
       ev.emplace(st->study);  // backend cuda without a device fails here, before any work
       ev->set_quiet(a.quiet);
       ev->set_cuda_execution(a.cuda);
+      apply_stop_time(a, *ev);  // each worker by its own clock; the ranks start together
     } catch (...) {
       failure = std::current_exception();
     }
@@ -338,6 +362,19 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
     if (wants_cuda) engine::select_cuda_device_for_local_rank(local_rank);
   });
   study::Evaluator* worker = ev ? &*ev : nullptr;
+  try {
+    return run_farm(a, *st, worker, farm, w);
+  } catch (const study::StopTimeReached& e) {
+    // Rank 0's farm stopped handing out work once a worker met its stop time.
+    return report_stop(a, s.cache_dir, e);
+  }
+}
+
+// The driver on the farm; rank 0 then writes the report.
+int run_farm(const StudyArgs& a, const StudySetup& st, study::Evaluator* worker, study::TaskFarm& farm,
+             const study::mpi::World& w) {
+  const study::Study& s = st.study;
+  const bool manager = w.rank == 0;
   DriverRun run;
   if (s.driver == study::Driver::Optimise) {
     // The searches report from the workers as they go; rank 0 says when each one ends.
@@ -356,11 +393,11 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
     run.evaluations = std::move(fo.history);
   } else {
     StudyProgress progress(s, a.quiet);
-    run.evaluations = study::evaluate_points_on_farm(s, st->points, worker, std::ref(progress), farm);
+    run.evaluations = study::evaluate_points_on_farm(s, st.points, worker, std::ref(progress), farm);
   }
   if (!manager) return kExitOk;
   for (const study::Evaluation& e : run.evaluations) run.search.push_back(e.request.search);
-  return finish_study(a, *st, run);
+  return finish_study(a, st, run);
 }
 
 int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
@@ -369,7 +406,12 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
   if (study::mpi::built_with_mpi() && study::mpi::launch_from_environment().under_launcher) {
     return run_study_distributed(a, expected, verb);
   }
-  return run_study_serial(a, setup_study(a, expected, verb));
+  const StudySetup st = setup_study(a, expected, verb);
+  try {
+    return run_study_serial(a, st);
+  } catch (const study::StopTimeReached& e) {
+    return report_stop(a, st.study.cache_dir, e);
+  }
 }
 
 int run_report(const StudyArgs& a) {
@@ -434,10 +476,16 @@ int run_confirm(const ConfirmArgs& c) {
   study::Evaluator ev(st.study);
   ev.set_quiet(a.quiet);
   ev.set_cuda_execution(a.cuda);
+  apply_stop_time(a, ev);
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
   StudyProgress progress(st.study, a.quiet, point_progress);
-  const DriverRun run = run_driver(st.study, ev, std::ref(progress), a.concurrent, st.points);
+  DriverRun run;
+  try {
+    run = run_driver(st.study, ev, std::ref(progress), a.concurrent, st.points);
+  } catch (const study::StopTimeReached& e) {
+    return report_stop(a, cs.cache_dir, e);
+  }
   const int code = finish_study(ca, st, run);
   const std::vector<study::DesignSummary> confirmed = study::summarise_designs(run.evaluations);
   const std::string table = study::write_confirmation_table(s, best, confirmed, cs.fidelity, ca.out);
@@ -475,10 +523,19 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");
 }
 
+// sweep, sample, optimise and confirm (not report, which simulates nothing).
+void add_stop_after(CLI::App* cmd, StudyArgs& a) {
+  cmd->add_option("--stop-after", a.stop_after,
+                  "start no new point after SECONDS of wall time (points running then finish and "
+                  "are cached); exit 4 if any point was left, run the same command again to continue")
+      ->check(CLI::NonNegativeNumber);
+}
+
 Command add_driver(CLI::App& root, const char* verb, const char* help, study::Driver driver) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* cmd = root.add_subcommand(verb, help);
   add_common(cmd, *args);
+  add_stop_after(cmd, *args);
   return [args, driver, verb] { return run_study(*args, driver, verb); };
 }
 
@@ -503,6 +560,7 @@ Command add_confirm_command(CLI::App& root) {
   CLI::App* cmd = root.add_subcommand(
       "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
   add_common(cmd, args->study);
+  add_stop_after(cmd, args->study);
   cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(CLI::PositiveNumber);
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");
   cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(CLI::PositiveNumber);

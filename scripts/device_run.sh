@@ -4,8 +4,8 @@
 #   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
-# points at once (default 16), each stage at most PAPER_TIMEOUT s (finished points stay in
-# the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
+# points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
+# last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
 # BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage).
 # occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
 # and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles.
@@ -94,7 +94,14 @@ for s in $stages; do
     paper)
       for p in ${PAPER:-arrangements}; do
         driver=sweep; grep -q '"driver": *"optimise"' studies/paper/$p.json && driver=optimise
-        STOP_ON_FAIL= STAGE_TIMEOUT=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}} step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} --no-plots --quiet
+        # --stop-after: no point starts later than PAPER_DRAIN s (default 200, about one
+        # 30-s screening point with 8 on the card) before the stage's limit, so the points
+        # in flight finish and are cached instead of being killed with the stage (exit 4:
+        # points left for the next call).
+        lim=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
+        [ $left -lt $lim ] && lim=$left
+        stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
+        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} --stop-after $stop --no-plots --quiet
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,

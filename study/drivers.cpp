@@ -238,7 +238,19 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
     }
     return f;
   };
-  std::function<double(const std::vector<double>&)> fn = objective;
+  // NLopt's C++ wrapper turns any exception of the objective into a generic "nlopt
+  // failure" stop. Bad input (exit 2) and the stop time (exit 4) must reach the command as
+  // themselves, so the objective keeps the exception, stops NLopt, and it is thrown again
+  // once NLopt has returned.
+  std::exception_ptr pending;
+  std::function<double(const std::vector<double>&)> fn = [&](const std::vector<double>& x) {
+    try {
+      return objective(x);
+    } catch (...) {
+      pending = std::current_exception();
+      throw nlopt::forced_stop();
+    }
+  };
   opt.set_min_objective(
       [](const std::vector<double>& x, std::vector<double>&, void* data) {
         return (*static_cast<std::function<double(const std::vector<double>&)>*>(data))(x);
@@ -252,6 +264,7 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
     // roundoff_limited, forced stops, ...: the best point so far still stands.
     sr.stop_reason = std::string("stopped: ") + e.what();
   }
+  if (pending) std::rethrow_exception(pending);
   return sr;
 }
 

@@ -59,6 +59,11 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   } else if (cache_only_) {
     e.evaluated = false;
   } else {
+    if (std::chrono::steady_clock::now().time_since_epoch().count() >=
+        stop_at_.load(std::memory_order_relaxed)) {
+      throw StopTimeReached("the stop time had passed when point " + e.cache_key + " (seed " +
+                            std::to_string(p.seed) + ") was due; it was not started");
+    }
     {
       std::lock_guard<std::mutex> guard(mutex_);
       ++misses_;

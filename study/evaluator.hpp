@@ -3,6 +3,8 @@
 // design point into a result. A point is looked up in the cache first; a hit costs
 // nothing; a miss is simulated (or, in tests, computed by a plugged-in runner), stored
 // with its status whatever it is (ok, censored, unstable, failed), and returned.
+#include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <mutex>
@@ -13,6 +15,7 @@
 #include "study/point_cache.hpp"
 #include "study/run_result.hpp"
 #include "study/scene_run.hpp"
+#include "study/stop_time.hpp"
 #include "study/study_file.hpp"
 
 namespace study {
@@ -50,6 +53,12 @@ class Evaluator {
   void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
   // CUDA step execution for the default runner (speed only; results are identical).
   void set_cuda_execution(const engine::CudaExecution& e) { cuda_ = e; }
+  // From this time on, a point that is not in the cache is not simulated: evaluate()
+  // throws StopTimeReached instead (cache hits are still returned). Thread-safe, so it
+  // may be moved while points run. `--stop-after` sets it.
+  void set_stop_time(std::chrono::steady_clock::time_point t) {
+    stop_at_.store(t.time_since_epoch().count(), std::memory_order_relaxed);
+  }
 
   // Thread-safe: several points may be evaluated at once (concurrent simulations, each
   // with its own CUDA stream on one GPU); history() then holds them in completion order.
@@ -72,6 +81,8 @@ class Evaluator {
   std::vector<Evaluation> history_;
   std::function<void(const RunProgress&)> run_progress_;
   engine::CudaExecution cuda_;
+  std::atomic<std::chrono::steady_clock::rep> stop_at_{
+      std::chrono::steady_clock::time_point::max().time_since_epoch().count()};
 };
 
 }  // namespace study

@@ -32,13 +32,17 @@ double number(const json& j) {
 }
 
 // A worker's bad input (a point outside what the engine accepts) must reach the user as
-// bad input (exit 2) naming the file and field, so it travels in the payload rather than
-// as the farm's generic failure.
-std::string payload_or_input_error(const std::function<json()>& f) {
+// bad input (exit 2) naming the file and field, and a worker's stop time (--stop-after)
+// as that (exit 4), so both travel in the payload rather than as the farm's generic
+// failure. On the manager they are thrown by done(), which stops the farm: no further task
+// is handed out, the ones in flight finish (and are cached).
+std::string payload_or_user_error(const std::function<json()>& f) {
   try {
     return f().dump();
   } catch (const engine::InputError& e) {
     return json{{"input_error", {e.file(), e.json_path(), e.message()}}}.dump();
+  } catch (const StopTimeReached& e) {
+    return json{{"stop_time", e.what()}}.dump();
   }
 }
 
@@ -49,6 +53,7 @@ json parse_payload(const std::string& payload) {
     throw engine::InputError(e.at(0).get<std::string>(), e.at(1).get<std::string>(),
                              e.at(2).get<std::string>());
   }
+  if (j.contains("stop_time")) throw StopTimeReached(j.at("stop_time").get<std::string>());
   return j;
 }
 
@@ -98,7 +103,7 @@ std::vector<Evaluation> evaluate_points_on_farm(const Study& s, const std::vecto
   farm.run(
       n,
       [&](int i) {
-        return payload_or_input_error([&] {
+        return payload_or_user_error([&] {
           const Evaluation e = worker->evaluate(points[static_cast<std::size_t>(i)]);
           return json{{"key", e.cache_key}, {"hit", e.cache_hit}};
         });
@@ -133,7 +138,7 @@ FarmOptimise run_optimise_on_farm(const Study& s, Evaluator* worker, const Point
   farm.run(
       static_cast<int>(levels.size()),
       [&](int li) {
-        return payload_or_input_error([&] {
+        return payload_or_user_error([&] {
           json points = json::array();
           const SearchResult sr = run_search(s, *worker, li, [&](const Evaluation& e) {
             json values = json::array();

@@ -13,6 +13,7 @@
 #include <omp.h>
 #include <thread>
 
+#include "engine/errors.hpp"
 #include "study/drivers.hpp"
 
 namespace fs = std::filesystem;
@@ -272,4 +273,119 @@ TEST(Shards, TwoShardsOfASampleMakeTheWholeSample) {
     EXPECT_EQ(q.seed, all[i].seed);
   }
   EXPECT_THROW(shard_of(all, 2, 2), std::invalid_argument);
+}
+
+// --stop-after (Evaluator::set_stop_time): once the time has passed, no point is started;
+// the points running then finish and are cached, the caller gets StopTimeReached, and a
+// second run evaluates exactly the points that were left.
+TEST(StopTime, NoPointStartsAfterItThePointsInFlightFinishAndAreCached) {
+  TempDir tmp;
+  const fs::path p = tmp.path / "sweep.json";
+  std::ofstream(p) << R"({"name": "sweep", "base_scene": {"drum": {"radius": 0.02, "length": 0.03},
+     "particles": {"fill": 0.3}}, "cache_dir": ")" + (tmp.path / "cache").string() + R"(",
+     "parameters": [{"name": "L_b/L", "values": [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]}],
+     "driver": "sweep", "sweep": {}})";
+  const Study s = read_study_file(p.string());
+  const auto points = sweep_points(s);
+  ASSERT_EQ(points.size(), 8u);
+  // The first two points run together; the first moves the stop time to now once the
+  // second has started, then both finish.
+  std::atomic<int> started{0}, finished{0};
+  Evaluator* evp = nullptr;
+  auto runner = [&](const engine::Scene& sc) {
+    const int me = started++;
+    if (me == 0) {
+      const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (started.load() < 2 && std::chrono::steady_clock::now() < give_up) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      evp->set_stop_time(std::chrono::steady_clock::now());
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // still running at the stop
+    int c = 0;
+    RunResult r = analytic_runner(sc, &c);
+    ++finished;
+    return r;
+  };
+  Evaluator ev(s, runner);
+  evp = &ev;
+  ev.set_quiet(true);
+  EXPECT_THROW(evaluate_points(points, ev, {}, 2), StopTimeReached);
+  EXPECT_EQ(started.load(), 2);
+  EXPECT_EQ(finished.load(), 2);  // in flight at the stop: finished, not abandoned
+  std::size_t cached = 0;
+  for (const auto& f : fs::directory_iterator(tmp.path / "cache")) cached += f.path().extension() == ".h5";
+  EXPECT_EQ(cached, 2u);
+
+  // Cache hits are still served after the stop time; only a miss is refused.
+  Evaluator late(s, runner);
+  late.set_quiet(true);
+  late.set_stop_time(std::chrono::steady_clock::now());
+  int hits = 0;
+  for (const PointRequest& q : points) {
+    try {
+      hits += late.evaluate(q).cache_hit ? 1 : 0;
+    } catch (const StopTimeReached& e) {
+      EXPECT_NE(std::string(e.what()).find("not started"), std::string::npos);
+    }
+  }
+  EXPECT_EQ(hits, 2);
+  EXPECT_EQ(started.load(), 2);
+
+  // The rerun without a stop time evaluates the six that were left, and only those.
+  Evaluator again(s, runner);
+  again.set_quiet(true);
+  const auto evals = evaluate_points(points, again, {}, 2);
+  EXPECT_EQ(again.hits(), 2);
+  EXPECT_EQ(again.misses(), 6);
+  EXPECT_EQ(started.load(), 8);
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    const engine::Scene sc = scene_for_point(s, points[k].values, points[k].seed);
+    EXPECT_EQ(evals[k].objective, analytic(sc.baffles.length_ratio, sc.baffles.width_ratio, sc.baffles.count))
+        << "point " << k;
+  }
+}
+
+// The stop time and bad input reach an optimisation's caller as themselves: NLopt's C++
+// wrapper would turn an exception of the objective into a generic "nlopt failure" stop
+// of that search.
+TEST(StopTime, AnOptimisationStopsAndBadInputIsBadInput) {
+  TempDir tmp;
+  const Study s = read_study_file(write_study(
+      tmp.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 40})"));
+  int calls = 0;
+  Evaluator* evp = nullptr;
+  Evaluator ev(s, [&](const engine::Scene& sc) {
+    RunResult r = analytic_runner(sc, &calls);
+    if (calls == 5) evp->set_stop_time(std::chrono::steady_clock::now());
+    return r;
+  });
+  evp = &ev;
+  ev.set_quiet(true);
+  EXPECT_THROW(run_optimise(s, ev, {}), StopTimeReached);
+  EXPECT_EQ(calls, 5);
+
+  // The rerun replays the first five from the cache (NLopt is deterministic) and goes on.
+  int calls_again = 0;
+  Evaluator again(s, [&](const engine::Scene& sc) { return analytic_runner(sc, &calls_again); });
+  again.set_quiet(true);
+  const OptimiseResult r = run_optimise(s, again, {});
+  EXPECT_EQ(again.hits(), 5);
+  EXPECT_EQ(calls_again, again.misses());
+  EXPECT_GT(calls_again, 0);
+  ASSERT_EQ(r.searches.size(), 3u);
+
+  TempDir other;
+  const Study s2 = read_study_file(write_study(
+      other.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 40})"));
+  Evaluator bad2(s2, [](const engine::Scene&) -> RunResult {
+    throw engine::InputError("scene.json", "/baffles/width_ratio", "synthetic bad input");
+  });
+  bad2.set_quiet(true);
+  try {
+    run_optimise(s2, bad2, {});
+    FAIL() << "bad input was swallowed";
+  } catch (const engine::InputError& e) {
+    EXPECT_EQ(e.json_path(), "/baffles/width_ratio");
+  }
 }

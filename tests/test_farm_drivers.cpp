@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -180,6 +181,28 @@ TEST(FarmDrivers, BadInputOnAWorkerIsBadInputOnTheManager) {
     EXPECT_EQ(e.json_path(), "/baffles/count");
     EXPECT_EQ(e.message(), "three is right out");
   }
+}
+
+// A worker that meets its stop time (--stop-after) stops the farm as that, not as a
+// generic failure, so rank 0 exits 4; what the workers finished is in the cache.
+TEST(FarmDrivers, StopTimeOnAWorkerIsTheStopTimeOnTheManager) {
+  TempDir tmp;
+  const Study s = write_study(tmp.path, kSweepParameters, R"("driver": "sweep")");
+  std::atomic<int> calls{0};
+  Evaluator* evp = nullptr;
+  Evaluator worker(s, [&](const engine::Scene& sc) {
+    if (++calls == 3) evp->set_stop_time(std::chrono::steady_clock::now());
+    return analytic_runner(sc);
+  });
+  evp = &worker;
+  worker.set_quiet(true);
+  ThreadTaskFarm farm(2);
+  EXPECT_THROW(evaluate_points_on_farm(s, sweep_points(s), &worker, {}, farm), StopTimeReached);
+  EXPECT_GE(calls.load(), 3);
+  EXPECT_LT(calls.load(), static_cast<int>(sweep_points(s).size()));
+  int cached = 0;
+  for (const auto& f : fs::directory_iterator(tmp.path / "cache")) cached += f.path().extension() == ".h5";
+  EXPECT_EQ(cached, calls.load());  // every point that ran is stored
 }
 
 TEST(FarmDrivers, FingerprintChangesWithTheStudyNotWithItsSpelling) {

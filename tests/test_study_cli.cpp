@@ -132,6 +132,32 @@ TEST(StudyCli, SweepKilledMidwayResumesWithoutLosingPoints) {
   EXPECT_NE(o.err.find(hits), std::string::npos) << o.err;
 }
 
+// --stop-after: a sweep told to start nothing after 0 s evaluates nothing, writes no table
+// and exits 4 with a message saying how to continue; after the full run, the same option
+// only serves cache hits and the table is written (exit 0).
+TEST(StudyCli, StopAfterStartsNoPointLaterAndExitsFour) {
+  TempDir tmp;
+  const Outcome stopped =
+      run("sweep '" + kStudy + "' --cache cache --out report --no-plots --threads 1 --stop-after 0", tmp.path);
+  EXPECT_EQ(stopped.code, 4) << stopped.err;
+  EXPECT_NE(stopped.err.find("stopped by --stop-after 0 s"), std::string::npos) << stopped.err;
+  EXPECT_NE(stopped.err.find("Run the same command again to continue"), std::string::npos) << stopped.err;
+  EXPECT_TRUE(cache_files(tmp.path / "cache").empty());
+  EXPECT_FALSE(fs::exists(tmp.path / "report" / "evaluations.csv"));
+
+  ASSERT_EQ(run("sweep '" + kStudy + "' --cache cache --out report --no-plots --threads 1", tmp.path).code, 0);
+  fs::remove_all(tmp.path / "report");
+  const Outcome hits =
+      run("sweep '" + kStudy + "' --cache cache --out report --no-plots --threads 1 --stop-after 0", tmp.path);
+  EXPECT_EQ(hits.code, 0) << hits.err;
+  EXPECT_NE(hits.err.find("4 cache hits, 0 evaluated"), std::string::npos) << hits.err;
+  EXPECT_TRUE(fs::exists(tmp.path / "report" / "evaluations.csv"));
+
+  const Outcome negative =
+      run("sweep '" + kStudy + "' --cache cache --out report --no-plots --stop-after -1", tmp.path);
+  EXPECT_EQ(negative.code, 2) << negative.err;
+}
+
 TEST(StudyCli, BadStudyFilesExitTwoAndWriteNothing) {
   TempDir tmp;
   const fs::path dir = fs::path(TUMBLER_SOURCE_DIR) / "tests" / "bad_studies";
