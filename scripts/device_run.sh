@@ -8,7 +8,8 @@
 # last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
 # BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage).
 # occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
-# and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles.
+# and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles
+# with LANES_1E6 (default 1 2) threads per particle.
 set -u -o pipefail
 # DEADLINE_S (default 570): no stage runs past this many seconds from the start, so the
 # logs are always packed before the device call's own limit (600 s) ends it.
@@ -49,7 +50,11 @@ for s in $stages; do
            for l in 1 4; do
              step occupancy_base_${l}_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes $l --blocks-per-sm $b --concurrent 1 16 --skip-base
            done
-           step occupancy_1e6_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --blocks-per-sm $b
+           for l in ${LANES_1E6:-1 2}; do
+             # 6 and 8 blocks/SM are compiled for 1 and 4 lanes only
+             [ $b -ne 4 ] && [ $l -ne 1 ] && [ $l -ne 4 ] && continue
+             step occupancy_1e6_${l}_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes $l --blocks-per-sm $b
+           done
          done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;
@@ -101,7 +106,7 @@ for s in $stages; do
         lim=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
         [ $left -lt $lim ] && lim=$left
         stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
-        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} --stop-after $stop --no-plots --quiet
+        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} --stop-after $stop --no-plots
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
