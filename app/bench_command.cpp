@@ -44,6 +44,7 @@ struct BenchArgs {
   std::string path = "graph";
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
+  bool pooled = false;    // CudaExecution::pooled
   std::vector<double> sizes;
   std::vector<int> concurrent;
   bool phases = false;
@@ -76,6 +77,7 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
     s << e.threads_per_particle << " threads/particle";
   }
   if (e.blocks_per_sm > 0) s << ", " << e.blocks_per_sm << " blocks/SM";
+  if (e.pooled) s << ", pooled";
   return s.str();
 }
 
@@ -214,7 +216,8 @@ int bench(const BenchArgs& a) {
                                           : scene_at_fidelity(a.base_case, a.fidelity);
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   const engine::Scene eighth = eighth_scene(base);
-  const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm};
+  const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
+                                        a.pooled};
   const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
   const BedState bed = as_bed(base_bed);
 
@@ -250,8 +253,8 @@ int bench(const BenchArgs& a) {
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
     const std::vector<engine::CudaExecution> runs =
-        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm},
-                                                                   {4, automatic.path, a.blocks_per_sm}}
+        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm, a.pooled},
+                                                                   {4, automatic.path, a.blocks_per_sm, a.pooled}}
              : std::vector<engine::CudaExecution>{automatic};
     for (const engine::CudaExecution& e : runs) {
       add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
@@ -296,6 +299,9 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--blocks-per-sm", args->blocks_per_sm,
                   "CUDA: register budget of the step kernel in resident blocks per SM (4, 6, 8)")
       ->check(CLI::IsMember({0, 4, 6, 8}));
+  cmd->add_flag("--pooled", args->pooled,
+                "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
+                "(graph and plain paths, 1 or 4 threads per particle, default budget)");
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")

@@ -518,6 +518,9 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "CUDA step kernel's register budget in resident blocks per SM (4, 6, 8; "
                   "default 4; 6 and 8 with 1 or 4 lanes)")
       ->check(CLI::IsMember({0, 4, 6, 8}));
+  cmd->add_flag("--pooled", a.cuda.pooled,
+                "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
+                "(1 or 4 lanes, default budget; bench --pooled)");
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "
                   "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");

@@ -21,6 +21,12 @@ struct CudaExecution {
   // no spills), or 6 / 8 (graph and plain paths, 1 or 4 threads per particle): more warps
   // to hide memory latency, some registers spilled. Measured in bench/RESULTS.md.
   int blocks_per_sm = 0;
+  // Pooled contact evaluation: the touching contacts of a warp's particles are evaluated
+  // 32 at a time whichever particle owns them, instead of L at a time per particle (graph
+  // and plain paths, 1 or 4 threads per particle, the default budget, double forces).
+  // Fewer rounds of the contact law where a warp's particles have uneven contact counts;
+  // measured against the per-particle evaluation in bench/RESULTS.md.
+  bool pooled = false;
 };
 
 inline const char* to_string(StepPath p) {

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
-#   cuda_tests validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
+#   cuda_tests cuda_tests_new pooled validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
@@ -35,7 +35,10 @@ step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
 for s in $stages; do
   case $s in
-    cuda_tests) step cuda_tests "$B/cuda_tests" ;;
+    # CUDA_FILTER: a gtest filter for the device tests (default: all); cuda_tests_new runs
+    # the tests of code that has not passed on a device yet (NEW_TESTS), never stopping the run.
+    cuda_tests) step cuda_tests "$B/cuda_tests" --gtest_filter="${CUDA_FILTER:-*}" ;;
+    cuda_tests_new) STOP_ON_FAIL= step cuda_tests_new "$B/cuda_tests" --gtest_filter="${NEW_TESTS:-*Pooled*}" ;;
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     # Where the time goes: each single scene's step split into its parts (bench --phases),
     # at the reference and the screening fidelity, and for 1e6 particles.
@@ -55,6 +58,16 @@ for s in $stages; do
              [ $b -ne 4 ] && [ $l -ne 1 ] && [ $l -ne 4 ] && continue
              step occupancy_1e6_${l}_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes $l --blocks-per-sm $b
            done
+         done ;;
+    # Pooled contact evaluation against the per-particle one, in the same call: the base
+    # case (one scene, 16 concurrent) with 4 and 1 lanes, and 1e6 particles with 1 lane.
+    pooled) for l in 4 1; do
+           for p in "" --pooled; do
+             step pooled_base_${l}${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --lanes $l --concurrent 1 16 $p
+           done
+         done
+         for p in "" --pooled; do
+           step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
          done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;

@@ -155,6 +155,38 @@ TEST(CudaBackend, RebuildsMatchCpu) {
   }
 }
 
+// Pooled contact evaluation (CudaExecution::pooled): a warp's contacts 32 at a time,
+// whoever owns them; each particle still adds its own contributions in its queue order, so
+// it agrees with the CPU bit for bit, over plain steps and through rebuilds. The
+// combinations it is not compiled for are refused.
+TEST(CudaBackend, PooledContactsMatchCpu) {
+  REQUIRE_DEVICE();
+  expect_device_matches_cpu(base_case_for_comparison(),
+                            {CudaExecution{1, StepPath::Graph, 0, true}, CudaExecution{4, StepPath::Graph, 0, true},
+                             CudaExecution{4, StepPath::Plain, 0, true}},
+                            "pooled contacts");
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  s.neighbours.skin = s.particles.diameter / 30.0;
+  const Snapshot settled = settled_on_device(s);
+  auto cpu = started_from(s, Backend::Cpu, settled);
+  const long long before = cpu->diagnostics().rebuilds;
+  cpu->advance(2000);
+  ASSERT_GE(cpu->diagnostics().rebuilds - before, 3);
+  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph, 0, true}, CudaExecution{1, StepPath::Plain, 0, true}}) {
+    auto gpu = started_from(s, Backend::Cuda, settled, e);
+    gpu->advance(2000);
+    EXPECT_LE(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), 1e-9)
+        << e.threads_per_particle << " lanes, " << to_string(e.path);
+    EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
+  }
+  const Scene base = base_case_for_comparison();
+  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{2, StepPath::Graph, 0, true}), std::invalid_argument);
+  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Graph, 8, true}), std::invalid_argument);
+  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Persistent, 0, true}),
+               std::invalid_argument);
+}
+
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {
   REQUIRE_DEVICE();
   const auto cases =

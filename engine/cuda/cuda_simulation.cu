@@ -119,7 +119,15 @@ void* default_budget_step(int lanes) {
 // The step kernel, and the persistent kernel, for L threads per particle.
 // Other register budgets (blocks_per_sm 6, 8) exist for the default lane counts only, and
 // float forces for the default budget only.
-void* step_function(int lanes, int blocks_per_sm, bool float_forces) {
+void* step_function(int lanes, int blocks_per_sm, bool float_forces, bool pooled) {
+  if (pooled) {
+    if (float_forces || blocks_per_sm != kStepBlocksPerSm || (lanes != 1 && lanes != 4)) {
+      throw std::invalid_argument("CUDA backend: pooled contacts are compiled for double forces, "
+                                  "the default register budget and 1 or 4 threads per particle");
+    }
+    return lanes == 1 ? reinterpret_cast<void*>(&pooled_step_kernel<1>)
+                      : reinterpret_cast<void*>(&pooled_step_kernel<4>);
+  }
   if (float_forces) {
     if (blocks_per_sm != kStepBlocksPerSm) {
       throw std::invalid_argument("CUDA backend: float forces have one register budget "
@@ -171,7 +179,11 @@ class CudaSimulation final : public Simulation {
     lanes_ = execution.threads_per_particle > 0 ? execution.threads_per_particle
                                                 : default_lanes(static_cast<int>(n));
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
-    step_function(lanes_, blocks_per_sm_, float_forces_);  // validates it
+    pooled_ = execution.pooled;
+    step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // validates it
+    if (path_ == StepPath::Persistent && pooled_) {
+      throw std::invalid_argument("CUDA backend: pooled contacts run on the graph and plain paths");
+    }
     if (path_ == StepPath::Persistent && blocks_per_sm_ != kStepBlocksPerSm) {
       throw std::invalid_argument("CUDA backend: the persistent path has one register budget "
                                   "(blocks_per_sm 0 or 4)");
@@ -628,7 +640,7 @@ class CudaSimulation final : public Simulation {
   void enqueue_steps(int steps, Events* marks = nullptr, int first = 0) {
     DeviceView d = view();
     RebuildSignal none{};
-    void* func = step_function(lanes_, blocks_per_sm_, float_forces_);
+    void* func = step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);
     for (int s = 0; s < steps; ++s) {
       const std::size_t m = 3 * static_cast<std::size_t>(first + s);
       if (marks) marks->record(m, stream_);
@@ -694,7 +706,7 @@ class CudaSimulation final : public Simulation {
     }
     int cur = cur_;
     double omega = omega_;
-    void* step = step_function(lanes_, blocks_per_sm_, float_forces_);
+    void* step = step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);
     for (int s = 0; s < kGraphSteps; ++s) {
       cudaGraphNodeParams cp{};
       cp.type = cudaGraphNodeTypeConditional;
@@ -742,6 +754,7 @@ class CudaSimulation final : public Simulation {
   int persistent_blocks_ = 1;
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
+  bool pooled_ = false;
   double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;

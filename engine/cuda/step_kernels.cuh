@@ -64,18 +64,140 @@ struct StepShared<1> {
   unsigned char queue[kBlock][kMaxTasks];
 };
 
+// The pooled evaluation (CudaExecution::pooled): the touching contacts of all 32 / L
+// particles of a warp are evaluated 32 at a time, whichever particle owns them, so a warp
+// pays ceil(sum of its particles' contacts / 32) rounds of the contact law instead of the
+// largest particle's ceil(contacts / L). end[tile]: the inclusive prefix of the warp's task
+// counts (block-level tile index); part: one round's results, one slot per lane (force,
+// torque, normal stiffness, overlap / d), read back by the owners in queue order.
+template <int L>
+struct PoolShared {
+  int end[kBlock / L];
+  double part[kBlock / 32][32][8];
+};
+
+// Phase 2 of a pooled step (PoolShared): lane q of the warp evaluates entry base + q of the
+// warp's tasks laid end to end (tile after tile, each tile's queue in order), for
+// whichever particle owns it; then lane 0 of each tile adds the entries of its particle
+// that the round holds, in queue order. The owner adds exactly the same contributions in
+// exactly the same order as the per-tile evaluation, so the sums are bit for bit the same
+// (the device-vs-CPU tests run this path too). Every lane of the warp calls this.
+template <int L, class Real>
+__device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, double omega, int tid,
+                                int tasks, int pairs, StepShared<L>& sh, PoolShared<L>& pool,
+                                const ContactParamsT<Real>& pp, const ContactParamsT<Real>& pw, Real dt,
+                                bool owner_lane, Vec3& f, Vec3& t, double& stiffness_pp,
+                                double& stiffness_pw, double& max_ratio) {
+  constexpr int kTiles = 32 / L;  // tiles of a warp
+  const int lane = static_cast<int>(threadIdx.x & 31u);
+  const int warp = static_cast<int>(threadIdx.x >> 5);
+  const int first_tile = warp * kTiles;  // block-level index of the warp's first tile
+  const int n = d.n;
+  // Inclusive prefix of the task counts over the warp's tiles (every lane of a tile holds
+  // its tile's count, so shifting by k tiles is shifting by k * L lanes).
+  int end = tasks;
+#pragma unroll
+  for (int k = 1; k < kTiles; k *= 2) {
+    const int before = __shfl_up_sync(0xffffffffu, end, k * L);
+    if (lane >= k * L) end += before;
+  }
+  const int total = __shfl_sync(0xffffffffu, end, 31);
+  const int begin = end - tasks;
+  if (owner_lane) pool.end[tid] = end;
+  __syncwarp();
+  double(&part)[32][8] = pool.part[warp];
+  for (int base = 0; base < total; base += 32) {
+    const int g = base + lane;
+    if (g < total) {
+      // The owner: the first of the warp's tiles whose prefix end exceeds g.
+      int lo = 0, hi = kTiles - 1;
+      while (lo < hi) {
+        const int mid = (lo + hi) / 2;
+        if (pool.end[first_tile + mid] > g) {
+          hi = mid;
+        } else {
+          lo = mid + 1;
+        }
+      }
+      const int ot = first_tile + lo;
+      const int p = g - (lo > 0 ? pool.end[ot - 1] : 0);
+      const int oi = blockIdx.x * (kBlock / L) + ot;
+      const int task = sh.queue[ot][p];
+      const double ri = radius_of(d, oi);
+      const ParticleState si{d.x[cur][oi], d.v[cur][oi], d.w[cur][oi], ri, inv_inertia_of(d, oi),
+                             d.contacts[cur][oi]};
+      const bool pair = task < kWallTask;
+      ContactKinematicsT<Real> ck;
+      Vec3* history;
+      double ratio;
+      if (pair) {
+        unsigned j;
+        if constexpr (L > 1) {
+          j = sh.partner[ot][p];
+        } else {
+          j = d.nbr_idx[task * n + oi];
+        }
+        const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], radius_of(d, j),
+                               inv_inertia_of(d, j), d.contacts[cur][j]};
+        pair_kinematics(si, sj, ck);
+        history = &d.hist[task * n + oi];
+        ratio = static_cast<double>(ck.overlap) * (0.5 / ri);
+      } else {
+        const int wi = task - kWallTask;
+        const WallContact wc = wall_at(d, wi, si.x, ri, table_row);
+        ck = wall_kinematics<Real>(si, wc, omega);
+        history = &d.wall_hist[wi * n + oi];
+        ratio = wc.overlap * (0.5 / ri);
+      }
+      Vec3T<Real> h = vec3_cast<Real>(*history);
+      const ContactForce cf =
+          contact_force_cast<double>(contact_force(select_contact_params(pair, pp, pw), ck, dt, h));
+      *history = vec3_cast<double>(h);
+      double* mine = part[lane];
+      mine[0] = cf.force.x, mine[1] = cf.force.y, mine[2] = cf.force.z;
+      mine[3] = cf.torque.x, mine[4] = cf.torque.y, mine[5] = cf.torque.z;
+      mine[6] = cf.stiffness;
+      mine[7] = ratio;
+    }
+    __syncwarp();
+    if (owner_lane) {
+      const int from = begin > base ? begin : base;
+      const int to = end < base + 32 ? end : base + 32;
+      for (int q = from; q < to; ++q) {
+        const double* c = part[q - base];
+        f += Vec3{c[0], c[1], c[2]};
+        t += Vec3{c[3], c[4], c[5]};
+        if (q - begin < pairs) {
+          stiffness_pp += c[6];
+        } else {
+          stiffness_pw += c[6];
+        }
+        max_ratio = fmax(max_ratio, c[7]);
+      }
+    }
+    __syncwarp();
+  }
+}
+
 // One step of particle i by its tile (slot tid of the block's tiles). Real is the
 // precision of each contact's touching test, kinematics and law (numerics.force_precision),
 // exactly as in the CPU backend: history, sums and state stay double, the contact converts
 // at its boundary. For double every cast is the identity.
-template <int L, class Real = double>
+//
+// Pool (pooled_step_kernel): phase 2 runs over the whole warp (PoolShared above). Every
+// lane of the warp must then take part, so the kernel calls this for particles past the
+// last too (i >= n): they touch nothing, load only particle 0's state and write nothing.
+template <int L, class Real = double, bool Pool = false>
 __device__ void step_particle(const DeviceView& d, int cur, int table_row, double omega,
-                              RebuildSignal sig, int i, int tid, StepShared<L>& sh,
-                              const cooperative_groups::thread_block_tile<L>& tile) {
+                              RebuildSignal sig, int i_in, int tid, StepShared<L>& sh,
+                              const cooperative_groups::thread_block_tile<L>& tile,
+                              PoolShared<L>* pool = nullptr) {
   auto& queue = sh.queue;
   const int r = static_cast<int>(tile.thread_rank());
   const int n = d.n;
   const unsigned below = (1u << r) - 1u;
+  const bool active = !Pool || i_in < n;  // always true without Pool (the caller checks)
+  const int i = active ? i_in : 0;
 
   // 1. Which contacts touch. A batch of up to 16 candidates has all its loads issued before
   // any test, so the tile waits for memory about twice per batch (indices, then
@@ -89,7 +211,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const double ri = radius_of(d, i);
   const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, inv_inertia_of(d, i), d.contacts[cur][i]};
   const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
-  const int count = d.nbr_count[i];
+  const int count = active ? d.nbr_count[i] : 0;
   const unsigned long long was = d.touched[i];
   unsigned long long now = 0;
   int tasks = 0;
@@ -127,7 +249,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     }
   }
   const int pairs = tasks;
-  const int nw = kFixedWalls + d.plates;
+  const int nw = active ? kFixedWalls + d.plates : 0;
   for (int base = 0; base < nw; base += L) {
     const int wi = base + r;
     bool touch = false;
@@ -140,7 +262,11 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     tasks += __popc(m);
     now |= static_cast<unsigned long long>(m) << (kWallBit + base);
   }
-  tile.sync();
+  if constexpr (Pool) {
+    __syncwarp();  // the other tiles' queues are read below
+  } else {
+    tile.sync();
+  }
 
   // 2. Evaluate the touching contacts, L at a time.
   const double inv_d = 0.5 / ri;
@@ -150,6 +276,10 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   double max_ratio = ratio_before;
   Vec3 f{}, t{};
   double stiffness_pp = 0.0, stiffness_pw = 0.0;
+  if constexpr (Pool) {
+    pooled_contacts<L, Real>(d, cur, table_row, omega, tid, tasks, pairs, sh, *pool, pp, pw, dt, r == 0,
+                             f, t, stiffness_pp, stiffness_pw, max_ratio);
+  } else {
   for (int base = 0; base < tasks; base += L) {
     const int p = base + r;
     ContactForce cf;
@@ -219,10 +349,11 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       tile.sync();
     }
   }
+  }  // not Pool
   for (int offset = L / 2; offset > 0; offset /= 2) {
     max_ratio = fmax(max_ratio, tile.shfl_down(max_ratio, offset));
   }
-  if (r != 0) return;
+  if (r != 0 || !active) return;
 
   // 3. Lane 0 integrates its particle.
   Vec3 x = si.x, v = si.v, w = si.w;
@@ -254,6 +385,19 @@ __global__ void __launch_bounds__(kBlock, B) step_kernel(DeviceView d, int cur, 
   const int tid = threadIdx.x / L;
   const int i = blockIdx.x * (kBlock / L) + tid;
   if (i < d.n) step_particle<L, Real>(d, cur, table_row, omega, sig, i, tid, sh, tile);
+}
+
+// The step kernel with pooled contact evaluation (PoolShared; CudaExecution::pooled): the
+// default register budget, every thread of the grid in step_particle (see Pool there).
+template <int L, class Real = double>
+__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
+    pooled_step_kernel(DeviceView d, int cur, int table_row, double omega, RebuildSignal sig) {
+  __shared__ StepShared<L> sh;
+  __shared__ PoolShared<L> pool;
+  const auto tile = cooperative_groups::tiled_partition<L>(cooperative_groups::this_thread_block());
+  const int tid = threadIdx.x / L;
+  const int i = blockIdx.x * (kBlock / L) + tid;
+  step_particle<L, Real, true>(d, cur, table_row, omega, sig, i, tid, sh, tile, &pool);
 }
 
 // The graph's first node: the first step's conditional node opens when a rebuild is due
