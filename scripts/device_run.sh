@@ -119,7 +119,7 @@ for s in $stages; do
         lim=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
         [ $left -lt $lim ] && lim=$left
         stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
-        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} --stop-after $stop --no-plots
+        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --no-plots
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
