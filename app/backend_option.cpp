@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "engine/backends.hpp"
+#include "engine/errors.hpp"
 
 namespace app {
 
@@ -25,6 +26,16 @@ engine::Backend resolve_backend(const std::string& value) {
 
 void apply_threads(int threads) {
   if (threads > 0) omp_set_num_threads(threads);
+}
+
+void check_cuda_options(const engine::CudaExecution& e) {
+  try {
+    engine::check_cuda_execution(e);
+  } catch (const std::invalid_argument& bad) {
+    const std::string what = bad.what();
+    const std::size_t colon = what.find(": ");
+    throw engine::InputError("command line", what.substr(0, colon), what.substr(colon + 2));
+  }
 }
 
 }  // namespace app

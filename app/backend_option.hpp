@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "engine/cuda_execution.hpp"
 #include "engine/simulation.hpp"
 
 namespace app {
@@ -12,5 +13,9 @@ void add_backend_option(CLI::App& cmd, std::string& value);
 void add_threads_option(CLI::App& cmd, int& value);
 engine::Backend resolve_backend(const std::string& value);
 void apply_threads(int threads);  // 0 = OpenMP's default
+// --lanes, --blocks-per-sm, --pooled together (engine::check_cuda_execution): a
+// combination the step kernels are not compiled for is bad input (exit 2) before anything
+// runs, whichever backend the command ends up on, rather than a failure of every point.
+void check_cuda_options(const engine::CudaExecution& e);
 
 }  // namespace app

@@ -218,6 +218,7 @@ int bench(const BenchArgs& a) {
   const engine::Scene eighth = eighth_scene(base);
   const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                         a.pooled};
+  check_cuda_options(automatic);
   const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
   const BedState bed = as_bed(base_bed);
 

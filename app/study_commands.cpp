@@ -50,8 +50,9 @@ using Clock = std::chrono::steady_clock;
 const Clock::time_point kCommandStart = Clock::now();
 
 // --stop-after: no point is started later than this many seconds after the command began.
+// 1e9 s (32 years) or more, inf included, means never: the clock's nanoseconds would overflow.
 void apply_stop_time(const StudyArgs& a, study::Evaluator& ev) {
-  if (a.stop_after < 0.0) return;
+  if (a.stop_after < 0.0 || !(a.stop_after < 1e9)) return;
   ev.set_stop_time(kCommandStart +
                    std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(a.stop_after)));
 }
@@ -207,6 +208,7 @@ struct StudySetup {
 };
 
 StudySetup setup_study(const StudyArgs& a, study::Driver expected, const char* verb) {
+  check_cuda_options(a.cuda);
   StudySetup st;
   st.study = load(a);
   const study::Study& s = st.study;
@@ -326,7 +328,11 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
   const bool wants_cuda = st && st->study.backend != "cpu";
   if (w.size == 1) {  // a launcher's world of one: the serial run
     if (failure) std::rethrow_exception(failure);
-    return run_study_serial(a, *st);
+    try {
+      return run_study_serial(a, *st);
+    } catch (const study::StopTimeReached& e) {
+      return report_stop(a, st->study.cache_dir, e);
+    }
   }
   std::string where = "CPU";
   if (st && !manager) {
@@ -452,6 +458,7 @@ int run_confirm(const ConfirmArgs& c) {
   if (!a.shard.empty()) {
     throw engine::InputError("command line", "--shard", "confirm evaluates its designs in one process; it has no shards");
   }
+  check_cuda_options(a.cuda);
   const study::Study s = load(a);
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);

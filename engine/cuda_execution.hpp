@@ -29,6 +29,28 @@ struct CudaExecution {
   bool pooled = false;
 };
 
+// The combinations the CUDA step kernels are compiled for (step_function in
+// engine/cuda/cuda_simulation.cu); throws std::invalid_argument otherwise, its message
+// starting with the command-line option at fault ("--pooled: ..."). It needs neither a
+// device nor a scene, so a command checks its options before anything runs (the
+// scene-dependent case, float forces, is checked where the simulation is made).
+inline void check_cuda_execution(const CudaExecution& e) {
+  const int l = e.threads_per_particle, b = e.blocks_per_sm;
+  auto refuse = [](const char* what) { throw std::invalid_argument(what); };
+  if (l != 0 && l != 1 && l != 2 && l != 4 && l != 8) refuse("--lanes: threads per particle must be 1, 2, 4 or 8");
+  if (b != 0 && b != 4 && b != 6 && b != 8) refuse("--blocks-per-sm: the register budgets are 4, 6 or 8 blocks per SM");
+  const bool budget = b == 6 || b == 8;
+  if (budget && (l == 2 || l == 8)) {
+    refuse("--blocks-per-sm: 6 and 8 blocks per SM are compiled for 1 or 4 threads per particle (--lanes)");
+  }
+  if (budget && e.path == StepPath::Persistent) {
+    refuse("--blocks-per-sm: the persistent path has one register budget (4 blocks per SM)");
+  }
+  if (e.pooled && (l == 2 || l == 8)) refuse("--pooled: compiled for 1 or 4 threads per particle (--lanes)");
+  if (e.pooled && budget) refuse("--pooled: compiled for the default register budget (4 blocks per SM)");
+  if (e.pooled && e.path == StepPath::Persistent) refuse("--pooled: runs on the graph and plain paths");
+}
+
 inline const char* to_string(StepPath p) {
   return p == StepPath::Graph ? "graph" : p == StepPath::Plain ? "plain" : "persistent";
 }

@@ -61,7 +61,7 @@ namespace {
 // same rebuilds, contacts, stability number and largest overlap (the run-time checks see
 // the same numbers on both backends).
 void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>& runs,
-                               const char* label) {
+                               const char* label, double bound = 1e-9) {
   const long long steps = 1050;
   const Snapshot settled = settled_on_device(s);
   auto cpu = started_from(s, Backend::Cpu, settled);
@@ -74,8 +74,8 @@ void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>&
     const double diff = max_relative_difference(a, gpu->snapshot(false));
     std::printf("%s, %s, %d threads/particle: max relative position difference after %lld "
                 "steps: %.3e\n", label, to_string(e.path), e.threads_per_particle, steps, diff);
-    EXPECT_LE(diff, 1e-9) << label << ", " << to_string(e.path) << ", " << e.threads_per_particle
-                          << " lanes";
+    EXPECT_LE(diff, bound) << label << ", " << to_string(e.path) << ", " << e.threads_per_particle
+                           << " lanes";
     const Diagnostics d = gpu->diagnostics();
     EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
     EXPECT_EQ(cpu_diag.contacts, d.contacts);
@@ -164,7 +164,7 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
   expect_device_matches_cpu(base_case_for_comparison(),
                             {CudaExecution{1, StepPath::Graph, 0, true}, CudaExecution{4, StepPath::Graph, 0, true},
                              CudaExecution{4, StepPath::Plain, 0, true}},
-                            "pooled contacts");
+                            "pooled contacts", 0.0);  // the claim is bit for bit: hold it to that
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   s.settling.max_time = 0.2;
   s.neighbours.skin = s.particles.diameter / 30.0;
@@ -176,7 +176,7 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
   for (const CudaExecution e : {CudaExecution{4, StepPath::Graph, 0, true}, CudaExecution{1, StepPath::Plain, 0, true}}) {
     auto gpu = started_from(s, Backend::Cuda, settled, e);
     gpu->advance(2000);
-    EXPECT_LE(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), 1e-9)
+    EXPECT_EQ(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), 0.0)
         << e.threads_per_particle << " lanes, " << to_string(e.path);
     EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
   }

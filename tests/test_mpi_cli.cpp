@@ -293,6 +293,24 @@ TEST(MpiCli, KilledWorkerLeavesNoTableAndTheRerunCompletesFromTheCache) {
   for (const auto& [name, bytes] : after) EXPECT_TRUE(keys.count(name)) << name;
 }
 
+// --stop-after under mpirun: with workers (rank 0 stops handing out points once a worker
+// meets its stop time) and in a launcher's world of one rank (the serial path), exit 4
+// with one message, no table, no rank left hanging.
+TEST(MpiCli, StopAfterExitsFourUnderMpirun) {
+  SKIP_WITHOUT_MPI();
+  const std::string study = "'" + kSource + "/studies/smoke_sweep.json'";
+  for (const int ranks : {3, 1}) {
+    TempDir tmp;
+    const Outcome o = run(mpirun(ranks), "sweep " + study + " --cache cache --out report --no-plots --threads 1 --stop-after 0",
+                          tmp.path);
+    EXPECT_EQ(o.code, 4) << ranks << " ranks: " << o.err;
+    const std::size_t first = o.err.find("stopped by --stop-after 0 s");
+    ASSERT_NE(first, std::string::npos) << o.err;
+    EXPECT_EQ(o.err.find("stopped by --stop-after", first + 1), std::string::npos) << "said more than once:\n" << o.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "report" / "evaluations.csv")) << ranks << " ranks";
+  }
+}
+
 TEST(MpiCli, BadStudyExitsTwoWithOneMessageAndWritesNothing) {
   SKIP_WITHOUT_MPI();
   TempDir tmp;

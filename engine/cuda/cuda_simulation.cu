@@ -167,7 +167,13 @@ class CudaSimulation final : public Simulation {
       throw std::invalid_argument(
           "the CUDA backend rebuilds on displacement only: neighbours.rebuild_every must be 0");
     }
+    check_cuda_execution(execution);
     float_forces_ = scene.numerics.force_precision == ForcePrecision::Float;
+    if (float_forces_ && (execution.pooled || execution.blocks_per_sm == 6 || execution.blocks_per_sm == 8)) {
+      throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
+                       "float forces run with the default register budget and without --pooled; use "
+                       "\"double\" or leave out --pooled and --blocks-per-sm 6|8");
+    }
     if (float_forces_ && path_ == StepPath::Persistent) {
       throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
                        "float forces run on the graph and plain CUDA step paths, not on the "
@@ -180,14 +186,7 @@ class CudaSimulation final : public Simulation {
                                                 : default_lanes(static_cast<int>(n));
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
-    step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // validates it
-    if (path_ == StepPath::Persistent && pooled_) {
-      throw std::invalid_argument("CUDA backend: pooled contacts run on the graph and plain paths");
-    }
-    if (path_ == StepPath::Persistent && blocks_per_sm_ != kStepBlocksPerSm) {
-      throw std::invalid_argument("CUDA backend: the persistent path has one register budget "
-                                  "(blocks_per_sm 0 or 4)");
-    }
+    step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
     // Everything that may refuse the scene has run: from here the stream is owned, and a
     // later failure destroys it before the exception leaves (no destructor runs then).
     TUMBLER_CUDA_CHECK(cudaStreamCreateWithFlags(&stream_, cudaStreamNonBlocking));

@@ -210,9 +210,9 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const Vec3 xi = d.x[cur][i];
   const double ri = radius_of(d, i);
   const ParticleState si{xi, d.v[cur][i], d.w[cur][i], ri, inv_inertia_of(d, i), d.contacts[cur][i]};
-  const double ratio_before = r == 0 ? d.overlap_max[i] : 0.0;
+  const double ratio_before = r == 0 && active ? d.overlap_max[i] : 0.0;
   const int count = active ? d.nbr_count[i] : 0;
-  const unsigned long long was = d.touched[i];
+  const unsigned long long was = active ? d.touched[i] : 0ull;
   unsigned long long now = 0;
   int tasks = 0;
   for (int batch = 0; batch < count; batch += kRounds * L) {
