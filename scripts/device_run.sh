@@ -61,12 +61,14 @@ for s in $stages; do
          done ;;
     # Pooled contact evaluation against the per-particle one, in the same call: the base
     # case (one scene, 16 concurrent) with 4 and 1 lanes, and 1e6 particles with 1 lane.
-    pooled) for l in 4 1; do
+    # POOLED_LANES (default 4 1) and POOLED_1E6 (default 1; 0 leaves the 1e6 pair out).
+    pooled) for l in ${POOLED_LANES:-4 1}; do
            for p in "" --pooled; do
              step pooled_base_${l}${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --lanes $l --concurrent 1 16 $p
            done
          done
          for p in "" --pooled; do
+           [ "${POOLED_1E6:-1}" = 0 ] && break
            step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
          done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
