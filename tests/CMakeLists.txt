@@ -39,6 +39,7 @@ tumbler_test(unit_tests unit
   test_fidelity_levels.cpp
   test_farm_drivers.cpp
   test_paper_studies.cpp
+  test_pool_entry.cpp
 )
 
 tumbler_test(physics_tests physics

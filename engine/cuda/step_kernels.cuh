@@ -14,6 +14,7 @@
 #include <cuda_runtime.h>
 
 #include "engine/cuda/device_view.cuh"
+#include "engine/cuda/pool_entry.hpp"
 #include "engine/physics/contact_kinematics.hpp"
 #include "engine/physics/contact_law.hpp"
 #include "engine/physics/leapfrog.hpp"
@@ -110,17 +111,9 @@ __device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, dou
     const int g = base + lane;
     if (g < total) {
       // The owner: the first of the warp's tiles whose prefix end exceeds g.
-      int lo = 0, hi = kTiles - 1;
-      while (lo < hi) {
-        const int mid = (lo + hi) / 2;
-        if (pool.end[first_tile + mid] > g) {
-          hi = mid;
-        } else {
-          lo = mid + 1;
-        }
-      }
-      const int ot = first_tile + lo;
-      const int p = g - (lo > 0 ? pool.end[ot - 1] : 0);
+      const PoolEntry entry = pool_entry(&pool.end[first_tile], kTiles, g);
+      const int ot = first_tile + entry.tile;
+      const int p = entry.place;
       const int oi = blockIdx.x * (kBlock / L) + ot;
       const int task = sh.queue[ot][p];
       const double ri = radius_of(d, oi);
