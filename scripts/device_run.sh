@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
-#   cuda_tests cuda_tests_new pooled validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
+#   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
@@ -124,6 +124,19 @@ for s in $stages; do
         STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --no-plots
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
+    # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
+    # points, t_max 5 s, about 515 s of card time in all) with SA_CONC points at once
+    # (default 6: the study lists its six reference-step points first, 5.3e6 steps each,
+    # about 345 s together; the 25 others then take about 80 s), no point started in the
+    # stage's last SA_DRAIN s (default 120); give it a call of its own (after cuda_tests at
+    # most). The cache comes back as speed_accuracy.tgz. Here: unpack it, then
+    #   bash scripts/speed_accuracy.sh studies/speed_accuracy.json --cache results/speed_accuracy/cache
+    speed_accuracy)
+      lim=${SA_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
+      [ $left -lt $lim ] && lim=$left
+      stop=$(( lim - ${SA_DRAIN:-120} )); [ $stop -lt 0 ] && stop=0
+      STOP_ON_FAIL= STAGE_TIMEOUT=$lim step speed_accuracy "$B/tumbler" sweep studies/speed_accuracy.json --backend cuda --cache results/speed_accuracy/cache --concurrent "${SA_CONC:-6}" --stop-after $stop --no-plots
+      tar -C "$PWD" -czf "$OUT/speed_accuracy.tgz" results/speed_accuracy ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
     # 10 s of rotation, snapshots every 5 s (scripts/plot_bed.py draws them).
     bed) for a in none traditional alternate; do
