@@ -20,6 +20,14 @@ double mean_particle_mass(const Scene& s) {
 
 const char* to_string(Backend b) { return b == Backend::Cpu ? "cpu" : "cuda"; }
 
+EngineState Simulation::state() const {
+  throw std::logic_error("the " + backend_name() + " backend cannot save its state yet");
+}
+
+void Simulation::restore(const EngineState&) {
+  throw std::logic_error("the " + backend_name() + " backend cannot continue from a saved state yet");
+}
+
 Simulation::Simulation(const Scene& scene) : scene_(scene) {}
 
 SettleReport Simulation::settle(const std::function<void(const SettleReport&)>& on_check) {

@@ -51,6 +51,36 @@ struct SettleReport {
   bool reached_rest = false;  // false: stopped at settling.max_time
 };
 
+// Everything the integration needs to go on exactly as it would have (the engine's half of
+// a checkpoint of a running point): arrays indexed by persistent particle id, the contact
+// history by the ids of both particles, the clock. A backend that continues from it
+// (Simulation::restore) computes the same steps as the run it was taken from, bit for bit:
+// the forces are summed in partner-id order, so neither the array order nor when the
+// neighbour lists are rebuilt changes them. The instability checks' records (largest
+// overlap, energy budget) start again, as after set_state.
+struct EngineState {
+  long long step = 0;
+  double time = 0.0, drum_angle = 0.0, omega = 0.0;
+  long long rebuilds = 0;  // neighbour rebuilds so far (diagnostics only)
+  std::vector<Vec3> position, velocity, angular_velocity;
+  std::vector<double> radius;
+  std::vector<std::uint8_t> species;
+  // Touching contacts of each particle at the last step (the rolling-friction cap of the
+  // next); empty when the state was just replaced and they are still to be counted.
+  std::vector<int> contacts;
+  struct PairHistory {
+    std::uint32_t i, j;  // i's copy of the tangential history of its contact with j
+    Vec3 h;
+  };
+  struct WallHistory {
+    std::uint32_t i;
+    int wall;  // as in the backends: the fixed walls, then the plates
+    Vec3 h;
+  };
+  std::vector<PairHistory> pairs;  // nonzero histories only
+  std::vector<WallHistory> walls;
+};
+
 // One measured part of a step (`tumbler bench --phases`): what, how much, in which unit.
 struct PhaseTime {
   std::string name;
@@ -113,6 +143,13 @@ class Simulation {
     (void)steps;
     return {};
   }
+
+  // The state to continue from (EngineState) and continuing from one, for checkpoints of
+  // long runs. restore() takes a state of this scene (the same particle count; it throws
+  // std::invalid_argument otherwise) from either backend. The CUDA backend does not have
+  // them yet: the defaults throw std::logic_error.
+  virtual EngineState state() const;
+  virtual void restore(const EngineState& s);
 
   // For validation scenes: replace the whole particle state (positions, velocities,
   // angular velocities, radii). Contact history is cleared.

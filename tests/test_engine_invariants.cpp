@@ -150,6 +150,64 @@ TEST(EngineInvariants, ResultsIndependentOfRebuildFrequencyAndParticleOrder) {
   expect_identical(positions_by_id(a), positions_by_id(b));
 }
 
+// A run continued from its saved state (Simulation::state / restore, the engine's half of
+// a checkpoint) is the run that was never interrupted, bit for bit: positions, velocities
+// and spins by id, the clock and the drum angle. The saved run reorders its particles at
+// every rebuild and rebuilds on displacement, so the continuation (index = id, a fresh list
+// at the restore) shares neither its array order nor its rebuild steps; that only the
+// contact history, the previous step's contact counts and the clock carry the state is
+// what this checks. A state of another size is refused.
+TEST(EngineInvariants, ContinuingFromASavedStateIsTheUninterruptedRun) {
+  Scene s = small_drum();
+  s.neighbours.reorder_every = 1;
+  s.neighbours.skin = s.particles.diameter / 20.0;  // rebuilds every few dozen steps
+  CpuSimulation straight(s), first(s);
+  for (CpuSimulation* sim : {&straight, &first}) {
+    sim->advance(2000);
+    sim->start_mixing();
+    sim->advance(1500);
+  }
+  const EngineState saved = first.state();
+  EXPECT_FALSE(saved.pairs.empty());  // the bed is in contact: histories travel
+  EXPECT_FALSE(saved.walls.empty());
+  EXPECT_EQ(saved.contacts.size(), saved.position.size());
+  straight.advance(2500);
+  CpuSimulation resumed(s);
+  resumed.restore(saved);
+  resumed.advance(2500);
+  EXPECT_GT(straight.diagnostics().rebuilds - saved.rebuilds, 5);
+  const Snapshot a = straight.snapshot(true), b = resumed.snapshot(true);
+  EXPECT_EQ(a.step, b.step);
+  EXPECT_EQ(a.time, b.time);
+  EXPECT_EQ(a.drum_angle, b.drum_angle);
+  const EngineState sa = straight.state(), sb = resumed.state();
+  ASSERT_EQ(sa.position.size(), sb.position.size());
+  for (std::size_t i = 0; i < sa.position.size(); ++i) {
+    ASSERT_EQ(sa.position[i].x, sb.position[i].x) << "particle " << i;
+    ASSERT_EQ(sa.position[i].y, sb.position[i].y) << "particle " << i;
+    ASSERT_EQ(sa.position[i].z, sb.position[i].z) << "particle " << i;
+    ASSERT_EQ(sa.velocity[i].x, sb.velocity[i].x) << "particle " << i;
+    ASSERT_EQ(sa.angular_velocity[i].z, sb.angular_velocity[i].z) << "particle " << i;
+    ASSERT_EQ(sa.species[i], sb.species[i]) << "particle " << i;
+  }
+
+  // Without the history the continuation is another run: the test can tell.
+  EngineState forgetful = saved;
+  forgetful.pairs.clear();
+  forgetful.walls.clear();
+  CpuSimulation amnesic(s);
+  amnesic.restore(forgetful);
+  amnesic.advance(2500);
+  const EngineState sc = amnesic.state();
+  bool differs = false;
+  for (std::size_t i = 0; i < sa.position.size() && !differs; ++i) differs = sa.position[i].x != sc.position[i].x;
+  EXPECT_TRUE(differs);
+
+  EngineState wrong = saved;
+  wrong.position.pop_back();
+  EXPECT_THROW(resumed.restore(wrong), std::invalid_argument);
+}
+
 TEST(EngineInvariants, ResultsIndependentOfThreadCount) {
   const Scene s = small_drum();
   const int threads = omp_get_max_threads();

@@ -62,6 +62,92 @@ void CpuSimulation::set_state(const std::vector<Vec3>& position, const std::vect
   reset_energy_budget();
 }
 
+EngineState CpuSimulation::state() const {
+  const std::size_t n = x_.size();
+  const int nw = walls_.count();
+  EngineState s;
+  s.step = steps_;
+  s.time = time_;
+  s.drum_angle = theta_;
+  s.omega = omega_;
+  s.rebuilds = rebuilds_;
+  s.position.resize(n);
+  s.velocity.resize(n);
+  s.angular_velocity.resize(n);
+  s.radius.resize(n);
+  s.species.resize(n);
+  if (contacts_known_) s.contacts.resize(n);
+  const Vec3 zero{};
+  auto nonzero = [&](const Vec3& h) { return h.x != zero.x || h.y != zero.y || h.z != zero.z; };
+  for (std::size_t a = 0; a < n; ++a) {  // a: array index; the state is by id
+    const std::uint32_t i = id_[a];
+    s.position[i] = x_[a];
+    s.velocity[i] = v_[a];
+    s.angular_velocity[i] = w_[a];
+    s.radius[i] = radius_[a];
+    s.species[i] = species_[a];
+    if (contacts_known_) s.contacts[i] = contacts_prev_[a];
+    // Rows exist once the list was built; before the first step there is no history.
+    if (nlist_.stride() > 0) {
+      const std::uint32_t* partner = nlist_.partner_row(a);
+      const Vec3* hist = nlist_.history_row(a);
+      for (int k = 0; k < nlist_.count(a); ++k) {
+        if (nonzero(hist[k])) s.pairs.push_back({i, partner[k], hist[k]});
+      }
+    }
+    for (int w = 0; w < nw; ++w) {
+      const Vec3& h = wall_history_[a * static_cast<std::size_t>(nw) + w];
+      if (nonzero(h)) s.walls.push_back({i, w, h});
+    }
+  }
+  return s;
+}
+
+void CpuSimulation::restore(const EngineState& s) {
+  const std::size_t n = x_.size();
+  const int nw = walls_.count();
+  if (s.position.size() != n || s.velocity.size() != n || s.angular_velocity.size() != n ||
+      s.radius.size() != n || s.species.size() != n || (!s.contacts.empty() && s.contacts.size() != n)) {
+    throw std::invalid_argument("restore: a state of " + std::to_string(s.position.size()) +
+                                " particles for a scene of " + std::to_string(n));
+  }
+  set_state(s.position, s.velocity, s.angular_velocity, s.radius);  // index = id from here
+  species_ = s.species;
+  if (!s.contacts.empty()) {
+    contacts_prev_ = s.contacts;
+    contacts_known_ = true;
+  }
+  for (const EngineState::WallHistory& h : s.walls) {
+    if (h.i >= n || h.wall < 0 || h.wall >= nw) throw std::invalid_argument("restore: a wall history out of range");
+    wall_history_[h.i * static_cast<std::size_t>(nw) + h.wall] = h.h;
+  }
+  // The rows that the pair histories go into, built without rebuild()'s reorder: the
+  // lookups below take array index = id.
+  nlist_.build(x_, radius_, id_, skin_);
+  x_at_build_ = x_;
+  need_rebuild_ = false;
+  steps_since_build_ = 0;
+  rebuilds_ = s.rebuilds;
+  for (const EngineState::PairHistory& h : s.pairs) {
+    if (h.i >= n) throw std::invalid_argument("restore: a pair history out of range");
+    const std::uint32_t* partner = nlist_.partner_row(h.i);
+    const int count = nlist_.count(h.i);
+    const std::uint32_t* at = std::lower_bound(partner, partner + count, h.j);
+    // A contact with history touched at the last step, so its partner is well inside the
+    // skin of a list built on the same positions.
+    if (at == partner + count || *at != h.j) {
+      throw std::invalid_argument("restore: particle " + std::to_string(h.j) + " is not a neighbour of " +
+                                  std::to_string(h.i) + ", whose contact history it carries");
+    }
+    nlist_.history_row(h.i)[at - partner] = h.h;
+  }
+  time_ = s.time;
+  theta_ = s.drum_angle;
+  omega_ = s.omega;
+  steps_ = s.step;
+  reset_overlap_record();
+}
+
 void CpuSimulation::set_masses() {
   const std::size_t n = x_.size();
   inv_mass_.resize(n);

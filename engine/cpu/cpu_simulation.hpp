@@ -25,6 +25,8 @@ class CpuSimulation final : public Simulation {
                  const std::vector<Vec3>& angular_velocity,
                  const std::vector<double>& radius) override;
 
+  EngineState state() const override;
+  void restore(const EngineState& s) override;
   // For tests: the force and torque of the last step, by array index, and the history.
   const std::vector<Vec3>& last_force() const { return force_; }
   const NeighbourList& neighbours() const { return nlist_; }
