@@ -42,6 +42,7 @@ struct StudyArgs {
   bool no_plots = false;
   engine::CudaExecution cuda;  // --lanes, --blocks-per-sm
   double stop_after = -1.0;    // --stop-after [s]; negative: never
+  double checkpoint_every = 300.0;  // --checkpoint-every [s]; 0: no checkpoints
 };
 
 using Clock = std::chrono::steady_clock;
@@ -52,6 +53,7 @@ const Clock::time_point kCommandStart = Clock::now();
 // --stop-after: no point is started later than this many seconds after the command began.
 // 1e9 s (32 years) or more, inf included, means never: the clock's nanoseconds would overflow.
 void apply_stop_time(const StudyArgs& a, study::Evaluator& ev) {
+  ev.set_checkpoint_interval(a.checkpoint_every);  // every evaluating Evaluator passes here
   if (a.stop_after < 0.0 || !(a.stop_after < 1e9)) return;
   ev.set_stop_time(kCommandStart +
                    std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(a.stop_after)));
@@ -535,6 +537,11 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
 
 // sweep, sample, optimise and confirm (not report, which simulates nothing).
 void add_stop_after(CLI::App* cmd, StudyArgs& a) {
+  cmd->add_option("--checkpoint-every", a.checkpoint_every,
+                  "checkpoint a point being simulated every SECONDS of wall time (default 300; 0: "
+                  "never): a run stopped or killed continues from it when evaluated again "
+                  "(CPU backend; DIR/checkpoints/ beside the cache)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--stop-after", a.stop_after,
                   "start no new point after SECONDS of wall time (points running then finish and "
                   "are cached); exit 4 if any point was left, run the same command again to continue")

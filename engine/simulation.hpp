@@ -148,6 +148,7 @@ class Simulation {
   // long runs. restore() takes a state of this scene (the same particle count; it throws
   // std::invalid_argument otherwise) from either backend. The CUDA backend does not have
   // them yet: the defaults throw std::logic_error.
+  virtual bool can_save_state() const { return false; }
   virtual EngineState state() const;
   virtual void restore(const EngineState& s);
 

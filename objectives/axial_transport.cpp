@@ -23,6 +23,20 @@ AxialTracker::AxialTracker(double drum_length) {
   s_.drum_length = drum_length;
 }
 
+void AxialTracker::restore(const State& st) {
+  const std::size_t n = st.ids.size();
+  if (st.species.size() != n || st.interior.size() != n || st.z0.size() != n || st.z_prev.size() != n)
+    throw std::invalid_argument("axial transport: a tracker state with per-particle arrays of different lengths");
+  if (st.series.drum_length != s_.drum_length)
+    throw std::invalid_argument("axial transport: a tracker state of another drum length");
+  s_ = st.series;
+  ids_ = st.ids;
+  species_ = st.species;
+  interior_ = st.interior;
+  z0_ = st.z0;
+  z_prev_ = st.z_prev;
+}
+
 void AxialTracker::add_sample(double time, const std::vector<double>& z,
                               const std::vector<std::uint8_t>& species,
                               const std::vector<std::uint32_t>& id) {

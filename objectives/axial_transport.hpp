@@ -82,6 +82,19 @@ class AxialTracker {
 
   const AxialSeries& series() const { return s_; }
 
+  // Everything the tracker holds, to continue a run from a checkpoint (study/checkpoint):
+  // a tracker given the state of another continues exactly as that one would.
+  struct State {
+    AxialSeries series;
+    std::vector<std::uint32_t> ids;
+    std::vector<std::uint8_t> species, interior;
+    std::vector<double> z0, z_prev;
+  };
+  State state() const { return {s_, ids_, species_, interior_, z0_, z_prev_}; }
+  // Throws std::invalid_argument for per-particle arrays of different lengths or another
+  // drum length.
+  void restore(const State& st);
+
  private:
   AxialSeries s_;
   std::vector<std::uint32_t> ids_;     // sorted ids of the first sample

@@ -3,6 +3,7 @@ add_library(tumbler_study
   result_record.cpp
   snapshot_writer.cpp
   scene_run.cpp
+  checkpoint.cpp
   sampling.cpp
   study_file.cpp
   fidelity_levels.cpp

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <limits>
 
 #include "engine/backends.hpp"
@@ -36,6 +37,16 @@ Evaluator::Evaluator(const Study& study, Runner runner)
       options.backend = backend;
       options.cuda = cuda_;
       if (run_progress_) options.on_progress = run_progress_;
+      if (checkpoint_interval_ > 0.0) {
+        const std::filesystem::path dir = std::filesystem::path(study_.cache_dir) / "checkpoints";
+        std::filesystem::create_directories(dir);
+        options.checkpoint_path = (dir / (cache_key(scene) + ".h5")).string();
+        options.checkpoint_interval = checkpoint_interval_;
+        options.checkpoint_quarantine_dir = dir.string();
+        options.on_note = [this](const std::string& note) {
+          if (!quiet_) std::fprintf(stderr, "%s\n", note.c_str());
+        };
+      }
       return run_scene(scene, options);
     };
   }
@@ -84,6 +95,9 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
       e.result.provenance.host = host_name();
     }
     cache_.store(scene, e.result);
+    // Stored: the point's checkpoint (if it had one) has served; the result supersedes it.
+    std::error_code ec;
+    std::filesystem::remove(std::filesystem::path(study_.cache_dir) / "checkpoints" / (e.cache_key + ".h5"), ec);
     e.evaluated = true;
   }
   e.objective = e.evaluated ? objective_value(e.result, study_.objective) : kNaN;

@@ -53,6 +53,11 @@ class Evaluator {
   void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
   // CUDA step execution for the default runner (speed only; results are identical).
   void set_cuda_execution(const engine::CudaExecution& e) { cuda_ = e; }
+  // Checkpoints of the points being simulated (study/checkpoint.hpp), for the default
+  // runner: DIR/checkpoints/<key>.h5 beside the cache, written every `seconds` of wall time
+  // (<= 0: none), continued from when the point is evaluated again, removed once its result
+  // is stored. Default 300 s.
+  void set_checkpoint_interval(double seconds) { checkpoint_interval_ = seconds; }
   // From this time on, a point that is not in the cache is not simulated: evaluate()
   // throws StopTimeReached instead (cache hits are still returned). Thread-safe, so it
   // may be moved while points run. `--stop-after` sets it.
@@ -81,6 +86,7 @@ class Evaluator {
   std::vector<Evaluation> history_;
   std::function<void(const RunProgress&)> run_progress_;
   engine::CudaExecution cuda_;
+  double checkpoint_interval_ = 300.0;
   std::atomic<std::chrono::steady_clock::rep> stop_at_{
       std::chrono::steady_clock::time_point::max().time_since_epoch().count()};
 };

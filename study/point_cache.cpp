@@ -140,6 +140,10 @@ bool describes_scene(const std::string& stored, const std::string& canonical) {
 
 }  // namespace
 
+std::string quarantine_file(const std::string& dir, const std::string& key, const std::string& path) {
+  return move_to_quarantine(dir, key, path);
+}
+
 std::uint64_t fnv1a_64(std::string_view bytes) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
   for (const char c : bytes) {

@@ -54,6 +54,11 @@ std::string canonical_scene_json(const engine::Scene& scene);
 // 16 lowercase hex digits; see the file comment.
 std::string cache_key(const engine::Scene& scene);
 
+// Moves the file at `path` to dir/quarantine/<key>.<UTC timestamp>.<pid>.h5 (never over an
+// earlier one) and returns the new path: how a file that cannot be trusted is set aside,
+// never deleted (the cache's corrupt entries, study/checkpoint's checkpoints).
+std::string quarantine_file(const std::string& dir, const std::string& key, const std::string& path);
+
 struct CacheLookup {
   enum class Kind { Hit, Miss, Corrupt } kind = Kind::Miss;
   std::optional<RunResult> result;  // set on Hit only

@@ -301,6 +301,22 @@ RunStatus run_status_from_string(const std::string& s) {
   throw std::invalid_argument("unknown run status '" + s + "'");
 }
 
+void write_result_into(h5::File& f, const RunResult& r) {
+  check_curve(r.curve);
+  check_axial(r.axial);
+  write_all(f, r);
+}
+
+RunResult read_result_from(const h5::File& f, const std::string& path) {
+  try {
+    return read_all(f, path);
+  } catch (const CorruptResult&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw CorruptResult("result file '" + path + "': " + e.what());
+  }
+}
+
 void write_result(const std::string& path, const RunResult& r) {
   check_curve(r.curve);
   check_axial(r.axial);

@@ -59,6 +59,10 @@
 
 namespace study {
 
+namespace h5 {
+class File;
+}
+
 inline constexpr const char* kResultSchema = "tumbler-result";
 inline constexpr int kResultSchemaVersion = 2;
 
@@ -79,6 +83,12 @@ void write_result(const std::string& path, const RunResult& r);
 
 // Reads a whole record or throws CorruptResult; never returns a partial record.
 RunResult read_result(const std::string& path);
+
+// The same record into / from the root of an open file, for files that carry more than a
+// result (study/checkpoint). The caller holds h5::lock(); read_result_from throws
+// CorruptResult naming `path`.
+void write_result_into(h5::File& f, const RunResult& r);
+RunResult read_result_from(const h5::File& f, const std::string& path);
 
 // "ok", "censored", "unstable", "failed"; run_status_from_string throws
 // std::invalid_argument on anything else.

@@ -5,7 +5,9 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <filesystem>
 #include <limits>
+#include <optional>
 
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
@@ -13,6 +15,7 @@
 #include "engine/version.hpp"
 #include "objectives/axial_transport.hpp"
 #include "objectives/lacey.hpp"
+#include "study/checkpoint.hpp"
 #include "study/point_cache.hpp"
 
 namespace study {
@@ -95,7 +98,38 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     return m3.index;
   };
 
+  // A checkpoint to continue from (study/checkpoint.hpp), and whether to write them.
+  const bool checkpoints = !options.checkpoint_path.empty() && sim->can_save_state() && !options.on_snapshot;
+  std::optional<RunCheckpoint> resumed;
+  if (checkpoints) {
+    std::string note;
+    resumed = read_checkpoint(options.checkpoint_path, r.scene_json,
+                              options.checkpoint_quarantine_dir.empty()
+                                  ? std::filesystem::path(options.checkpoint_path).parent_path().string()
+                                  : options.checkpoint_quarantine_dir,
+                              &note);
+    if (!note.empty() && options.on_note) options.on_note(note);
+  }
+  double mixing_wall_before = 0.0;  // wall seconds of rotation in earlier processes
+  double total_wall_before = 0.0;
+  auto last_checkpoint = Clock::now();
+
   try {
+    if (resumed) {
+      // Everything up to the checkpoint comes from it; the run goes on from its last sample.
+      sim->restore(resumed->engine);
+      const RunResult& p = resumed->partial;
+      r.curve = p.curve;
+      r.timings = p.timings;
+      r.provenance.started_utc = p.provenance.started_utc;
+      axial.restore(resumed->tracker);
+      mixing_wall_before = resumed->mixing_wall;
+      total_wall_before = p.timings.total_wall;
+      if (options.on_note) {
+        options.on_note("continuing from checkpoint '" + options.checkpoint_path + "' at t = " +
+                        std::to_string(resumed->engine.time) + " s of rotation");
+      }
+    } else {
     // Settling, in pieces so that progress can be shown.
     {
       const auto t0 = Clock::now();
@@ -125,19 +159,21 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       }
     }
     sim->start_mixing();
+    }
     const auto t_mix = Clock::now();
-    const long long s_mix = sim->step_count();
-    double above_since = nan;  // time M first stayed >= stop_level
-    double m = sample(sim->snapshot(false));
-    if (options.on_snapshot && snapshot_steps > 0) options.on_snapshot(sim->snapshot(true));
+    const long long s_mix = resumed ? resumed->mixing_start_step : sim->step_count();
+    double above_since = resumed ? resumed->above_since : nan;  // time M first stayed >= stop_level
+    double m = resumed ? r.curve.index.back() : sample(sim->snapshot(false));
+    if (!resumed && options.on_snapshot && snapshot_steps > 0) options.on_snapshot(sim->snapshot(true));
     long long next_snapshot = snapshot_steps;
-    long long mixing_steps = 0;
+    long long mixing_steps = resumed ? resumed->mixing_steps : 0;
+    resumed.reset();  // its arrays are not needed any more
+    if (m >= scene.mixing.stop_level) {
+      if (std::isnan(above_since)) above_since = sim->time();
+    } else {
+      above_since = nan;
+    }
     for (;;) {
-      if (m >= scene.mixing.stop_level) {
-        if (std::isnan(above_since)) above_since = sim->time();
-      } else {
-        above_since = nan;
-      }
       if (!std::isnan(above_since) && revolution > 0.0 &&
           sim->time() - above_since >= revolution - 0.5 * dt) {
         break;
@@ -157,6 +193,25 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
         }
       }
       m = sample(sim->snapshot(false));
+      if (m >= scene.mixing.stop_level) {
+        if (std::isnan(above_since)) above_since = sim->time();
+      } else {
+        above_since = nan;
+      }
+      if (checkpoints && seconds_since(last_checkpoint) >= options.checkpoint_interval) {
+        RunCheckpoint c;
+        c.partial = r;
+        c.partial.timings.mixing_wall = 0.0;
+        c.partial.timings.total_wall = total_wall_before + seconds_since(start);
+        c.engine = sim->state();
+        c.tracker = axial.state();
+        c.mixing_start_step = s_mix;
+        c.mixing_steps = mixing_steps;
+        c.above_since = above_since;
+        c.mixing_wall = mixing_wall_before + seconds_since(t_mix);
+        write_checkpoint(options.checkpoint_path, c);
+        last_checkpoint = Clock::now();
+      }
       if (options.on_progress) {
         const double wall = seconds_since(t_mix);
         RunProgress p;
@@ -172,7 +227,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     }
     r.timings.mixing_simulated = sim->time();
     r.timings.mixing_steps = sim->step_count() - s_mix;
-    r.timings.mixing_wall = seconds_since(t_mix);
+    r.timings.mixing_wall = mixing_wall_before + seconds_since(t_mix);
     r.mixing = objectives::mixing_time(r.curve, scene.mixing.target, scene.drum.omega);
     r.mixing95 = objectives::mixing_time(r.curve, 0.95, scene.drum.omega);
     r.status = r.mixing.reached ? RunStatus::Ok : RunStatus::Censored;
@@ -194,7 +249,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   // keeps NaN scalars like its other objectives.
   r.axial.present = true;
   r.axial.series = axial.series();
-  r.timings.total_wall = seconds_since(start);
+  r.timings.total_wall = total_wall_before + seconds_since(start);
   const double steps = static_cast<double>(r.timings.settle_steps + r.timings.mixing_steps);
   r.timings.particle_steps_per_second =
       steps * n / std::max(1e-9, r.timings.settle_wall + r.timings.mixing_wall);

@@ -29,6 +29,16 @@ struct RunOptions {
   engine::CudaExecution cuda;
   std::function<void(const RunProgress&)> on_progress;         // after every sample
   std::function<void(const engine::Snapshot&)> on_snapshot;    // every snapshot_interval
+  // Checkpoints (study/checkpoint.hpp): with a path, the run continues from the checkpoint
+  // there if it is one of this scene, and writes one there at the first sample after every
+  // checkpoint_interval seconds of wall time (0: at every sample). Only on a backend that
+  // can save its state (engine::Simulation::can_save_state) and without on_snapshot (a
+  // snapshot file would not continue); otherwise the path is ignored. A file there that is
+  // not a usable checkpoint goes to checkpoint_quarantine_dir/quarantine/ and on_note says so.
+  std::string checkpoint_path;
+  double checkpoint_interval = 300.0;
+  std::string checkpoint_quarantine_dir;
+  std::function<void(const std::string&)> on_note;
 };
 
 // Runs the scene; an instability ends the run with status Unstable and the message (the

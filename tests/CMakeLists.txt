@@ -40,6 +40,7 @@ tumbler_test(unit_tests unit
   test_farm_drivers.cpp
   test_paper_studies.cpp
   test_pool_entry.cpp
+  test_checkpoint.cpp
 )
 
 tumbler_test(physics_tests physics

@@ -25,6 +25,7 @@ class CpuSimulation final : public Simulation {
                  const std::vector<Vec3>& angular_velocity,
                  const std::vector<double>& radius) override;
 
+  bool can_save_state() const override { return true; }
   EngineState state() const override;
   void restore(const EngineState& s) override;
   // For tests: the force and torque of the last step, by array index, and the history.

@@ -1,0 +1,166 @@
+// Checkpoints of a running point (study/checkpoint.hpp): a run interrupted after a
+// checkpoint and run again from it gives the uninterrupted run's result bit for bit (the
+// mixing curve, the objectives, the axial diagnostics, the step counts); a file at the
+// checkpoint's path that is not a checkpoint of that scene is set aside in quarantine (not
+// deleted) and the run starts from the beginning.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "engine/scene_file.hpp"
+#include "study/evaluator.hpp"
+#include "study/point_cache.hpp"
+#include "study/scene_run.hpp"
+#include "study/study_file.hpp"
+
+namespace fs = std::filesystem;
+using namespace study;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("tumbler_checkpoint_" + std::to_string(std::random_device{}()));
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+struct Interrupted {};
+
+engine::Scene scene(std::uint64_t seed = 1) {
+  engine::Scene s = engine::read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json");
+  s.time.t_max = 0.3;
+  s.mixing.sample_interval = 0.02;
+  s.seed = seed;
+  return s;
+}
+
+void expect_same_run(const RunResult& a, const RunResult& b) {
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.curve.time, b.curve.time);
+  EXPECT_EQ(a.curve.index, b.curve.index);
+  EXPECT_EQ(a.curve.axial_index, b.curve.axial_index);
+  EXPECT_EQ(a.mixing.t_fit, b.mixing.t_fit);
+  EXPECT_EQ(a.mixing.k, b.mixing.k);
+  EXPECT_EQ(a.final_kinetic_energy, b.final_kinetic_energy);
+  EXPECT_EQ(a.timings.settle_steps, b.timings.settle_steps);
+  EXPECT_EQ(a.timings.mixing_steps, b.timings.mixing_steps);
+  EXPECT_EQ(a.timings.mixing_simulated, b.timings.mixing_simulated);
+  for (int sp = 0; sp < 2; ++sp) {
+    EXPECT_EQ(a.axial.series.up[sp], b.axial.series.up[sp]);
+    EXPECT_EQ(a.axial.series.down[sp], b.axial.series.down[sp]);
+    EXPECT_EQ(a.axial.series.mean_z[sp], b.axial.series.mean_z[sp]);
+    EXPECT_EQ(a.axial.series.disp_var[sp], b.axial.series.disp_var[sp]);
+  }
+  EXPECT_EQ(a.axial.convective_share, b.axial.convective_share);
+}
+
+}  // namespace
+
+TEST(Checkpoint, AnInterruptedRunContinuesAsTheUninterruptedOne) {
+  TempDir tmp;
+  const engine::Scene s = scene();
+  const RunResult straight = run_scene(s, {});
+  ASSERT_GE(straight.curve.time.size(), 10u);
+
+  const std::string path = (tmp.path / "point.h5").string();
+  RunOptions first;
+  first.checkpoint_path = path;
+  first.checkpoint_interval = 0.0;  // at every sample
+  int samples = 0;
+  first.on_progress = [&](const RunProgress& p) {
+    if (p.phase == "mixing" && ++samples == 6) throw Interrupted{};  // as if killed here
+  };
+  EXPECT_THROW(run_scene(s, first), Interrupted);
+  ASSERT_TRUE(fs::exists(path));
+
+  RunOptions again;
+  again.checkpoint_path = path;
+  again.checkpoint_interval = 1e9;  // no new ones
+  std::string notes;
+  again.on_note = [&](const std::string& n) { notes += n + "\n"; };
+  int mixing_samples = 0;
+  again.on_progress = [&](const RunProgress& p) { mixing_samples += p.phase == "mixing"; };
+  const RunResult resumed = run_scene(s, again);
+  EXPECT_NE(notes.find("continuing from checkpoint"), std::string::npos) << notes;
+  // It went on from the sixth sample: only the rest was simulated again.
+  EXPECT_EQ(mixing_samples + 6 + 1, static_cast<int>(straight.curve.time.size())) << notes;
+  expect_same_run(straight, resumed);
+}
+
+TEST(Checkpoint, AFileThatIsNotACheckpointOfTheSceneIsSetAsideNotUsed) {
+  TempDir tmp;
+  const engine::Scene s = scene();
+  const RunResult straight = run_scene(s, {});
+  const std::string path = (tmp.path / "point.h5").string();
+
+  // Another scene's checkpoint at this path (seed 2), then a file of garbage.
+  RunOptions other;
+  other.checkpoint_path = path;
+  other.checkpoint_interval = 0.0;
+  other.on_progress = [](const RunProgress& p) {
+    if (p.phase == "mixing") throw Interrupted{};
+  };
+  EXPECT_THROW(run_scene(scene(2), other), Interrupted);
+  ASSERT_TRUE(fs::exists(path));
+  for (int round = 0; round < 2; ++round) {
+    if (round == 1) std::ofstream(path) << "not a checkpoint";
+    RunOptions o;
+    o.checkpoint_path = path;
+    o.checkpoint_interval = 1e9;
+    std::string notes;
+    o.on_note = [&](const std::string& n) { notes += n + "\n"; };
+    const RunResult r = run_scene(s, o);
+    EXPECT_NE(notes.find("not used"), std::string::npos) << notes;
+    EXPECT_EQ(notes.find("continuing"), std::string::npos) << notes;
+    expect_same_run(straight, r);
+    EXPECT_FALSE(fs::exists(path));
+  }
+  int quarantined = 0;
+  for (const auto& f : fs::directory_iterator(tmp.path / "quarantine")) quarantined += f.is_regular_file();
+  EXPECT_EQ(quarantined, 2);  // both kept, neither deleted
+}
+
+// Through the Evaluator (what every study command uses): a point whose checkpoint is in
+// DIR/checkpoints/ continues from it, its result is stored, and the checkpoint is removed.
+TEST(Checkpoint, TheEvaluatorContinuesAPointFromItsCheckpointAndRemovesIt) {
+  TempDir tmp;
+  const fs::path file = tmp.path / "study.json";
+  std::ofstream(file) << R"({"name": "checkpointed", "base_scene": ")" << TUMBLER_SOURCE_DIR
+                      << R"(/tests/scenes/tiny_baffled.json",
+      "scene_overrides": {"time": {"t_max": 0.3}, "mixing": {"sample_interval": 0.02}},
+      "parameters": [{"name": "L_b/L", "values": [0.5]}, {"name": "N_b", "values": [2]}],
+      "backend": "cpu", "driver": "sweep", "sweep": {}, "cache_dir": ")"
+                      << (tmp.path / "cache").string() << R"("})";
+  const Study st = read_study_file(file.string());
+  const PointRequest point{{0.5, 2.0}, 1};
+  const engine::Scene s = scene_for_point(st, point.values, point.seed);
+  const RunResult straight = run_scene(s, {});
+
+  const fs::path dir = tmp.path / "cache" / "checkpoints";
+  fs::create_directories(dir);
+  const std::string path = (dir / (cache_key(s) + ".h5")).string();
+  RunOptions first;
+  first.checkpoint_path = path;
+  first.checkpoint_interval = 0.0;
+  int samples = 0;
+  first.on_progress = [&](const RunProgress& p) {
+    if (p.phase == "mixing" && ++samples == 3) throw Interrupted{};
+  };
+  EXPECT_THROW(run_scene(s, first), Interrupted);
+  ASSERT_TRUE(fs::exists(path));
+
+  Evaluator ev(st);
+  ev.set_quiet(true);
+  const Evaluation e = ev.evaluate(point);
+  EXPECT_FALSE(e.cache_hit);
+  expect_same_run(straight, e.result);
+  EXPECT_FALSE(fs::exists(path)) << "the checkpoint outlived the stored result";
+  EXPECT_TRUE(fs::exists(tmp.path / "cache" / (cache_key(s) + ".h5")));
+  EXPECT_TRUE(ev.evaluate(point).cache_hit);
+}
