@@ -187,6 +187,39 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
                std::invalid_argument);
 }
 
+// A device run continued from its saved state (engine::EngineState) is the uninterrupted
+// run bit for bit, through rebuilds (skin d/30); so is a CPU run continued on the device
+// from the CPU's state, against the CPU's own continuation (the same arithmetic). Until this
+// has passed on a device, CudaSimulation::can_save_state() stays false.
+TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
+  REQUIRE_DEVICE();
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  s.neighbours.skin = s.particles.diameter / 30.0;
+  const Snapshot settled = settled_on_device(s);
+  auto straight = started_from(s, Backend::Cuda, settled);
+  auto first = started_from(s, Backend::Cuda, settled);
+  straight->advance(1000);
+  first->advance(1000);
+  const EngineState saved = first->state();
+  EXPECT_FALSE(saved.pairs.empty());
+  straight->advance(1050);
+  auto resumed = make_simulation(s, Backend::Cuda);
+  resumed->restore(saved);
+  resumed->advance(1050);
+  EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);
+  EXPECT_EQ(straight->snapshot(false).drum_angle, resumed->snapshot(false).drum_angle);
+
+  auto cpu = started_from(s, Backend::Cpu, settled);
+  cpu->advance(1000);
+  const EngineState cpu_saved = cpu->state();
+  cpu->advance(1050);
+  auto on_device = make_simulation(s, Backend::Cuda);
+  on_device->restore(cpu_saved);
+  on_device->advance(1050);
+  EXPECT_LE(max_relative_difference(cpu->snapshot(false), on_device->snapshot(false)), 1e-9);
+}
+
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {
   REQUIRE_DEVICE();
   const auto cases =

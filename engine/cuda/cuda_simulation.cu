@@ -290,6 +290,89 @@ class CudaSimulation final : public Simulation {
     reset_energy_budget();
   }
 
+  // The engine's half of a checkpoint (engine::EngineState). The array index is the
+  // persistent id here (the device never reorders). Written for the device test
+  // CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun; can_save_state() stays
+  // false, so that studies do not checkpoint on the device, until that test has passed there.
+  EngineState state() const override {
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    EngineState s;
+    s.step = steps_;
+    s.time = time_;
+    s.drum_angle = theta_;
+    s.omega = omega_;
+    s.rebuilds = flags_.download(stream_)[2];
+    s.position = x_[cur_].download(stream_);
+    s.velocity = v_[cur_].download(stream_);
+    s.angular_velocity = w_[cur_].download(stream_);
+    s.radius = radius_.download(stream_);
+    s.species = species_;
+    s.contacts = contacts_[cur_].download(stream_);
+    const std::vector<int> count = nbr_count_.download(stream_);
+    const std::vector<unsigned> idx = nbr_idx_.download(stream_);
+    const std::vector<Vec3> hist = hist_.download(stream_), wall_hist = wall_hist_.download(stream_);
+    const std::size_t n = static_cast<std::size_t>(n_);
+    const int nw = walls_.count();
+    auto nonzero = [](const Vec3& h) { return h.x != 0.0 || h.y != 0.0 || h.z != 0.0; };
+    for (std::size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < count[i]; ++k) {
+        const Vec3& h = hist[k * n + i];
+        if (nonzero(h)) s.pairs.push_back({static_cast<std::uint32_t>(i), idx[k * n + i], h});
+      }
+      for (int w = 0; w < nw; ++w) {
+        const Vec3& h = wall_hist[w * n + i];
+        if (nonzero(h)) s.walls.push_back({static_cast<std::uint32_t>(i), w, h});
+      }
+    }
+    return s;
+  }
+
+  void restore(const EngineState& s) override {
+    const std::size_t n = static_cast<std::size_t>(n_);
+    if (s.species.size() != n || (!s.contacts.empty() && s.contacts.size() != n)) {
+      throw std::invalid_argument("restore: a state of another particle count");
+    }
+    // The new state with its neighbour list built (the build flag stays set, so the first
+    // step builds again and carries the histories set below by partner index, as usual).
+    set_state(s.position, s.velocity, s.angular_velocity, s.radius);
+    species_ = s.species;
+    if (!s.contacts.empty()) contacts_[cur_].upload(s.contacts, stream_);
+    const std::vector<int> count = nbr_count_.download(stream_);
+    const std::vector<unsigned> idx = nbr_idx_.download(stream_);
+    const int nw = walls_.count();
+    std::vector<Vec3> hist(n * static_cast<std::size_t>(k_max_)), wall_hist(n * static_cast<std::size_t>(nw));
+    std::vector<unsigned long long> touched(n, 0ull);
+    for (const EngineState::PairHistory& h : s.pairs) {
+      if (h.i >= n) throw std::invalid_argument("restore: a pair history out of range");
+      int slot = -1;
+      for (int k = 0; k < count[h.i]; ++k) {
+        if (idx[k * n + h.i] == h.j) slot = k;
+      }
+      if (slot < 0) {
+        throw std::invalid_argument("restore: particle " + std::to_string(h.j) + " is not a neighbour of " +
+                                    std::to_string(h.i) + ", whose contact history it carries");
+      }
+      hist[slot * n + h.i] = h.h;
+      touched[h.i] |= 1ull << slot;
+    }
+    for (const EngineState::WallHistory& h : s.walls) {
+      if (h.i >= n || h.wall < 0 || h.wall >= nw) throw std::invalid_argument("restore: a wall history out of range");
+      wall_hist[static_cast<std::size_t>(h.wall) * n + h.i] = h.h;
+      touched[h.i] |= 1ull << (kWallBit + h.wall);
+    }
+    hist_.upload(hist, stream_);
+    wall_hist_.upload(wall_hist, stream_);
+    touched_.upload(touched, stream_);
+    const std::vector<int> flags = {1, 0, static_cast<int>(s.rebuilds)};
+    TUMBLER_CUDA_CHECK(cudaMemcpyAsync(flags_.get(), flags.data(), 3 * sizeof(int), cudaMemcpyHostToDevice,
+                                       stream_));
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    time_ = s.time;
+    theta_ = s.drum_angle;
+    omega_ = s.omega;
+    steps_ = s.step;
+  }
+
   Snapshot snapshot(bool with_velocities) const override {
     Snapshot s;
     s.step = steps_;
