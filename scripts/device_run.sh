@@ -3,6 +3,10 @@
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
+# paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
+# backend saves its state (after its device test), a point cut off by a call's limit
+# continues in the next call from results/.../cache/checkpoints/ (which travels back in the
+# archive).
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
 # last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
@@ -121,7 +125,7 @@ for s in $stages; do
         lim=${PAPER_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
         [ $left -lt $lim ] && lim=$left
         stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
-        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --no-plots
+        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
@@ -135,7 +139,7 @@ for s in $stages; do
       lim=${SA_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
       [ $left -lt $lim ] && lim=$left
       stop=$(( lim - ${SA_DRAIN:-120} )); [ $stop -lt 0 ] && stop=0
-      STOP_ON_FAIL= STAGE_TIMEOUT=$lim step speed_accuracy "$B/tumbler" sweep studies/speed_accuracy.json --backend cuda --cache results/speed_accuracy/cache --concurrent "${SA_CONC:-6}" --stop-after $stop --no-plots
+      STOP_ON_FAIL= STAGE_TIMEOUT=$lim step speed_accuracy "$B/tumbler" sweep studies/speed_accuracy.json --backend cuda --cache results/speed_accuracy/cache --concurrent "${SA_CONC:-6}" --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
       tar -C "$PWD" -czf "$OUT/speed_accuracy.tgz" results/speed_accuracy ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
     # 10 s of rotation, snapshots every 5 s (scripts/plot_bed.py draws them).
