@@ -161,9 +161,15 @@ std::optional<RunCheckpoint> read_checkpoint(const std::string& path, const std:
   } catch (const std::exception& e) {
     why = e.what();
   }
-  const std::string stem = std::filesystem::path(path).stem().string();
-  const std::string moved = quarantine_file(quarantine_dir, stem, path);
-  if (note) *note = "checkpoint '" + path + "' not used (" + why + "); moved to " + moved;
+  // Gone meanwhile (another process finished the point and removed it): no checkpoint.
+  if (!std::filesystem::exists(path, ec)) return std::nullopt;
+  std::string where;
+  try {
+    where = "moved to " + quarantine_file(quarantine_dir, std::filesystem::path(path).stem().string(), path);
+  } catch (const std::exception& e) {
+    where = std::string("left in place: ") + e.what();
+  }
+  if (note) *note = "checkpoint '" + path + "' not used (" + why + "); " + where;
   return std::nullopt;
 }
 

@@ -6,7 +6,12 @@
 // path of one for the same scene, continues from it instead of starting again; the
 // Evaluator keeps them beside the cache (DIR/checkpoints/<key>.h5) and removes a point's
 // once its result is stored. A continued run is the uninterrupted one bit for bit on the
-// CPU backend (tests/test_checkpoint.cpp; engine::EngineState says why).
+// CPU backend (tests/test_checkpoint.cpp; engine::EngineState says why) as long as it stays
+// stable: the instability checks' records (energy budget, largest overlap) start again at
+// the restore, so a run that blows up may be stopped at another step or with another
+// message. The neighbour-rebuild count (diagnostics only) differs too: the restore builds
+// its own list. A checkpoint never makes a point fail: one that cannot be written is
+// reported and skipped, one that cannot be used is set aside and the point starts again.
 //
 // File: HDF5, written atomically (temporary, fsync, rename). The root is the point's
 // RunResult so far (result_record's layout: scene JSON, physics version, the curve, the

@@ -61,7 +61,12 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   if (found.kind == CacheLookup::Kind::Corrupt && !quiet_) {
     std::fprintf(stderr, "cache: %s (evaluating again)\n", found.message.c_str());
   }
+  const std::filesystem::path checkpoint =
+      std::filesystem::path(study_.cache_dir) / "checkpoints" / (e.cache_key + ".h5");
   if (found.kind == CacheLookup::Kind::Hit) {
+    // A checkpoint left behind (its process stopped after storing the result) has served.
+    std::error_code ec;
+    std::filesystem::remove(checkpoint, ec);
     e.cache_hit = true;
     e.evaluated = true;
     e.result = *found.result;
@@ -97,7 +102,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     cache_.store(scene, e.result);
     // Stored: the point's checkpoint (if it had one) has served; the result supersedes it.
     std::error_code ec;
-    std::filesystem::remove(std::filesystem::path(study_.cache_dir) / "checkpoints" / (e.cache_key + ".h5"), ec);
+    std::filesystem::remove(checkpoint, ec);
     e.evaluated = true;
   }
   e.objective = e.evaluated ? objective_value(e.result, study_.objective) : kNaN;

@@ -113,6 +113,31 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   double mixing_wall_before = 0.0;  // wall seconds of rotation in earlier processes
   double total_wall_before = 0.0;
   auto last_checkpoint = Clock::now();
+  auto note = [&](const std::string& text) {
+    if (options.on_note) options.on_note(text);
+  };
+  if (resumed) {
+    // A checkpoint that reads but does not fit this simulation is set aside, and the point
+    // starts from the beginning on a fresh one: a checkpoint never makes a point fail.
+    try {
+      sim->restore(resumed->engine);
+      axial.restore(resumed->tracker);
+    } catch (const std::exception& e) {
+      std::string where = "left in place";
+      try {
+        const std::filesystem::path p(options.checkpoint_path);
+        where = "moved to " + quarantine_file(options.checkpoint_quarantine_dir.empty()
+                                                  ? p.parent_path().string()
+                                                  : options.checkpoint_quarantine_dir,
+                                              p.stem().string(), p.string());
+      } catch (const std::exception&) {
+      }
+      note("checkpoint '" + options.checkpoint_path + "' not used (" + e.what() + "); " + where);
+      resumed.reset();
+      sim = engine::make_simulation(scene, options.backend, options.cuda);
+      axial = objectives::AxialTracker(scene.drum.length);
+    }
+  }
 
   try {
     if (resumed) {
@@ -125,10 +150,8 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       axial.restore(resumed->tracker);
       mixing_wall_before = resumed->mixing_wall;
       total_wall_before = p.timings.total_wall;
-      if (options.on_note) {
-        options.on_note("continuing from checkpoint '" + options.checkpoint_path + "' at t = " +
-                        std::to_string(resumed->engine.time) + " s of rotation");
-      }
+      note("continuing from checkpoint '" + options.checkpoint_path + "' at t = " +
+           std::to_string(resumed->engine.time) + " s of rotation");
     } else {
     // Settling, in pieces so that progress can be shown.
     {
@@ -165,8 +188,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     double above_since = resumed ? resumed->above_since : nan;  // time M first stayed >= stop_level
     double m = resumed ? r.curve.index.back() : sample(sim->snapshot(false));
     if (!resumed && options.on_snapshot && snapshot_steps > 0) options.on_snapshot(sim->snapshot(true));
-    long long next_snapshot = snapshot_steps;
     long long mixing_steps = resumed ? resumed->mixing_steps : 0;
+    // The first snapshot step after the steps done (what the uninterrupted run has there).
+    long long next_snapshot = snapshot_steps > 0 ? (mixing_steps / snapshot_steps + 1) * snapshot_steps : 0;
     resumed.reset();  // its arrays are not needed any more
     if (m >= scene.mixing.stop_level) {
       if (std::isnan(above_since)) above_since = sim->time();
@@ -209,7 +233,12 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
         c.mixing_steps = mixing_steps;
         c.above_since = above_since;
         c.mixing_wall = mixing_wall_before + seconds_since(t_mix);
-        write_checkpoint(options.checkpoint_path, c);
+        try {
+          write_checkpoint(options.checkpoint_path, c);
+        } catch (const std::exception& e) {
+          // A full disk must not end a run of hours: the point goes on without this one.
+          note("checkpoint '" + options.checkpoint_path + "' not written: " + e.what());
+        }
         last_checkpoint = Clock::now();
       }
       if (options.on_progress) {

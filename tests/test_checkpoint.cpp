@@ -36,6 +36,9 @@ engine::Scene scene(std::uint64_t seed = 1) {
   engine::Scene s = engine::read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json");
   s.time.t_max = 0.3;
   s.mixing.sample_interval = 0.02;
+  // Snapshot times between the samples: the steps are advanced in chunks up to them, which a
+  // resumed run must repeat (no snapshot callback is given, so none is written).
+  s.output.snapshot_interval = 0.03;
   s.seed = seed;
   return s;
 }
@@ -79,6 +82,14 @@ TEST(Checkpoint, AnInterruptedRunContinuesAsTheUninterruptedOne) {
   EXPECT_THROW(run_scene(s, first), Interrupted);
   ASSERT_TRUE(fs::exists(path));
 
+  // Continued, and interrupted again four samples later (a resumed run checkpoints too).
+  RunOptions second = first;
+  samples = 0;
+  second.on_progress = [&](const RunProgress& p) {
+    if (p.phase == "mixing" && ++samples == 4) throw Interrupted{};
+  };
+  EXPECT_THROW(run_scene(s, second), Interrupted);
+
   RunOptions again;
   again.checkpoint_path = path;
   again.checkpoint_interval = 1e9;  // no new ones
@@ -88,9 +99,25 @@ TEST(Checkpoint, AnInterruptedRunContinuesAsTheUninterruptedOne) {
   again.on_progress = [&](const RunProgress& p) { mixing_samples += p.phase == "mixing"; };
   const RunResult resumed = run_scene(s, again);
   EXPECT_NE(notes.find("continuing from checkpoint"), std::string::npos) << notes;
-  // It went on from the sixth sample: only the rest was simulated again.
-  EXPECT_EQ(mixing_samples + 6 + 1, static_cast<int>(straight.curve.time.size())) << notes;
+  // It went on from the tenth sample: only the rest was simulated again.
+  EXPECT_EQ(mixing_samples + 10 + 1, static_cast<int>(straight.curve.time.size())) << notes;
   expect_same_run(straight, resumed);
+}
+
+// A checkpoint that cannot be written (here: its directory does not exist) is reported and
+// the run goes on to its result: a checkpoint never makes a point fail.
+TEST(Checkpoint, ACheckpointThatCannotBeWrittenDoesNotStopTheRun) {
+  TempDir tmp;
+  const engine::Scene s = scene();
+  const RunResult straight = run_scene(s, {});
+  RunOptions o;
+  o.checkpoint_path = (tmp.path / "no such dir" / "point.h5").string();
+  o.checkpoint_interval = 0.0;
+  std::string notes;
+  o.on_note = [&](const std::string& n) { notes += n + "\n"; };
+  const RunResult r = run_scene(s, o);
+  EXPECT_NE(notes.find("not written"), std::string::npos) << notes;
+  expect_same_run(straight, r);
 }
 
 TEST(Checkpoint, AFileThatIsNotACheckpointOfTheSceneIsSetAsideNotUsed) {

@@ -332,6 +332,11 @@ class CudaSimulation final : public Simulation {
     if (s.species.size() != n || (!s.contacts.empty() && s.contacts.size() != n)) {
       throw std::invalid_argument("restore: a state of another particle count");
     }
+    // The clock first: set_state counts the contacts with the drum (plates) at theta_.
+    time_ = s.time;
+    theta_ = s.drum_angle;
+    omega_ = s.omega;
+    steps_ = s.step;
     // The new state with its neighbour list built (the build flag stays set, so the first
     // step builds again and carries the histories set below by partner index, as usual).
     set_state(s.position, s.velocity, s.angular_velocity, s.radius);
@@ -367,10 +372,6 @@ class CudaSimulation final : public Simulation {
     TUMBLER_CUDA_CHECK(cudaMemcpyAsync(flags_.get(), flags.data(), 3 * sizeof(int), cudaMemcpyHostToDevice,
                                        stream_));
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
-    time_ = s.time;
-    theta_ = s.drum_angle;
-    omega_ = s.omega;
-    steps_ = s.step;
   }
 
   Snapshot snapshot(bool with_velocities) const override {
