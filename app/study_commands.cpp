@@ -50,10 +50,14 @@ using Clock = std::chrono::steady_clock;
 // When the command began (the --stop-after clock starts here, before the study is read).
 const Clock::time_point kCommandStart = Clock::now();
 
-// --stop-after: no point is started later than this many seconds after the command began.
-// 1e9 s (32 years) or more, inf included, means never: the clock's nanoseconds would overflow.
-void apply_stop_time(const StudyArgs& a, study::Evaluator& ev) {
-  ev.set_checkpoint_interval(a.checkpoint_every);  // every evaluating Evaluator passes here
+// What every Evaluator that simulates gets from the command line: quiet, the CUDA
+// execution, --checkpoint-every and --stop-after (no point is started later than that many
+// seconds after the command began; 1e9 s (32 years) or more, inf included, means never:
+// the clock's nanoseconds would overflow).
+void configure_evaluator(const StudyArgs& a, study::Evaluator& ev) {
+  ev.set_quiet(a.quiet);
+  ev.set_cuda_execution(a.cuda);
+  ev.set_checkpoint_interval(a.checkpoint_every);
   if (a.stop_after < 0.0 || !(a.stop_after < 1e9)) return;
   ev.set_stop_time(kCommandStart +
                    std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(a.stop_after)));
@@ -256,9 +260,7 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
 int run_study_serial(const StudyArgs& a, const StudySetup& st) {
   const study::Study& s = st.study;
   study::Evaluator ev(s);
-  ev.set_quiet(a.quiet);
-  ev.set_cuda_execution(a.cuda);
-  apply_stop_time(a, ev);
+  configure_evaluator(a, ev);
   // Progress within a point only when one point runs at a time (lines would interleave).
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
@@ -346,9 +348,7 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
         if (device >= 0) where = "CUDA device " + std::to_string(device);
       }
       ev.emplace(st->study);  // backend cuda without a device fails here, before any work
-      ev->set_quiet(a.quiet);
-      ev->set_cuda_execution(a.cuda);
-      apply_stop_time(a, *ev);  // each worker by its own clock; the ranks start together
+      configure_evaluator(a, *ev);  // --stop-after by each worker's clock; the ranks start together
     } catch (...) {
       failure = std::current_exception();
     }
@@ -483,9 +483,7 @@ int run_confirm(const ConfirmArgs& c) {
   st.study = cs;
   st.points = study::sweep_points(cs);
   study::Evaluator ev(st.study);
-  ev.set_quiet(a.quiet);
-  ev.set_cuda_execution(a.cuda);
-  apply_stop_time(a, ev);
+  configure_evaluator(a, ev);
   auto point_progress = std::make_shared<ProgressPrinter>(a.quiet || a.concurrent > 1);
   ev.set_run_progress([point_progress](const study::RunProgress& p) { (*point_progress)(p); });
   StudyProgress progress(st.study, a.quiet, point_progress);

@@ -129,9 +129,10 @@ for s in $stages; do
       done
       tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
-    # points, t_max 5 s, about 515 s of card time in all) with SA_CONC points at once
-    # (default 6: the study lists its six reference-step points first, 5.3e6 steps each,
-    # about 345 s together; the 25 others then take about 80 s), no point started in the
+    # points, t_max 5 s; estimated from session 3's concurrent rate, not run: about 515 s
+    # of card time in all) with SA_CONC points at once (default 6: the study lists its six
+    # reference-step points first, 5.3e6 steps each, about 345 s together; the others then
+    # about 80 s), no point started in the
     # stage's last SA_DRAIN s (default 120); give it a call of its own (after cuda_tests at
     # most). The cache comes back as speed_accuracy.tgz. Here: unpack it, then
     #   bash scripts/speed_accuracy.sh studies/speed_accuracy.json --cache results/speed_accuracy/cache

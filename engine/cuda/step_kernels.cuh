@@ -77,6 +77,50 @@ struct PoolShared {
   double part[kBlock / 32][32][8];
 };
 
+// One queued contact of particle i (state si), entry p of its tile's queue (block-level
+// tile index `slot`): its kinematics (a pair or a wall), the shared law with the contact's
+// history updated in place, and the overlap / d it reached. Both evaluations of phase 2 (per
+// tile, pooled) call this, so they cannot differ in what a contact computes.
+template <int L, class Real>
+__device__ inline double evaluate_task(const DeviceView& d, int cur, int table_row, double omega, int i,
+                                       const ParticleState& si, int slot, int p, const StepShared<L>& sh,
+                                       const ContactParamsT<Real>& pp, const ContactParamsT<Real>& pw,
+                                       Real dt, ContactForce& cf) {
+  // Only the kinematics differ between a pair and a wall; the law (most of a contact's
+  // square roots and divisions) is one call for both, so a warp whose round mixes pairs
+  // and walls runs it once, not once per branch.
+  const int n = d.n;
+  const int task = sh.queue[slot][p];
+  const bool pair = task < kWallTask;
+  const double inv_d = 0.5 / si.radius;
+  ContactKinematicsT<Real> ck;
+  Vec3* history;
+  double ratio;
+  if (pair) {
+    unsigned j;
+    if constexpr (L > 1) {
+      j = sh.partner[slot][p];
+    } else {
+      j = d.nbr_idx[task * n + i];
+    }
+    const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], radius_of(d, j),
+                           inv_inertia_of(d, j), d.contacts[cur][j]};
+    pair_kinematics(si, sj, ck);  // touches: the same test as phase 1
+    history = &d.hist[task * n + i];
+    ratio = static_cast<double>(ck.overlap) * inv_d;
+  } else {
+    const int wi = task - kWallTask;
+    const WallContact wc = wall_at(d, wi, si.x, si.radius, table_row);
+    ck = wall_kinematics<Real>(si, wc, omega);
+    history = &d.wall_hist[wi * n + i];
+    ratio = wc.overlap * inv_d;  // the geometry's, as on the CPU
+  }
+  Vec3T<Real> h = vec3_cast<Real>(*history);
+  cf = contact_force_cast<double>(contact_force(select_contact_params(pair, pp, pw), ck, dt, h));
+  *history = vec3_cast<double>(h);
+  return ratio;
+}
+
 // Phase 2 of a pooled step (PoolShared): lane q of the warp evaluates entry base + q of the
 // warp's tasks laid end to end (tile after tile, each tile's queue in order), for
 // whichever particle owns it; then lane 0 of each tile adds the entries of its particle
@@ -93,7 +137,6 @@ __device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, dou
   const int lane = static_cast<int>(threadIdx.x & 31u);
   const int warp = static_cast<int>(threadIdx.x >> 5);
   const int first_tile = warp * kTiles;  // block-level index of the warp's first tile
-  const int n = d.n;
   // Inclusive prefix of the task counts over the warp's tiles (every lane of a tile holds
   // its tile's count, so shifting by k tiles is shifting by k * L lanes).
   int end = tasks;
@@ -115,37 +158,10 @@ __device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, dou
       const int ot = first_tile + entry.tile;
       const int p = entry.place;
       const int oi = blockIdx.x * (kBlock / L) + ot;
-      const int task = sh.queue[ot][p];
-      const double ri = radius_of(d, oi);
-      const ParticleState si{d.x[cur][oi], d.v[cur][oi], d.w[cur][oi], ri, inv_inertia_of(d, oi),
-                             d.contacts[cur][oi]};
-      const bool pair = task < kWallTask;
-      ContactKinematicsT<Real> ck;
-      Vec3* history;
-      double ratio;
-      if (pair) {
-        unsigned j;
-        if constexpr (L > 1) {
-          j = sh.partner[ot][p];
-        } else {
-          j = d.nbr_idx[task * n + oi];
-        }
-        const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], radius_of(d, j),
-                               inv_inertia_of(d, j), d.contacts[cur][j]};
-        pair_kinematics(si, sj, ck);
-        history = &d.hist[task * n + oi];
-        ratio = static_cast<double>(ck.overlap) * (0.5 / ri);
-      } else {
-        const int wi = task - kWallTask;
-        const WallContact wc = wall_at(d, wi, si.x, ri, table_row);
-        ck = wall_kinematics<Real>(si, wc, omega);
-        history = &d.wall_hist[wi * n + oi];
-        ratio = wc.overlap * (0.5 / ri);
-      }
-      Vec3T<Real> h = vec3_cast<Real>(*history);
-      const ContactForce cf =
-          contact_force_cast<double>(contact_force(select_contact_params(pair, pp, pw), ck, dt, h));
-      *history = vec3_cast<double>(h);
+      const ParticleState si{d.x[cur][oi], d.v[cur][oi], d.w[cur][oi], radius_of(d, oi),
+                             inv_inertia_of(d, oi), d.contacts[cur][oi]};
+      ContactForce cf;
+      const double ratio = evaluate_task<L, Real>(d, cur, table_row, omega, oi, si, ot, p, sh, pp, pw, dt, cf);
       double* mine = part[lane];
       mine[0] = cf.force.x, mine[1] = cf.force.y, mine[2] = cf.force.z;
       mine[3] = cf.torque.x, mine[4] = cf.torque.y, mine[5] = cf.torque.z;
@@ -262,7 +278,6 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   }
 
   // 2. Evaluate the touching contacts, L at a time.
-  const double inv_d = 0.5 / ri;
   const ContactParamsT<Real> pp = contact_params_cast<Real>(d.pp);
   const ContactParamsT<Real> pw = contact_params_cast<Real>(d.pw);
   const Real dt = static_cast<Real>(d.dt);
@@ -277,37 +292,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     const int p = base + r;
     ContactForce cf;
     if (p < tasks) {
-      // Only the kinematics differ between a pair and a wall; the law (most of a contact's
-      // square roots and divisions) is one call for both, so a warp whose round mixes
-      // pairs and walls runs it once, not once per branch.
-      const int task = queue[tid][p];
-      const bool pair = task < kWallTask;
-      ContactKinematicsT<Real> ck;
-      Vec3* history;
-      double ratio;
-      if (pair) {
-        unsigned j;
-        if constexpr (L > 1) {
-          j = sh.partner[tid][p];
-        } else {
-          j = d.nbr_idx[task * n + i];
-        }
-        const ParticleState sj{d.x[cur][j], d.v[cur][j], d.w[cur][j], radius_of(d, j),
-                               inv_inertia_of(d, j), d.contacts[cur][j]};
-        pair_kinematics(si, sj, ck);  // touches: the same test as above
-        history = &d.hist[task * n + i];
-        ratio = static_cast<double>(ck.overlap) * inv_d;
-      } else {
-        const int wi = task - kWallTask;
-        const WallContact wc = wall_at(d, wi, xi, ri, table_row);
-        ck = wall_kinematics<Real>(si, wc, omega);
-        history = &d.wall_hist[wi * n + i];
-        ratio = wc.overlap * inv_d;  // the geometry's, as on the CPU
-      }
-      Vec3T<Real> h = vec3_cast<Real>(*history);
-      cf = contact_force_cast<double>(contact_force(select_contact_params(pair, pp, pw), ck, dt, h));
-      *history = vec3_cast<double>(h);
-      max_ratio = fmax(max_ratio, ratio);
+      max_ratio = fmax(max_ratio, evaluate_task<L, Real>(d, cur, table_row, omega, i, si, tid, p, sh, pp, pw, dt, cf));
     }
     // The stiffness sums follow the CPU's order too: pairs, then walls (queue order).
     if constexpr (L == 1) {
