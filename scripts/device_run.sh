@@ -42,7 +42,10 @@ for s in $stages; do
     # CUDA_FILTER: a gtest filter for the device tests (default: all); cuda_tests_new runs
     # the tests of code that has not passed on a device yet (NEW_TESTS), never stopping the run.
     cuda_tests) step cuda_tests "$B/cuda_tests" --gtest_filter="${CUDA_FILTER:-*}" ;;
-    cuda_tests_new) STOP_ON_FAIL= step cuda_tests_new "$B/cuda_tests" --gtest_filter="${NEW_TESTS:-*Pooled*:*SavedState*}" ;;
+    # Checkpoints on the device only once the state round trip has passed there: if its
+    # test did not pass in this call, the later stages write none (CKPT=0).
+    cuda_tests_new) STOP_ON_FAIL= step cuda_tests_new "$B/cuda_tests" --gtest_filter="${NEW_TESTS:-*Pooled*:*SavedState*}"
+      grep -q '^\[       OK \] CudaBackend.ContinuingFromASavedState' "$L/cuda_tests_new.log" || { CKPT=0; echo "   no device checkpoints in this call (state round trip not passed)"; } ;;
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     # Where the time goes: each single scene's step split into its parts (bench --phases),
     # at the reference and the screening fidelity, and for 1e6 particles.
