@@ -15,20 +15,12 @@
 #include "study/point_cache.hpp"
 #include "study/scene_run.hpp"
 #include "study/study_file.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace study;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tumbler_checkpoint_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 struct Interrupted {};
 

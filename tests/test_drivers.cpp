@@ -15,20 +15,12 @@
 
 #include "engine/errors.hpp"
 #include "study/drivers.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace study;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tumbler_drivers_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // Known minima: for N_b = n the best design is L* = 0.3 + 0.1 n, W* = 0.9 - 0.1 n, with
 // the value 5 + (n - 3)^2, so N_b = 3 is the optimum overall.

@@ -17,20 +17,12 @@
 #include "study/farm_drivers.hpp"
 #include "study/mpi_task_farm.hpp"
 #include "thread_task_farm.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 using namespace study;
 
 namespace {
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tumbler_farm_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 // A smooth bowl per baffle count (minimum at L = 0.3 + 0.1 n, W = 0.9 - 0.1 n), plus a
 // seed-dependent offset so replicates differ.

@@ -19,6 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include "temp_dir.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -31,15 +33,6 @@ constexpr bool kBuiltWithMpi = TUMBLER_BUILT_WITH_MPI;
 
 #define SKIP_WITHOUT_MPI()                                                              \
   if (!kBuiltWithMpi || kMpiexec.empty()) GTEST_SKIP() << "this build has no MPI"
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tumbler_mpi_cli_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 std::string slurp(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);

@@ -22,6 +22,7 @@
 #include "study/hdf5_file.hpp"
 #include "study/point_cache.hpp"
 #include "study/result_record.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -32,22 +33,6 @@ using study::RunResult;
 using Kind = CacheLookup::Kind;
 
 // A fresh directory per test, removed afterwards.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int counter = 0;
-    std::random_device rd;
-    path = fs::temp_directory_path() / ("tumbler_cache_test_" + std::to_string(::getpid()) + "_" +
-                                        std::to_string(counter++) + "_" + std::to_string(rd()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
-
 engine::Scene scene(std::uint64_t seed = 1, double dt = 1e-6) {
   nlohmann::json j = nlohmann::json::parse(
       R"({"name":"t","drum":{"radius":0.02,"length":0.03},"particles":{"fill":0.3}})");

@@ -16,6 +16,7 @@
 
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -27,28 +28,6 @@ using study::RunStatus;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A fresh directory per test, removed afterwards.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static int counter = 0;
-    std::random_device rd;
-    path = fs::temp_directory_path() /
-           ("tumbler_result_test_" + std::to_string(::getpid()) + "_" +
-            std::to_string(counter++) + "_" + std::to_string(rd()));
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-  std::vector<std::string> entries() const {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(path)) out.push_back(e.path().filename().string());
-    return out;
-  }
-};
-
 objectives::MixingTime mixing(double target, double base) {
   objectives::MixingTime m;
   m.target = target;

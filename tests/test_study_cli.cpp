@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "study/result_record.hpp"
+#include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
@@ -25,15 +26,6 @@ namespace {
 
 const std::string kTumbler = TUMBLER_EXECUTABLE;
 const std::string kStudy = std::string(TUMBLER_SOURCE_DIR) + "/studies/smoke_sweep.json";
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tumbler_study_cli_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
 
 struct Outcome {
   int code = -1;
