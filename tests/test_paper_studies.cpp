@@ -54,3 +54,45 @@ TEST(PaperStudies, OptimumReadsWithItsSevenBaffleCounts) {
   EXPECT_EQ(s.driver, study::Driver::Optimise);
   EXPECT_EQ(study::optimise_levels(s).size(), 7u);
 }
+
+namespace {
+
+std::set<std::string> common(const std::set<std::string>& a, const std::set<std::string>& b) {
+  std::set<std::string> out;
+  for (const std::string& k : a) {
+    if (b.count(k)) out.insert(k);
+  }
+  return out;
+}
+
+}  // namespace
+
+// The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
+// varies one thing from the same alternate base point (N_b = 4, L_b/L = 0.75, W_b/R = 5/6),
+// so each pair of tables shares exactly that point's 3 seeds and nothing else; a table
+// whose values missed the base (a rounded 5/6, say) would simulate it again, and one that
+// drifted from its scene would share nothing.
+TEST(PaperStudies, HalfScaleTablesShareOnlyTheirBasePoint) {
+  const std::vector<std::string> tables = {
+      "arrangements_half_scale_cpu", "baffle_length_half_scale_cpu",
+      "baffle_width_half_scale_cpu", "baffle_count_half_scale_cpu"};
+  std::vector<std::set<std::string>> keys;
+  for (const std::string& t : tables) keys.push_back(keys_of(t));
+  EXPECT_EQ(keys[0].size(), 3u * 3u);
+  EXPECT_EQ(keys[1].size(), 6u * 3u);
+  EXPECT_EQ(keys[2].size(), 5u * 3u);
+  EXPECT_EQ(keys[3].size(), 5u * 3u);
+  const std::set<std::string> base = common(keys[0], keys[3]);
+  EXPECT_EQ(base.size(), 3u);
+  for (std::size_t i = 0; i < tables.size(); ++i) {
+    for (std::size_t j = i + 1; j < tables.size(); ++j) {
+      EXPECT_EQ(common(keys[i], keys[j]), base) << tables[i] << " and " << tables[j];
+    }
+  }
+  // The scene is the base case halved: the same aspect L/R = 2, R = 25 mm.
+  const study::Study s = study::read_study_file(kPaper + "baffle_count_half_scale_cpu.json");
+  const engine::Scene scene = study::scene_for_point(s, {4.0}, 1);
+  EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
+  EXPECT_DOUBLE_EQ(scene.drum.length / scene.drum.radius, 2.0);
+  EXPECT_EQ(scene.baffles.count, 4);
+}
