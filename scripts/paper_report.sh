@@ -23,7 +23,7 @@ done
 # The half-scale drum's tables on the CPU (R = 25 mm, L = 50 mm, 1,754 grains; run on the dev
 # VM while the GPU machine could not be started; docs/reproduction.md), from their own cache.
 half=results/paper/half_scale_cpu
-for table in arrangements baffle_count; do
+for table in arrangements baffle_length baffle_width baffle_count; do
   "$tumbler" report "studies/paper/${table}_half_scale_cpu.json" --cache "$half/cache" --out "$half/$table" --quiet
 done
 "$python" scripts/paper_tables.py "$half"

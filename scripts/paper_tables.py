@@ -43,7 +43,9 @@ TABLES = [
 
 
 def short(name):
-    return name.rsplit("/", 1)[-1]
+    # A JSON pointer ("/baffles/arrangement") by its last field; a named parameter
+    # ("L_b/L", "W_b/R") as it is.
+    return name.rsplit("/", 1)[-1] if name.startswith("/") else name
 
 
 def fmt(v):
@@ -164,6 +166,14 @@ def plot_design(out_dir, summaries):
         label = names[0]
         xs = [number(pt["values"][path]) for pt in points]
         errorbar(ax, xs, [pt["t90_fit"] for pt in points])
+        # Hollow markers: every seed censored (M < 0.9 at t_max), so t90 is the fit's
+        # extrapolation, not a measured crossing.
+        cx = [(x, pt["t90_fit"][0]) for x, pt in zip(xs, points)
+              if pt["finished"] and pt["censored"] == pt["finished"]]
+        if cx:
+            ax.plot(*zip(*cx), "o", color="C0", markerfacecolor="white", zorder=3,
+                    label="censored (extrapolated)")
+            ax.legend(fontsize=8)
         ax.set_xlabel(label)
         ax.set_ylabel("t90 (fit) [s]")
         ax.grid(alpha=0.3)
