@@ -49,9 +49,12 @@ def short(name):
 
 
 def fmt(v):
-    if isinstance(v, str):
+    # Values come from the CSV as text: a number is shown to 4 digits (1/6 as 0.1667), a
+    # label (an arrangement's name) as it is.
+    try:
+        return f"{float(v):.4g}"
+    except ValueError:
         return v
-    return f"{v:.4g}"
 
 
 def mean_sd(values):
