@@ -15,15 +15,18 @@ cd "$(dirname "$0")/.."
 tumbler="${TUMBLER:-build/app/tumbler}"
 python=/usr/bin/python3
 [ -x "$python" ] || python=python3
-cache=results/paper/cache
-for table in arrangements baffle_length baffle_width baffle_count fill speed diameter drum_size optimum; do
-  "$tumbler" report "studies/paper/$table.json" --cache "$cache" --out "results/paper/$table" --quiet
-done
-"$python" scripts/paper_tables.py results/paper
+# report CACHE OUT SUFFIX TABLE...: each table's report from CACHE into OUT/TABLE, then the
+# combined tables and charts of OUT.
+report() {
+  local cache=$1 out=$2 suffix=$3 table; shift 3
+  for table in "$@"; do
+    "$tumbler" report "studies/paper/$table$suffix.json" --cache "$cache" --out "$out/$table" --quiet
+  done
+  "$python" scripts/paper_tables.py "$out"
+}
+report results/paper/cache results/paper "" \
+  arrangements baffle_length baffle_width baffle_count fill speed diameter drum_size optimum
 # The half-scale drum's tables on the CPU (R = 25 mm, L = 50 mm, 1,754 grains; run on the dev
 # VM while the GPU machine could not be started; docs/reproduction.md), from their own cache.
-half=results/paper/half_scale_cpu
-for table in arrangements baffle_length baffle_width baffle_count; do
-  "$tumbler" report "studies/paper/${table}_half_scale_cpu.json" --cache "$half/cache" --out "$half/$table" --quiet
-done
-"$python" scripts/paper_tables.py "$half"
+report results/paper/half_scale_cpu/cache results/paper/half_scale_cpu _half_scale_cpu \
+  arrangements baffle_length baffle_width baffle_count

@@ -4,6 +4,8 @@
 // campaign run leaves each table's own sweep nothing to simulate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <iterator>
 #include <set>
 #include <string>
 #include <vector>
@@ -59,9 +61,7 @@ namespace {
 
 std::set<std::string> common(const std::set<std::string>& a, const std::set<std::string>& b) {
   std::set<std::string> out;
-  for (const std::string& k : a) {
-    if (b.count(k)) out.insert(k);
-  }
+  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::inserter(out, out.end()));
   return out;
 }
 

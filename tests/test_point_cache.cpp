@@ -32,7 +32,6 @@ using study::PointCache;
 using study::RunResult;
 using Kind = CacheLookup::Kind;
 
-// A fresh directory per test, removed afterwards.
 engine::Scene scene(std::uint64_t seed = 1, double dt = 1e-6) {
   nlohmann::json j = nlohmann::json::parse(
       R"({"name":"t","drum":{"radius":0.02,"length":0.03},"particles":{"fill":0.3}})");

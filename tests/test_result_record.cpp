@@ -27,7 +27,6 @@ using study::RunStatus;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// A fresh directory per test, removed afterwards.
 objectives::MixingTime mixing(double target, double base) {
   objectives::MixingTime m;
   m.target = target;
