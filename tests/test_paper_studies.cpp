@@ -8,6 +8,7 @@
 #include <iterator>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "study/drivers.hpp"
@@ -95,4 +96,31 @@ TEST(PaperStudies, HalfScaleTablesShareOnlyTheirBasePoint) {
   EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
   EXPECT_DOUBLE_EQ(scene.drum.length / scene.drum.radius, 2.0);
   EXPECT_EQ(scene.baffles.count, 4);
+}
+
+// Table 5 on the same drum: fill, speed and diameter, each none against alternate. Each
+// holds the base scene's two arrangements (fill 0.4, 30 rpm, d = 3 mm), the very points of
+// table 1's none and alternate rows, so any two of these tables share those 2 x 3 keys and
+// nothing else, and with the baffle tables only the alternate base point.
+TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
+  const std::set<std::string> arrangements = keys_of("arrangements_half_scale_cpu");
+  const std::set<std::string> count = keys_of("baffle_count_half_scale_cpu");
+  const std::set<std::string> base_alternate = common(arrangements, count);
+  ASSERT_EQ(base_alternate.size(), 3u);
+  const std::vector<std::pair<std::string, std::size_t>> tables = {
+      {"fill_half_scale_cpu", 4}, {"speed_half_scale_cpu", 4}, {"diameter_half_scale_cpu", 3}};
+  std::vector<std::set<std::string>> keys;
+  for (const auto& [name, values] : tables) {
+    keys.push_back(keys_of(name));
+    EXPECT_EQ(keys.back().size(), values * 2u * 3u) << name;
+    const std::set<std::string> base = common(keys.back(), arrangements);
+    EXPECT_EQ(base.size(), 2u * 3u) << name << ": none and alternate of the base scene";
+    EXPECT_EQ(common(keys.back(), count), base_alternate) << name;
+  }
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    for (std::size_t j = i + 1; j < keys.size(); ++j) {
+      EXPECT_EQ(common(keys[i], keys[j]), common(keys[i], arrangements))
+          << tables[i].first << " and " << tables[j].first;
+    }
+  }
 }
