@@ -100,8 +100,9 @@ TEST(PaperStudies, HalfScaleTablesShareOnlyTheirBasePoint) {
 
 // Table 5 on the same drum: fill, speed and diameter, each none against alternate. Each
 // holds the base scene's two arrangements (fill 0.4, 30 rpm, d = 3 mm), the very points of
-// table 1's none and alternate rows, so any two of these tables share those 2 x 3 keys and
-// nothing else, and with the baffle tables only the alternate base point.
+// table 1's none and alternate rows (for as many seeds as the table has: the diameter
+// table's 2 mm grains cost 5x a base point, so it may hold fewer), so any two of these
+// tables share only those keys, and with the baffle tables only the alternate base point.
 TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
   const std::set<std::string> arrangements = keys_of("arrangements_half_scale_cpu");
   const std::set<std::string> count = keys_of("baffle_count_half_scale_cpu");
@@ -111,16 +112,25 @@ TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
       {"fill_half_scale_cpu", 4}, {"speed_half_scale_cpu", 4}, {"diameter_half_scale_cpu", 3}};
   std::vector<std::set<std::string>> keys;
   for (const auto& [name, values] : tables) {
+    SCOPED_TRACE(name);
+    const int replicates = study::read_study_file(kPaper + name + ".json").replicates;
+    ASSERT_GE(replicates, 1);
+    ASSERT_LE(replicates, 3);
+    const auto seeds = static_cast<std::size_t>(replicates);
     keys.push_back(keys_of(name));
-    EXPECT_EQ(keys.back().size(), values * 2u * 3u) << name;
-    const std::set<std::string> base = common(keys.back(), arrangements);
-    EXPECT_EQ(base.size(), 2u * 3u) << name << ": none and alternate of the base scene";
-    EXPECT_EQ(common(keys.back(), count), base_alternate) << name;
+    EXPECT_EQ(keys.back().size(), values * 2u * seeds);
+    EXPECT_EQ(common(keys.back(), arrangements).size(), 2u * seeds)
+        << "none and alternate of the base scene";
+    const std::set<std::string> alternate = common(keys.back(), count);
+    EXPECT_EQ(alternate.size(), seeds);
+    EXPECT_EQ(common(alternate, base_alternate), alternate);
   }
   for (std::size_t i = 0; i < keys.size(); ++i) {
     for (std::size_t j = i + 1; j < keys.size(); ++j) {
-      EXPECT_EQ(common(keys[i], keys[j]), common(keys[i], arrangements))
+      const std::set<std::string> shared = common(keys[i], keys[j]);
+      EXPECT_EQ(common(shared, arrangements), shared)
           << tables[i].first << " and " << tables[j].first;
+      EXPECT_FALSE(shared.empty()) << tables[i].first << " and " << tables[j].first;
     }
   }
 }
