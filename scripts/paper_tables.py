@@ -155,6 +155,16 @@ def errorbar(ax, xs, ms, label=None, **kw):
                 label=label, **kw)
 
 
+def mark_censored(ax, xs, points, color, label=None):
+    """Hollow markers where every seed was censored (M < 0.9 at t_max), so t90 is the
+    fit's extrapolation, not a measured crossing. Returns whether any point was."""
+    cx = [(x, pt["t90_fit"][0]) for x, pt in zip(xs, points)
+          if pt["finished"] and pt["censored"] == pt["finished"]]
+    if cx:
+        ax.plot(*zip(*cx), "o", color=color, markerfacecolor="white", zorder=3, label=label)
+    return bool(cx)
+
+
 def plot_design(out_dir, summaries):
     panels = [("baffle_length", ("L_b/L", "/baffles/length_ratio")),
               ("baffle_width", ("W_b/R", "/baffles/width_ratio")),
@@ -169,13 +179,7 @@ def plot_design(out_dir, summaries):
         label = names[0]
         xs = [number(pt["values"][path]) for pt in points]
         errorbar(ax, xs, [pt["t90_fit"] for pt in points])
-        # Hollow markers: every seed censored (M < 0.9 at t_max), so t90 is the fit's
-        # extrapolation, not a measured crossing.
-        cx = [(x, pt["t90_fit"][0]) for x, pt in zip(xs, points)
-              if pt["finished"] and pt["censored"] == pt["finished"]]
-        if cx:
-            ax.plot(*zip(*cx), "o", color="C0", markerfacecolor="white", zorder=3,
-                    label="censored (extrapolated)")
+        if mark_censored(ax, xs, points, "C0", "censored (extrapolated)"):
             ax.legend(fontsize=8)
         ax.set_xlabel(label)
         ax.set_ylabel("t90 (fit) [s]")
@@ -225,24 +229,31 @@ def plot_arrangements(out_dir, summaries):
 
 
 def plot_systems(out_dir, summaries):
-    panels = [("fill", "/particles/fill", "fill"), ("speed", "/drum/rpm", "rpm"),
-              ("diameter", "/particles/diameter", "d [m]"), ("drum_size", "/drum/radius", "R [m]")]
+    # (table, parameter, axis label, scale of the axis from the parameter's SI value)
+    panels = [("fill", "/particles/fill", "fill", 1.0), ("speed", "/drum/rpm", "rpm", 1.0),
+              ("diameter", "/particles/diameter", "d [mm]", 1e3),
+              ("drum_size", "/drum/radius", "R [mm]", 1e3)]
     have = [p for p in panels if p[0] in summaries]
     if not have:
         return
     fig, axes = plt.subplots(1, len(have), figsize=(3.6 * len(have), 3.4), squeeze=False)
-    for ax, (table, path, label) in zip(axes[0], have):
+    for ax, (table, path, label, scale) in zip(axes[0], have):
         _, points = summaries[table]
+        censored = False
         for arrangement, color in (("none", "C0"), ("alternate", "C2")):
             sel = [pt for pt in points if pt["values"].get("/baffles/arrangement") == arrangement]
-            errorbar(ax, [number(pt["values"][path]) for pt in sel], [pt["t90_fit"] for pt in sel],
-                     label=arrangement, color=color)
+            xs = [scale * number(pt["values"][path]) for pt in sel]
+            errorbar(ax, xs, [pt["t90_fit"] for pt in sel], label=arrangement, color=color)
+            censored |= mark_censored(ax, xs, sel, color)
+        if censored:
+            ax.plot([], [], "o", color="grey", markerfacecolor="white",
+                    label="censored (extrapolated)")
         ax.set_xlabel(label)
         ax.set_ylabel("t90 (fit) [s]")
         ax.set_yscale("log")
         ax.grid(alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend()
+            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(out_dir, "systems.png"), dpi=120)
     plt.close(fig)
