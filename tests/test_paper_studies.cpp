@@ -101,7 +101,7 @@ TEST(PaperStudies, HalfScaleTablesShareOnlyTheirBasePoint) {
 // Table 5 on the same drum: fill, speed and diameter, each none against alternate. Each
 // holds the base scene's two arrangements (fill 0.4, 30 rpm, d = 3 mm), the very points of
 // table 1's none and alternate rows (for as many seeds as the table has: the diameter
-// table's 2 mm grains cost 5x a base point, so it may hold fewer), so any two of these
+// table's 2 mm runs took 7x a base point, so it may hold fewer), so any two of these
 // tables share only those keys, and with the baffle tables only the alternate base point.
 TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
   const std::set<std::string> arrangements = keys_of("arrangements_half_scale_cpu");
@@ -111,12 +111,14 @@ TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
   const std::vector<std::pair<std::string, std::size_t>> tables = {
       {"fill_half_scale_cpu", 4}, {"speed_half_scale_cpu", 4}, {"diameter_half_scale_cpu", 3}};
   std::vector<std::set<std::string>> keys;
+  std::vector<std::size_t> seeds_of;
   for (const auto& [name, values] : tables) {
     SCOPED_TRACE(name);
     const int replicates = study::read_study_file(kPaper + name + ".json").replicates;
     ASSERT_GE(replicates, 1);
     ASSERT_LE(replicates, 3);
     const auto seeds = static_cast<std::size_t>(replicates);
+    seeds_of.push_back(seeds);
     keys.push_back(keys_of(name));
     EXPECT_EQ(keys.back().size(), values * 2u * seeds);
     EXPECT_EQ(common(keys.back(), arrangements).size(), 2u * seeds)
@@ -130,7 +132,9 @@ TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
       const std::set<std::string> shared = common(keys[i], keys[j]);
       EXPECT_EQ(common(shared, arrangements), shared)
           << tables[i].first << " and " << tables[j].first;
-      EXPECT_FALSE(shared.empty()) << tables[i].first << " and " << tables[j].first;
+      // Both base arrangements for every seed the two tables have in common (seeds from 1).
+      EXPECT_EQ(shared.size(), 2u * std::min(seeds_of[i], seeds_of[j]))
+          << tables[i].first << " and " << tables[j].first;
     }
   }
 }
