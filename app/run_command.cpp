@@ -48,7 +48,8 @@ int run(const RunArgs& a) {
   const engine::Backend backend = resolve_backend(a.backend);
   const std::filesystem::path out =
       a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
-  // The directory is made only for what is written; an unstable run leaves none behind.
+  // The directory is made only for what is written; a run that does not finish leaves
+  // none behind (discard_partial_output below).
   const bool out_existed = std::filesystem::exists(out);
   std::filesystem::create_directories(out);
 
@@ -66,12 +67,30 @@ int run(const RunArgs& a) {
               << scene.time.dt << " s, backend " << engine::to_string(backend) << ") -> "
               << out.string() << "\n";
   }
-  const study::RunResult r = study::run_scene(scene, options);
+  // A run that does not finish leaves nothing half-written: its snapshots (a partial
+  // series of a run that has no result) go, and so does the directory if this run made it.
+  auto discard_partial_output = [&] {
+    std::error_code ec;
+    if (snapshots) {
+      const std::string h5 = snapshots->h5_path(), xdmf = snapshots->xdmf_path();
+      snapshots.reset();
+      std::filesystem::remove(xdmf, ec);
+      std::filesystem::remove(h5, ec);
+    }
+    if (!out_existed && std::filesystem::is_empty(out, ec)) std::filesystem::remove(out, ec);
+  };
+  study::RunResult r;
+  try {
+    r = study::run_scene(scene, options);
+  } catch (...) {
+    progress.finish();
+    discard_partial_output();
+    throw;
+  }
   progress.finish();
   if (r.status == study::RunStatus::Unstable) {
     std::cerr << "tumbler: " << r.message << "\n";
-    snapshots.reset();
-    if (!out_existed && std::filesystem::is_empty(out)) std::filesystem::remove(out);
+    discard_partial_output();
     return kExitUnstable;
   }
   study::write_result((out / "result.h5").string(), r);

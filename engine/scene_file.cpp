@@ -11,6 +11,7 @@
 
 #include "engine/errors.hpp"
 #include "engine/json_file.hpp"
+#include "engine/physics/walls.hpp"
 
 namespace engine {
 
@@ -342,6 +343,12 @@ void read_baffles(const Block& root, Scene& s) {
     bs.plates = given;  // resolve_plates keeps a custom list as it is
   }
   bs.plates = resolve_plates(bs, s.drum);
+  // The walls are a fixed-size table shared by both backends (engine/physics/walls.hpp:
+  // one bit per wall in a 64-bit contact mask), so more plates cannot be simulated.
+  if (bs.plates.size() > static_cast<std::size_t>(kMaxPlates))
+    b.fail(bs.arrangement == Arrangement::Custom ? "plates" : "count",
+           "at most " + std::to_string(kMaxPlates) + " baffle plates can be simulated, this gives " +
+               std::to_string(bs.plates.size()));
   if (bs.arrangement != Arrangement::Custom && b.has("plates")) {
     bool same = given.size() == bs.plates.size();
     for (std::size_t i = 0; same && i < given.size(); ++i)

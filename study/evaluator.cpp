@@ -57,8 +57,21 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   e.request = p;
   const engine::Scene scene = scene_for_point(study_, p.values, p.seed);
   e.cache_key = cache_key(scene);
-  const CacheLookup found = cache_.lookup(scene);
-  if (found.kind == CacheLookup::Kind::Corrupt && !quiet_) {
+  CacheLookup found = cache_.lookup(scene);
+  // A failure is not a result of the point: it is reported from the cache (cache-only
+  // evaluations), but evaluating retries it, keeping the old record under failed/.
+  if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed &&
+      !cache_only_) {
+    const std::optional<std::string> moved = cache_.set_aside_failed(scene);
+    if (moved && !quiet_)
+      std::fprintf(stderr, "cache: point %s had failed (%s); evaluating again, the record is in '%s'\n",
+                   e.cache_key.c_str(), found.result->message.c_str(), moved->c_str());
+    found = cache_.lookup(scene);  // a result another process stored meanwhile is a hit
+    if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed)
+      found = CacheLookup{};  // its set-aside failed: evaluate anyway, store replaces it
+  }
+  // Even under --quiet: a file moved out of the cache is something the user must hear of.
+  if (found.kind == CacheLookup::Kind::Corrupt) {
     std::fprintf(stderr, "cache: %s (evaluating again)\n", found.message.c_str());
   }
   const std::filesystem::path checkpoint =

@@ -15,6 +15,7 @@
 #include <system_error>
 #include <utility>
 
+#include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/version.hpp"
 #include "study/hdf5_file.hpp"
@@ -95,13 +96,13 @@ void sync_dirs(const std::string& moved_to, const std::string& moved_from) {
   }
 }
 
-// Renames `path` into dir/quarantine without ever replacing an earlier quarantined file
+// Renames `path` into dir/<subdir> (quarantine, failed) without ever replacing an earlier quarantined file
 // (RENAME_NOREPLACE; on EEXIST the clock has moved on by the next try). rename, not
 // copy + unlink: it moves exactly the inode at `path`, so a valid file a writer renames
 // into place meanwhile is either moved aside whole or left alone, never destroyed.
-std::string move_to_quarantine(const std::string& dir, const std::string& key,
-                               const std::string& path) {
-  const fs::path qdir = fs::path(dir) / "quarantine";
+std::string move_aside(const std::string& dir, const std::string& subdir, const std::string& key,
+                       const std::string& path) {
+  const fs::path qdir = fs::path(dir) / subdir;
   fs::create_directories(qdir);
   for (int attempt = 0; attempt < 1000; ++attempt) {
     const std::string dest =
@@ -124,7 +125,7 @@ std::string move_to_quarantine(const std::string& dir, const std::string& key,
     throw std::system_error(err, std::generic_category(),
                             "cannot move '" + path + "' to '" + dest + "'");
   }
-  throw std::runtime_error("cannot find a free quarantine name for '" + path + "'");
+  throw std::runtime_error("cannot find a free name in '" + qdir.string() + "' for '" + path + "'");
 }
 
 // True if `stored` is some JSON dump of the scene whose canonical JSON is `canonical`
@@ -141,7 +142,7 @@ bool describes_scene(const std::string& stored, const std::string& canonical) {
 }  // namespace
 
 std::string quarantine_file(const std::string& dir, const std::string& key, const std::string& path) {
-  return move_to_quarantine(dir, key, path);
+  return move_aside(dir, "quarantine", key, path);
 }
 
 std::uint64_t fnv1a_64(std::string_view bytes) {
@@ -202,12 +203,36 @@ CacheLookup PointCache::lookup(const engine::Scene& scene) const {
 
     CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
     try {
-      const std::string dest = move_to_quarantine(dir_, key, path);
+      const std::string dest = move_aside(dir_, "quarantine", key, path);
       out.message = why + "; moved to '" + dest + "'; the point will be evaluated again";
     } catch (const std::exception& e) {
-      out.message = why + "; could not move it aside (" + e.what() + ")";
+      // Evaluating now would store over the file: stop instead, leaving it as it is.
+      throw engine::InputError(path, "",
+                               why + "; it could not be moved to the quarantine (" + e.what() +
+                                   "), so it was left in place and nothing was evaluated: "
+                                   "move it out of the cache by hand");
     }
     return out;
+  }
+}
+
+std::optional<std::string> PointCache::set_aside_failed(const engine::Scene& scene) const {
+  const std::string key = cache_key(scene);
+  const std::string path = (fs::path(dir_) / (key + ".h5")).string();
+  // Only a record that still reads as this scene's failure is moved: a writer may have
+  // renamed a fresh result over it since the caller looked.
+  try {
+    const RunResult r = read_result(path);
+    if (r.status != RunStatus::Failed || !mismatch(r, canonical_scene_json(scene)).empty())
+      return std::nullopt;
+  } catch (const CorruptResult&) {
+    return std::nullopt;  // gone or replaced meanwhile: the next lookup judges it
+  }
+  try {
+    return move_aside(dir_, "failed", key, path);
+  } catch (const std::system_error& e) {
+    if (e.code() == std::errc::no_such_file_or_directory) return std::nullopt;  // another shard
+    throw;
   }
 }
 

@@ -75,8 +75,17 @@ class PointCache {
 
   // Hit: the stored result. Miss: no file. Corrupt (truncated, foreign, unreadable, another
   // physics version, or another scene under this key): the file has been moved to the
-  // quarantine and message says why and where; the caller re-evaluates the point.
+  // quarantine and message says why and where; the caller re-evaluates the point. If it
+  // cannot be moved there, throws engine::InputError naming the file (exit 2) and leaves
+  // it untouched, since the re-evaluation would store over it.
   CacheLookup lookup(const engine::Scene& scene) const;
+
+  // A stored Failed result (an exception in the engine or the machine, not a property of
+  // the design point) is kept for the report but retried by the next evaluation: this
+  // moves it to dir/failed/<key>.<UTC timestamp>.<pid>.h5 (never over an earlier one, never
+  // deleted) and returns the new path; nullopt if the file there is no longer this scene's
+  // failure (a result replaced it meanwhile, or another process moved it first).
+  std::optional<std::string> set_aside_failed(const engine::Scene& scene) const;
 
   // Stores atomically under path_for(scene), replacing any file there. result.scene_json
   // may be empty or describe this scene (canonically, or as scene_to_json(scene).dump()

@@ -83,9 +83,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       z[i] = s.position[i].z;
       finite = finite && std::isfinite(z[i]);
     }
-    // A non-finite position means an instability the engine's check is about to report
-    // (status Unstable); the diagnostics skip that sample rather than end the run with a
-    // different error. Ids and species are the engine's contract: a violation throws.
+    // Every sample is taken right after Simulation::check_stability() (checked_sample
+    // below), so a non-finite position cannot reach here from a blow-up; skipping such a
+    // sample is only a guard. Ids and species are the engine's contract: a violation throws.
     if (finite) axial.add_sample(s.time, z, s.species, s.id);
     const auto m3 = objectives::lacey_index_cells(s.position, s.species, scene.drum.radius,
                                                   scene.drum.length, scene.mixing.cell_size,
@@ -186,7 +186,14 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     const auto t_mix = Clock::now();
     const long long s_mix = resumed ? resumed->mixing_start_step : sim->step_count();
     double above_since = resumed ? resumed->above_since : nan;  // time M first stayed >= stop_level
-    double m = resumed ? r.curve.index.back() : sample(sim->snapshot(false));
+    // The engine checks its state every diagnostics.check_interval steps, which need not
+    // divide the steps between samples: check here too, so that no sample (and no status
+    // Ok or Censored) is ever taken from a state that has blown up since the last check.
+    auto checked_sample = [&] {
+      sim->check_stability();
+      return sample(sim->snapshot(false));
+    };
+    double m = resumed ? r.curve.index.back() : checked_sample();
     if (!resumed && options.on_snapshot && snapshot_steps > 0) options.on_snapshot(sim->snapshot(true));
     long long mixing_steps = resumed ? resumed->mixing_steps : 0;
     // The first snapshot step after the steps done (what the uninterrupted run has there).
@@ -216,7 +223,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
           next_snapshot += snapshot_steps;
         }
       }
-      m = sample(sim->snapshot(false));
+      m = checked_sample();
       if (m >= scene.mixing.stop_level) {
         if (std::isnan(above_since)) above_since = sim->time();
       } else {

@@ -58,6 +58,7 @@ const std::map<std::string, Expected>& table() {
       {"string_for_number.json", {"/drum/radius", "string"}},
       {"syntax_error.json", {"", "line 2"}},
       {"too_many_particles.json", {"/particles/count", "too many"}},
+      {"too_many_plates.json", {"/baffles/count", "at most 16 baffle plates"}},
       {"traditional_length_ratio.json", {"/baffles/length_ratio", "traditional"}},
       {"unknown_arrangement.json", {"/baffles/arrangement", "\"alternate\""}},
       {"unknown_deep_key.json", {"/contact/particle_wall/restitution", "allowed keys"}},

@@ -371,6 +371,8 @@ TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
   TempDir tmp;
   const double dt_hertz = tiny_dt_hertz(tmp);
   const fs::path scene = tmp / "unstable.json";
+  // The scene asks for snapshots: their files are made before the run starts, and must
+  // go with the rest when it does not finish (nothing half-written).
   write_text(scene, tiny_scene_with_dt(factor * dt_hertz, true).dump(2));
   const fs::path out = tmp / "out";
   const Outcome o =
@@ -378,8 +380,7 @@ TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
   EXPECT_EQ(o.code, 3) << o;
   EXPECT_TRUE(contains(o.err, "unstable")) << o;
   EXPECT_TRUE(contains(o.err, "try dt")) << o;
-  EXPECT_FALSE(fs::exists(out / "result.h5")) << o;
-  EXPECT_FALSE(fs::exists(out / "summary.json")) << o;
+  EXPECT_FALSE(fs::exists(out)) << o;
   }
 }
 

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <random>
+#include <set>
 #include <mutex>
 #include <omp.h>
 #include <thread>
@@ -126,6 +127,32 @@ TEST(Optimise, PointsOutsideTheBoundsAreClampedAndFailuresRecorded) {
     EXPECT_EQ(h.result.status, e.result.status);
   }
   EXPECT_TRUE(failed_seen);  // the start point itself fails
+
+  // Evaluating (not cache-only) retries a failed point: a failure is the engine's or the
+  // machine's, not the design's. The old record is kept under failed/, never deleted.
+  int retried = 0, failures = 0;
+  Evaluator retry(s, [&](const engine::Scene& sc) {
+    ++retried;
+    return analytic_runner(sc, &calls);
+  });
+  retry.set_quiet(true);
+  std::set<std::string> failed_keys;
+  for (const Evaluation& e : ev.history()) {
+    if (e.result.status != RunStatus::Failed || !failed_keys.insert(e.cache_key).second) continue;
+    ++failures;
+    const Evaluation h = retry.evaluate(e.request);
+    EXPECT_FALSE(h.cache_hit);
+    EXPECT_EQ(h.result.status, RunStatus::Ok);
+    EXPECT_FALSE(std::isnan(h.objective));
+    EXPECT_TRUE(retry.evaluate(e.request).cache_hit);  // and now the result is the hit
+  }
+  EXPECT_EQ(retried, failures);
+  int kept = 0;
+  for (const auto& f : fs::directory_iterator(fs::path(s.cache_dir) / "failed")) {
+    EXPECT_EQ(f.path().extension(), ".h5");
+    ++kept;
+  }
+  EXPECT_EQ(kept, failures);
 }
 
 TEST(Sweep, FullFactorialTimesReplicates) {

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/version.hpp"
 #include "study/hdf5_file.hpp"
@@ -253,6 +254,25 @@ TEST_P(CorruptFile, IsQuarantinedNotTrusted) {
 INSTANTIATE_TEST_SUITE_P(Kinds, CorruptFile,
                          ::testing::Values("truncated", "random", "foreign_hdf5", "other_physics",
                                            "other_scene"));
+
+// A corrupt file that cannot be moved aside (here a plain file is where the quarantine
+// folder must go) stops the lookup with an error naming it, and stays byte for byte: the
+// evaluation that would follow a Corrupt lookup would store over it.
+TEST(PointCache, CorruptFileThatCannotBeMovedAsideStopsTheLookup) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  spit((tmp.path / "quarantine").string(), "not a folder");
+  spit(cache.path_for(s), "garbage");
+  try {
+    cache.lookup(s);
+    FAIL() << "a corrupt file that could not be quarantined was not reported";
+  } catch (const engine::InputError& e) {
+    EXPECT_EQ(e.file(), cache.path_for(s));
+    EXPECT_NE(std::string(e.what()).find("left in place"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(slurp(cache.path_for(s)), "garbage");
+}
 
 TEST(PointCache, RepeatedQuarantineKeepsEveryFile) {
   TempDir tmp;

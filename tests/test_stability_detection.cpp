@@ -12,6 +12,7 @@
 #include "engine/cpu/cpu_simulation.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
+#include "study/scene_run.hpp"
 
 using namespace engine;
 
@@ -192,4 +193,26 @@ TEST(StabilityDetection, TenthAndThreeHertzStepsRunClean) {
   EXPECT_FALSE(three.caught) << three.cause << " at step " << three.step;
   EXPECT_LT(three.largest_stability_number, 0.5);
   EXPECT_GT(three.largest_stability_number, 0.0);  // contacts were there to measure
+}
+
+// A run never samples (nor reports Ok or Censored) from a state that failed a check
+// since the engine last looked. Here neither the periodic check (check_interval longer
+// than the run) nor the CPU backend's check before a neighbour-list rebuild (a skin of
+// 10 m: no rebuild is ever due) comes, and the criterion is made to fail on a sound state
+// (a stability-number limit of 1e-9, which any contact exceeds): the run must still end
+// Unstable, at the first sample after the lattice has landed, with no Lacey value. (A real
+// blow-up on the CPU always moves some grain past half the skin first; on the device no
+// rebuild checks, so the sample check is what stops a blow-up between two periodic checks.)
+TEST(StabilityDetection, ARunNeverSamplesAnUncheckedState) {
+  Scene s = tiny_baffled(1.0);
+  s.diagnostics.check_interval = 1 << 30;
+  s.diagnostics.max_stability_number = 1e-9;
+  s.neighbours.skin = 10.0;  // m
+  s.settling.min_time = 0.05;
+  s.settling.max_time = 0.1;
+  s.time.t_max = 0.2;
+  const study::RunResult r = study::run_scene(s, {});
+  EXPECT_EQ(r.status, study::RunStatus::Unstable) << r.message;
+  EXPECT_EQ(r.message.rfind("unstable: stiffness", 0), 0u) << r.message;
+  EXPECT_TRUE(r.curve.index.empty());  // caught at the first sample, before it was taken
 }
