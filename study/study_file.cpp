@@ -533,6 +533,10 @@ const char* to_string(Driver d) {
   return "?";
 }
 
+namespace {
+void check_points_together(const Study& s);
+}  // namespace
+
 Study read_study_file(const std::string& path) {
   Study s;
   s.file = path;
@@ -614,6 +618,7 @@ Study read_study_file(const std::string& path) {
     s.sample.points = o.integer("points", s.sample.points, 1);
     s.sample.seed = o.seed("seed", s.sample.seed);
   }
+  check_points_together(s);
   return s;
 }
 
@@ -632,5 +637,64 @@ engine::Scene scene_for_point(const Study& s, const std::vector<double>& values,
     scene = apply_fidelity(fidelity_level(s.fidelity, s.file, "/fidelity"), scene, source);
   return engine::scene_from_json(scene, source);
 }
+
+namespace {
+
+// Each value alone on the base (check_against_base) does not make every combination
+// valid: a smaller diameter with a time step given by hand, say, can pass the step limit
+// alone and break it together. So every point the driver can ask for is resolved now, at
+// its fidelity level, as the evaluator will: the whole table of a sweep (full factorial
+// or its explicit points), and for optimise and sample every combination of the integer
+// values with the corners of the continuous bounds (the scene reader's limits are bounds
+// on single fields or monotone in each, so the corners are where a range breaks them).
+// Resolving a scene is cheap; past kMaxChecked combinations only the first are checked.
+constexpr std::size_t kMaxChecked = 2000;
+
+void check_points_together(const Study& s) {
+  std::vector<std::vector<double>> points;
+  if (s.driver == Driver::Sweep && !s.sweep.points.empty()) {
+    points = s.sweep.points;
+  } else {
+    std::vector<std::vector<double>> axes;
+    for (const Parameter& p : s.parameters) {
+      if (p.values.empty() && !p.has_bounds) return;  // reported elsewhere, if at all
+      if (s.driver == Driver::Sweep || p.integer || !p.has_bounds)
+        axes.push_back(p.values);
+      else
+        axes.push_back({p.min, p.max});
+    }
+    for (const auto& a : axes)
+      if (a.empty()) return;
+    std::vector<std::size_t> at(axes.size(), 0);
+    for (bool more = true; more && points.size() < kMaxChecked;) {
+      std::vector<double> v;
+      for (std::size_t i = 0; i < axes.size(); ++i) v.push_back(axes[i][at[i]]);
+      points.push_back(std::move(v));
+      more = false;
+      for (std::size_t i = axes.size(); i-- > 0;) {
+        if (++at[i] < axes[i].size()) {
+          more = true;
+          break;
+        }
+        at[i] = 0;
+      }
+    }
+  }
+  for (const std::vector<double>& v : points) {
+    try {
+      scene_for_point(s, v, s.base_seed);
+    } catch (const InputError& e) {
+      std::string shown;
+      for (std::size_t i = 0; i < v.size(); ++i)
+        shown += (i ? ", " : "") + s.parameters[i].name + " = " + value_text(s.parameters[i], v[i]);
+      throw InputError(s.file, "/parameters",
+                       "the point " + shown + (s.fidelity.empty() ? "" : " at fidelity \"" + s.fidelity + "\"") +
+                           " gives an invalid scene: " +
+                           (e.json_path().empty() ? "/" : e.json_path()) + ": " + e.message());
+    }
+  }
+}
+
+}  // namespace
 
 }  // namespace study

@@ -25,6 +25,9 @@
 //   is expanded into its values, so it may not also give "values".
 // - Each bound and each given value is tried on the base scene (that parameter alone)
 //   and must give a valid scene: a range the engine would reject fails at read time.
+//   Then the points together, at the study's fidelity: a sweep's whole table, and for
+//   optimise and sample the integer values crossed with the continuous bounds' corners
+//   (the first 2000 combinations; study_file.cpp, check_points_together).
 // - The blocks "optimise", "sweep", "sample" are optional, but only the block of the
 //   chosen driver may appear. optimise needs at least one continuous parameter; its
 //   "start" defaults to the midpoint of the bounds; an empty "initial_step" leaves the

@@ -218,6 +218,9 @@ const std::map<std::string, Expected>& table() {
       {"fidelity_unknown.json", {"/fidelity", "\"screening\", \"production\""}},
       {"sweep_point_not_a_value.json", {"/sweep/points/1/1", "values of /numerics/force_precision"}},
       {"sweep_point_invalid_together.json", {"/sweep/points/1", "full drum length"}},
+      // Each value is valid on the base (d = 3 mm, dt = 1e-5 s); 2 mm grains with 2e-5 s
+      // are past dt_H = 1.69e-5 s: found at read time, not when the sweep reaches them.
+      {"sweep_invalid_together.json", {"/parameters", "/particles/diameter = 0.002, /time/dt = 2e-05"}},
       {"base_scene_not_scene.json", {"/base_scene", "path"}},
       {"bound_invalid_for_scene.json", {"/parameters/0/max", "/baffles/width_ratio"}},
       {"duplicate_field.json", {"/parameters/1", "second parameter"}},
