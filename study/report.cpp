@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <system_error>
 
 #include "engine/scene_file.hpp"
 #include "study/atomic_text_file.hpp"
@@ -158,9 +159,9 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
   write_text_atomically(files.evaluations_csv, csv.str());
   write_text_atomically(files.curves_csv, curves.str());
 
-  const std::string tmp = files.evaluations_h5 + ".tmp";
-  std::filesystem::remove(tmp);
-  {
+  // A unique temporary, as for the text files: another reporter's is never touched.
+  const std::string tmp = temp_sibling_path(files.evaluations_h5);
+  try {
     const auto guard = h5::lock();
     h5::File f = h5::File::create(tmp);
     f.write_string_attribute("schema", "tumbler-evaluations");
@@ -178,8 +179,13 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
       }
     }
     f.close();
+    fsync_file(tmp);
+    rename_file(tmp, files.evaluations_h5);
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw;
   }
-  std::filesystem::rename(tmp, files.evaluations_h5);
   return files;
 }
 
