@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
 #include "temp_dir.hpp"
 
@@ -283,11 +284,22 @@ TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
   for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
   for (const char* c : {"/time/dt", "status", "objective", "message", "instability_cause", "cache_key"})
     ASSERT_TRUE(col.count(c)) << c;
+  // evaluations.h5 holds the same table: an unstable row's objective is NaN there (no
+  // value, as the empty CSV cell), every other row's a finite number.
+  std::vector<double> h5_objective;
+  {
+    const auto guard = study::h5::lock();
+    const study::h5::File f =
+        study::h5::File::open_read_only((tmp.path / "report" / "evaluations.h5").string());
+    h5_objective = f.open_group("table").read_doubles("objective");
+  }
+  std::size_t row_index = 0;
   int unstable = 0, stable = 0;
-  for (; std::getline(csv, line);) {
+  for (; std::getline(csv, line); ++row_index) {
     const std::vector<std::string> row = csv_fields(line);
     ASSERT_EQ(row.size(), header.size()) << line;
-    for (const std::string& cell : row) EXPECT_NE(cell, "nan") << line;
+    ASSERT_LT(row_index, h5_objective.size());
+    EXPECT_EQ(std::isnan(h5_objective[row_index]), row[col["status"]] == "unstable") << line;
     const double dt = std::stod(row[col["/time/dt"]]);
     const std::string& status = row[col["status"]];
     const std::string& objective = row[col["objective"]];
@@ -314,6 +326,7 @@ TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
   }
   EXPECT_EQ(unstable, 2);
   EXPECT_EQ(stable, 2);
+  EXPECT_EQ(h5_objective.size(), row_index);
 }
 
 // The CUDA execution options are checked at the command line (exit 2 naming the option),
