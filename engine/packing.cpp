@@ -14,10 +14,15 @@ namespace {
 constexpr double kSpacing = 1.06;
 constexpr double kJitter = 0.02;
 constexpr double kWallMargin = 0.03;
-}  // namespace
 
-InitialPacking initial_packing(const Scene& scene) {
-  const auto n = static_cast<std::size_t>(scene.particles.count);
+// Sites of the cubic lattice that keep a particle of the largest size clear of the
+// cylinder, the caps and every plate (plates at their drum-frame angles, theta = 0), at
+// most n of them.
+struct Site {
+  double y, x, z;
+};
+
+std::vector<Site> lattice_sites(const Scene& scene, std::size_t n) {
   const double d = scene.particles.diameter;
   const double spread = scene.particles.diameter_spread;
   const double d_max = d * (1.0 + spread);
@@ -27,11 +32,6 @@ InitialPacking initial_packing(const Scene& scene) {
   const double h = kSpacing * d_max;
   const double margin = kWallMargin * d_max;
 
-  // Sites of the cubic lattice that keep a particle of the largest size clear of the
-  // cylinder, the caps and every plate (plates at their drum-frame angles, theta = 0).
-  struct Site {
-    double y, x, z;
-  };
   std::vector<Site> sites;
   const int nxy = static_cast<int>(std::floor(2.0 * R / h)) + 1;
   const int nz = static_cast<int>(std::floor((L - 2.0 * (a_max + margin)) / h)) + 1;
@@ -56,12 +56,31 @@ InitialPacking initial_packing(const Scene& scene) {
       }
     }
   }
-  if (sites.size() < n) {
-    throw InputError("", "/particles",
-                     "the drum holds only " + std::to_string(sites.size()) +
-                         " particles in the loose starting lattice, but " + std::to_string(n) +
-                         " were asked for (lower the fill or the count)");
-  }
+  return sites;
+}
+
+}  // namespace
+
+std::size_t lattice_capacity(const Scene& scene, std::size_t needed) {
+  return lattice_sites(scene, needed).size();
+}
+
+std::string lattice_shortfall(const Scene& scene) {
+  const auto n = static_cast<std::size_t>(scene.particles.count);
+  const std::size_t held = lattice_capacity(scene, n);
+  if (held >= n) return {};
+  return "the drum holds only " + std::to_string(held) +
+         " particles in the loose starting lattice, but " + std::to_string(n) +
+         " were asked for (lower the fill or the count)";
+}
+
+InitialPacking initial_packing(const Scene& scene) {
+  const auto n = static_cast<std::size_t>(scene.particles.count);
+  const double d = scene.particles.diameter;
+  const double spread = scene.particles.diameter_spread;
+  const double d_max = d * (1.0 + spread);
+  const std::vector<Site> sites = lattice_sites(scene, n);
+  if (sites.size() < n) throw InputError("", "/particles", lattice_shortfall(scene));
 
   SeededUniform rng(scene.seed);
   InitialPacking out;

@@ -11,6 +11,7 @@
 
 #include "engine/errors.hpp"
 #include "engine/json_file.hpp"
+#include "engine/packing.hpp"
 #include "engine/physics/walls.hpp"
 
 namespace engine {
@@ -494,6 +495,9 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
   read_mixing(root, s);
   read_rest(root, s);
   root.child("derived", {"particle_count", "dt_rayleigh", "dt_hertz", "dt_limit"});
+  // Last: the lattice depends on the drum, the grains and the plates together.
+  const std::string shortfall = lattice_shortfall(s);
+  if (!shortfall.empty()) throw InputError(source_name, "/particles", shortfall);
   return s;
 }
 

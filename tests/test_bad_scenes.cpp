@@ -39,6 +39,7 @@ const std::map<std::string, Expected>& table() {
       {"force_precision_unknown.json", {"/numerics/force_precision", "\"double\", \"float\""}},
       {"gravity_two_components.json", {"/gravity", "3 numbers"}},
       {"integer_as_float.json", {"/baffles/count", "integer"}},
+      {"lattice_too_small.json", {"/particles", "holds only"}},
       {"length_ratio_above_one.json", {"/baffles/length_ratio", "(0, 1]"}},
       {"length_ratio_zero.json", {"/baffles/length_ratio", "(0, 1]"}},
       {"n_min_zero.json", {"/mixing/n_min", ">= 1"}},
