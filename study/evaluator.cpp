@@ -21,9 +21,14 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 double objective_value(const RunResult& r, const std::string& objective) {
   if (r.status == RunStatus::Unstable || r.status == RunStatus::Failed) return kNaN;
   if (objective == "t90_fit") return r.mixing.fit_ok ? r.mixing.t_fit : kNaN;
-  if (objective == "t90_raw") return r.mixing.reached ? r.mixing.t_raw : kNaN;
+  // SPEC §6: a run that never reached the level is censored and its objective is the
+  // fitted extrapolation, for the raw objectives too (its status says it is censored).
+  auto raw = [](const objectives::MixingTime& m) {
+    return m.reached ? m.t_raw : (m.fit_ok ? m.t_fit : kNaN);
+  };
+  if (objective == "t90_raw") return raw(r.mixing);
   if (objective == "t95_fit") return r.mixing95.fit_ok ? r.mixing95.t_fit : kNaN;
-  if (objective == "t95_raw") return r.mixing95.reached ? r.mixing95.t_raw : kNaN;
+  if (objective == "t95_raw") return raw(r.mixing95);
   if (objective == "k") return r.mixing.fit_ok ? -r.mixing.k : kNaN;
   return kNaN;
 }

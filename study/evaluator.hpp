@@ -36,7 +36,9 @@ struct Evaluation {
 };
 
 // The study objective of a result: t90_fit (default), t90_raw, t95_fit, t95_raw, or k
-// (maximised, so the value is -k). NaN for unstable or failed runs and missing values.
+// (maximised, so the value is -k). A raw time of a run that never reached its level is
+// the fitted extrapolation (SPEC §6, censored). NaN for unstable or failed runs and for
+// a fit that failed.
 double objective_value(const RunResult& r, const std::string& objective);
 
 class Evaluator {

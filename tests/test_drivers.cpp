@@ -408,3 +408,32 @@ TEST(StopTime, AnOptimisationStopsAndBadInputIsBadInput) {
     EXPECT_EQ(e.json_path(), "/baffles/width_ratio");
   }
 }
+
+// SPEC §6: a run that ends below the level is censored and scored by the fitted
+// extrapolation, whichever objective the study names. An exact exponential approach
+// M = 1 - exp(-k t), sampled every 0.05 s, fits to t90 = ln(10) / k and t95 = ln(20) / k.
+TEST(Objective, CensoredRawTimesAreTheFittedExtrapolation) {
+  const double k = 0.2;  // 1/s: t90 = 11.5 s, t95 = 15.0 s
+  auto run_until = [&](double t_end) {
+    RunResult r;
+    r.status = RunStatus::Ok;
+    objectives::MixingCurve c;
+    for (double t = 0.0; t <= t_end + 1e-9; t += 0.05) {
+      c.time.push_back(t);
+      c.index.push_back(1.0 - std::exp(-k * t));
+    }
+    r.mixing = objectives::mixing_time(c, 0.9, 0.0);
+    r.mixing95 = objectives::mixing_time(c, 0.95, 0.0);
+    return r;
+  };
+  const RunResult short_run = run_until(8.0);  // reaches neither level
+  ASSERT_FALSE(short_run.mixing.reached);
+  EXPECT_NEAR(objective_value(short_run, "t90_raw"), std::log(10.0) / k, 1e-6);
+  EXPECT_NEAR(objective_value(short_run, "t95_raw"), std::log(20.0) / k, 1e-6);
+  EXPECT_EQ(objective_value(short_run, "t90_raw"), objective_value(short_run, "t90_fit"));
+  const RunResult middle = run_until(13.0);  // reaches 0.9, not 0.95
+  ASSERT_TRUE(middle.mixing.reached);
+  ASSERT_FALSE(middle.mixing95.reached);
+  EXPECT_NEAR(objective_value(middle, "t90_raw"), std::log(10.0) / k, 0.05);  // a sample
+  EXPECT_NEAR(objective_value(middle, "t95_raw"), std::log(20.0) / k, 1e-6);
+}
