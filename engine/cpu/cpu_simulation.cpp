@@ -13,6 +13,7 @@
 #include "engine/physics_setup.hpp"
 #include "engine/physics/contact_kinematics.hpp"
 #include "engine/physics/leapfrog.hpp"
+#include "engine/physics/particle_measures.hpp"
 #include "engine/physics/stability.hpp"
 
 namespace engine {
@@ -156,7 +157,7 @@ void CpuSimulation::set_masses() {
     const double r = radius_[i];
     const double m = sphere_mass(scene_.particles.density, r);
     inv_mass_[i] = 1.0 / m;
-    inv_inertia_[i] = 1.0 / (0.4 * m * r * r);
+    inv_inertia_[i] = 1.0 / sphere_inertia(m, r);
   }
 }
 
@@ -397,11 +398,9 @@ Diagnostics CpuSimulation::diagnostics() {
   double ke = 0.0, vmax2 = 0.0;
   long long escaped = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    ke += 0.5 * norm2(v_[i]) / inv_mass_[i] + 0.5 * norm2(w_[i]) / inv_inertia_[i];
+    ke += kinetic_energy(v_[i], w_[i], inv_mass_[i], inv_inertia_[i]);
     vmax2 = std::max(vmax2, norm2(v_[i]));
-    const double dia = 2.0 * radius_[i];
-    const double r = std::sqrt(x_[i].x * x_[i].x + x_[i].y * x_[i].y);
-    if (!(r <= R + dia && x_[i].z >= -dia && x_[i].z <= L + dia)) ++escaped;
+    if (escaped_drum(x_[i], radius_[i], R, L)) ++escaped;
   }
   d.kinetic_energy = ke;
   d.max_speed = std::sqrt(vmax2);

@@ -43,6 +43,7 @@
 #include "engine/cuda/step_kernels.cuh"
 #include "engine/errors.hpp"
 #include "engine/packing.hpp"
+#include "engine/physics/particle_measures.hpp"
 #include "engine/physics/walls.hpp"
 #include "engine/physics_setup.hpp"
 
@@ -69,15 +70,13 @@ __global__ void diagnostics_kernel(DeviceView d, int cur, double drum_radius, do
   Partial p{0.0, 0.0, 0.0, 0.0, 0, 0, 0, 0};
   if (i < d.n) {
     const Vec3 x = d.x[cur][i], v = d.v[cur][i], w = d.w[cur][i];
-    p.kinetic = 0.5 * norm2(v) / d.inv_mass[i] + 0.5 * norm2(w) / d.inv_inertia[i];
+    p.kinetic = kinetic_energy(v, w, d.inv_mass[i], d.inv_inertia[i]);
     p.max_speed2 = norm2(v);
     p.max_overlap = d.overlap_max[i];
     p.max_stability = d.stability_max[i];
     p.pairs = d.pair_contacts[i];
     p.walls = d.wall_contacts[i];
-    const double dia = 2.0 * d.radius[i];
-    const double r = sqrt(x.x * x.x + x.y * x.y);
-    p.escaped = (r <= drum_radius + dia && x.z >= -dia && x.z <= drum_length + dia) ? 0 : 1;
+    p.escaped = escaped_drum(x, d.radius[i], drum_radius, drum_length) ? 1 : 0;
     p.max_neighbours = d.nbr_count[i];
   }
   s[threadIdx.x] = p;
@@ -251,7 +250,7 @@ class CudaSimulation final : public Simulation {
     for (std::size_t i = 0; i < n; ++i) {
       const double m = sphere_mass(scene_.particles.density, radius[i]);
       inv_mass[i] = 1.0 / m;
-      inv_inertia[i] = 1.0 / (0.4 * m * radius[i] * radius[i]);
+      inv_inertia[i] = 1.0 / sphere_inertia(m, radius[i]);
     }
     // Monodisperse: the kernels read the one radius and inverse inertia from the view.
     const bool uniform =
