@@ -96,8 +96,8 @@ void sync_dirs(const std::string& moved_to, const std::string& moved_from) {
   }
 }
 
-// Renames `path` into dir/<subdir> (quarantine, failed) without ever replacing an earlier quarantined file
-// (RENAME_NOREPLACE; on EEXIST the clock has moved on by the next try). rename, not
+// Renames `path` into dir/<subdir> (quarantine, failed) without ever replacing an earlier
+// file there (RENAME_NOREPLACE; on EEXIST the clock has moved on by the next try). rename, not
 // copy + unlink: it moves exactly the inode at `path`, so a valid file a writer renames
 // into place meanwhile is either moved aside whole or left alone, never destroyed.
 std::string move_aside(const std::string& dir, const std::string& subdir, const std::string& key,

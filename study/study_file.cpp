@@ -457,6 +457,17 @@ void read_optimise(const Obj& root, Study& s) {
 
 // "points": each an array with one entry per parameter, each entry one of that
 // parameter's values (a label for a categorical one); the point must give a valid scene.
+// "the point <name = value, ...> [at fidelity "<level>"] gives an invalid scene: <why>".
+std::string invalid_point_message(const Study& s, const std::vector<double>& values,
+                                  const InputError& e) {
+  std::string shown;
+  for (std::size_t i = 0; i < values.size(); ++i)
+    shown += (i ? ", " : "") + s.parameters[i].name + " = " + value_text(s.parameters[i], values[i]);
+  return "the point " + shown + (s.fidelity.empty() ? "" : " at fidelity \"" + s.fidelity + "\"") +
+         " gives an invalid scene: " + (e.json_path().empty() ? "/" : e.json_path()) + ": " +
+         e.message();
+}
+
 void read_sweep(const Obj& root, Study& s) {
   const Obj o(block_or_empty(root, "sweep"), "/sweep", s.file, {"points"});
   const json* pts = o.raw("points");
@@ -494,18 +505,11 @@ void read_sweep(const Obj& root, Study& s) {
                          describe(x));
       values.push_back(v);
     }
-    json scene = s.base_scene;
-    std::string shown;
-    for (std::size_t i = 0; i < n; ++i) {
-      const Parameter& p = s.parameters[i];
-      set_field(scene, p.pointer, point_value(p, values[i], s.file));
-      shown += (i ? ", " : "") + p.name + " = " + value_text(p, values[i]);
-    }
+    // Resolved as the evaluator will (at the study's fidelity), reported at the point.
     try {
-      engine::scene_from_json(scene, s.file);
+      scene_for_point(s, values, s.base_seed);
     } catch (const InputError& e) {
-      o.fail(at, "the point " + shown + " gives an invalid scene: " +
-                     (e.json_path().empty() ? "/" : e.json_path()) + ": " + e.message());
+      o.fail(at, invalid_point_message(s, values, e));
     }
     s.sweep.points.push_back(values);
     s.sweep.replicates.push_back(replicates);
@@ -643,18 +647,18 @@ namespace {
 // Each value alone on the base (check_against_base) does not make every combination
 // valid: a smaller diameter with a time step given by hand, say, can pass the step limit
 // alone and break it together. So every point the driver can ask for is resolved now, at
-// its fidelity level, as the evaluator will: the whole table of a sweep (full factorial
-// or its explicit points), and for optimise and sample every combination of the integer
+// its fidelity level, as the evaluator will: the whole table of a full-factorial sweep
+// (explicit points are resolved by read_sweep, which reports them at their pointer), and
+// for optimise and sample every combination of the integer
 // values with the corners of the continuous bounds (the scene reader's limits are bounds
 // on single fields or monotone in each, so the corners are where a range breaks them).
 // Resolving a scene is cheap; past kMaxChecked combinations only the first are checked.
 constexpr std::size_t kMaxChecked = 2000;
 
 void check_points_together(const Study& s) {
+  if (s.driver == Driver::Sweep && !s.sweep.points.empty()) return;  // read_sweep did
   std::vector<std::vector<double>> points;
-  if (s.driver == Driver::Sweep && !s.sweep.points.empty()) {
-    points = s.sweep.points;
-  } else {
+  {
     std::vector<std::vector<double>> axes;
     for (const Parameter& p : s.parameters) {
       if (p.values.empty() && !p.has_bounds) return;  // reported elsewhere, if at all
@@ -684,13 +688,7 @@ void check_points_together(const Study& s) {
     try {
       scene_for_point(s, v, s.base_seed);
     } catch (const InputError& e) {
-      std::string shown;
-      for (std::size_t i = 0; i < v.size(); ++i)
-        shown += (i ? ", " : "") + s.parameters[i].name + " = " + value_text(s.parameters[i], v[i]);
-      throw InputError(s.file, "/parameters",
-                       "the point " + shown + (s.fidelity.empty() ? "" : " at fidelity \"" + s.fidelity + "\"") +
-                           " gives an invalid scene: " +
-                           (e.json_path().empty() ? "/" : e.json_path()) + ": " + e.message());
+      throw InputError(s.file, "/parameters", invalid_point_message(s, v, e));
     }
   }
 }
