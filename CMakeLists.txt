@@ -82,7 +82,10 @@ target_compile_options(tumbler_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
 # No fused multiply-add contraction in host code (the CUDA side builds with --fmad=false):
 # the CPU backend is the reference the GPU is compared with bit for bit, on any -march.
-add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>)
+# The host half of the .cu files (the CUDA backend's drum angle and clock) goes through nvcc
+# to the host compiler, so it gets the same flag.
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off>
+                    $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-ffp-contract=off>)
 if(TUMBLER_SANITIZE)
   target_compile_options(tumbler_warnings INTERFACE
     $<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined>)

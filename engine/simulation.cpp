@@ -123,7 +123,9 @@ void Simulation::advance(long long n) {
   }
 }
 
-Diagnostics Simulation::check_stability() {
+Diagnostics Simulation::check_stability() { return check_state(true); }
+
+Diagnostics Simulation::check_state(bool start_new_record) {
   const Diagnostics d = diagnostics();
   const double limit = time_step_criteria(scene_).limit();
   const double suggested = 0.5 * std::min(scene_.time.dt, limit);
@@ -162,7 +164,7 @@ Diagnostics Simulation::check_stability() {
     std::snprintf(buf, sizeof buf, "%lld particle(s) left the drum", d.escaped);
     fail("escape", buf);
   }
-  reset_overlap_record();
+  if (start_new_record) reset_overlap_record();
   return d;
 }
 

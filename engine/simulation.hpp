@@ -165,6 +165,11 @@ class Simulation {
   virtual void set_species(const std::vector<std::uint8_t>& species_by_index) = 0;
   virtual void reset_overlap_record() = 0;
 
+  // check_stability() without starting a new record, for a backend's own extra checks (the
+  // CPU's before each rebuild): the records then span the same steps on every backend, from
+  // one periodic check to the next, so the backends' diagnostics can be compared exactly.
+  Diagnostics check_stability_keeping_record() { return check_state(false); }
+
   // Backends call this whenever the particle state is replaced: the energy budget of the
   // blow-up check is taken again from the new state at the next advance().
   void reset_energy_budget() { budget_set_ = false; }
@@ -176,6 +181,8 @@ class Simulation {
   long long steps_ = 0;
 
  private:
+  Diagnostics check_state(bool start_new_record);
+
   double energy_limit_ = 0.0;
   bool budget_set_ = false;
 };

@@ -113,6 +113,12 @@ for s in $stages; do
       step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
       step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
       step synccheck compute-sanitizer --tool synccheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/synccheck_out" --quiet
+      # The pooled kernel's warp-level exchanges run only under --pooled (tumbler run uses the
+      # default kernel): racecheck and synccheck see them through bench on the same scene.
+      P="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --pooled"
+      step racecheck_pooled4 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 4
+      step synccheck_pooled4 compute-sanitizer --tool synccheck --error-exitcode 9 $P --lanes 4
+      step racecheck_pooled1 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 1
       rm -rf "$L/memcheck_out" "$L/racecheck_out" "$L/synccheck_out" ;;
     cpu_tests)
       step unit_tests "$B/unit_tests"

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <vector>
 
@@ -27,11 +28,16 @@ std::map<std::uint32_t, Vec3> by_id(const Snapshot& s) {
   return m;
 }
 
-// Largest |x_gpu - x_cpu| / |x_cpu| over all particles.
+// Largest |x_gpu - x_cpu| / |x_cpu| over all particles; infinite where either is not finite
+// (std::max would drop a NaN and count it as agreement).
 double max_relative_difference(const Snapshot& a, const Snapshot& b) {
   const auto ma = by_id(a), mb = by_id(b);
   double worst = 0.0;
-  for (const auto& [id, x] : ma) worst = std::max(worst, norm(x - mb.at(id)) / norm(x));
+  for (const auto& [id, x] : ma) {
+    const double d = norm(x - mb.at(id)) / norm(x);
+    if (!std::isfinite(d)) return std::numeric_limits<double>::infinity();
+    worst = std::max(worst, d);
+  }
   return worst;
 }
 
@@ -209,6 +215,7 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   resumed->advance(1050);
   EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);
   EXPECT_EQ(straight->snapshot(false).drum_angle, resumed->snapshot(false).drum_angle);
+  EXPECT_EQ(straight->diagnostics().rebuilds, resumed->diagnostics().rebuilds);
 
   auto cpu = started_from(s, Backend::Cpu, settled);
   cpu->advance(1000);

@@ -188,8 +188,8 @@ void CpuSimulation::step_once() {
   const int every = scene_.neighbours.rebuild_every;
   if (need_rebuild_ || (every > 0 && steps_since_build_ >= every)) {
     // A state that blew up between two regular checks must stop here, before the grid
-    // is built over it.
-    if (rebuilds_ > 0 && need_rebuild_) check_stability();
+    // is built over it. The records go on to the next periodic check, as on the device.
+    if (rebuilds_ > 0 && need_rebuild_) check_stability_keeping_record();
     rebuild();
   }
   if (!contacts_known_) count_contacts();

@@ -367,7 +367,10 @@ class CudaSimulation final : public Simulation {
     hist_.upload(hist, stream_);
     wall_hist_.upload(wall_hist, stream_);
     touched_.upload(touched, stream_);
-    const std::vector<int> flags = {1, 0, static_cast<int>(s.rebuilds)};
+    // The first step's build only re-carries the restored histories (the CPU's restore()
+    // builds without counting): it is counted in advance as one fewer, so the count goes on
+    // as in the uninterrupted run.
+    const std::vector<int> flags = {1, 0, static_cast<int>(s.rebuilds) - 1};
     TUMBLER_CUDA_CHECK(cudaMemcpyAsync(flags_.get(), flags.data(), 3 * sizeof(int), cudaMemcpyHostToDevice,
                                        stream_));
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
