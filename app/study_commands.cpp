@@ -431,8 +431,9 @@ int run_report(const StudyArgs& a) {
   int missing = 0;
   for (const auto& e : run.evaluations) missing += e.evaluated ? 0 : 1;
   if (!a.quiet) {
-    std::fprintf(stderr, "%zu evaluations from the cache, %d not evaluated yet\n",
-                 run.evaluations.size(), missing);
+    std::fprintf(stderr, "%zu of %zu evaluations from the cache, %d not evaluated yet\n",
+                 run.evaluations.size() - static_cast<std::size_t>(missing), run.evaluations.size(),
+                 missing);
   }
   if (s.driver == study::Driver::Optimise && missing == 0) print_optimum(s, run.optimise);
   return report_files(a, s, run);

@@ -86,7 +86,7 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   // `report` reads the same table back from the cache without evaluating anything.
   const Outcome r = run("report '" + kStudy + "' --cache cache --out again --no-plots", tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
 }
 
 TEST(StudyCli, SweepKilledMidwayResumesWithoutLosingPoints) {
@@ -176,11 +176,18 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   for (const char* shard : {"0/2", "1/2"}) {
     const Outcome o = run("sweep '" + kStudy + "' --cache cache --shard " + shard + " --threads 1", tmp.path);
     ASSERT_EQ(o.code, 0) << o.err;
+    if (std::string(shard) == "0/2") {
+      // Half the points are in: the report counts both kinds.
+      const Outcome half = run("report '" + kStudy + "' --cache cache --out half --no-plots", tmp.path);
+      ASSERT_EQ(half.code, 0) << half.err;
+      EXPECT_NE(half.err.find("2 of 4 evaluations from the cache, 2 not evaluated"), std::string::npos)
+          << half.err;
+    }
   }
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
   const Outcome r = run("report '" + kStudy + "' --cache cache --out report --no-plots", tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
   EXPECT_EQ(run("sweep '" + kStudy + "' --cache cache --shard 2/2", tmp.path).code, 2);
 }
 
