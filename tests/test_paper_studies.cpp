@@ -138,3 +138,29 @@ TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
     }
   }
 }
+
+// Table 6 on the same drum family: R = 25 mm (the base scene itself, so its two points are
+// table 1's none and alternate of seed 1, cache hits) and R = 37.5 mm at the same L/R = 2,
+// whose count follows SPEC 3's N = f pi R^2 L phi / (pi d^3 / 6), 1.5^3 times the base's.
+TEST(PaperStudies, HalfScaleDrumSizeTableScalesTheBaseDrum) {
+  const std::set<std::string> arrangements = keys_of("arrangements_half_scale_cpu");
+  const std::set<std::string> sizes = keys_of("drum_size_half_scale_cpu");
+  EXPECT_EQ(sizes.size(), 4u);
+  EXPECT_EQ(common(sizes, arrangements).size(), 2u) << "the R = 25 mm points are the base's";
+  const study::Study s = study::read_study_file(kPaper + "drum_size_half_scale_cpu.json");
+  std::set<double> radii;
+  for (const study::PointRequest& p : study::sweep_points(s)) {
+    const engine::Scene scene = study::scene_for_point(s, p.values, p.seed);
+    const double radius = scene.drum.radius;
+    radii.insert(radius);
+    EXPECT_DOUBLE_EQ(scene.drum.length, 2.0 * radius);
+    const double d = scene.particles.diameter;
+    const double n = scene.particles.fill * radius * radius * 2.0 * radius *
+                     scene.particles.packing_fraction / (d * d * d / 6.0);
+    EXPECT_NEAR(static_cast<double>(scene.particles.count), n, 1.0) << "R = " << radius;
+    for (const engine::Plate& plate : scene.baffles.plates) {
+      EXPECT_NEAR(plate.r_outer - plate.r_inner, radius * 5.0 / 6.0, 1e-12) << "W_b/R = 5/6";
+    }
+  }
+  EXPECT_EQ(radii, (std::set<double>{0.025, 0.0375}));
+}
