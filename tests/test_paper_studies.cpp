@@ -140,14 +140,17 @@ TEST(PaperStudies, HalfScaleSystemsTablesShareOnlyTheBaseArrangements) {
 }
 
 // Table 6 on the same drum family: R = 25 mm (the base scene itself, so its two points are
-// table 1's none and alternate of seed 1, cache hits) and R = 37.5 mm at the same L/R = 2,
+// table 1's none and alternate of the same seeds, cache hits) and R = 37.5 mm at the same L/R = 2,
 // whose count follows SPEC 3's N = f pi R^2 L phi / (pi d^3 / 6), 1.5^3 times the base's.
 TEST(PaperStudies, HalfScaleDrumSizeTableScalesTheBaseDrum) {
   const std::set<std::string> arrangements = keys_of("arrangements_half_scale_cpu");
   const std::set<std::string> sizes = keys_of("drum_size_half_scale_cpu");
-  EXPECT_EQ(sizes.size(), 4u);
-  EXPECT_EQ(common(sizes, arrangements).size(), 2u) << "the R = 25 mm points are the base's";
   const study::Study s = study::read_study_file(kPaper + "drum_size_half_scale_cpu.json");
+  ASSERT_GE(s.replicates, 1);
+  ASSERT_LE(s.replicates, 3);  // table 1 has seeds 1-3
+  const auto seeds = static_cast<std::size_t>(s.replicates);
+  EXPECT_EQ(sizes.size(), 4u * seeds);
+  EXPECT_EQ(common(sizes, arrangements).size(), 2u * seeds) << "the R = 25 mm points are the base's";
   std::set<double> radii;
   for (const study::PointRequest& p : study::sweep_points(s)) {
     const engine::Scene scene = study::scene_for_point(s, p.values, p.seed);
