@@ -658,30 +658,28 @@ constexpr std::size_t kMaxChecked = 2000;
 void check_points_together(const Study& s) {
   if (s.driver == Driver::Sweep && !s.sweep.points.empty()) return;  // read_sweep did
   std::vector<std::vector<double>> points;
-  {
-    std::vector<std::vector<double>> axes;
-    for (const Parameter& p : s.parameters) {
-      if (p.values.empty() && !p.has_bounds) return;  // reported elsewhere, if at all
-      if (s.driver == Driver::Sweep || p.integer || !p.has_bounds)
-        axes.push_back(p.values);
-      else
-        axes.push_back({p.min, p.max});
-    }
-    for (const auto& a : axes)
-      if (a.empty()) return;
-    std::vector<std::size_t> at(axes.size(), 0);
-    for (bool more = true; more && points.size() < kMaxChecked;) {
-      std::vector<double> v;
-      for (std::size_t i = 0; i < axes.size(); ++i) v.push_back(axes[i][at[i]]);
-      points.push_back(std::move(v));
-      more = false;
-      for (std::size_t i = axes.size(); i-- > 0;) {
-        if (++at[i] < axes[i].size()) {
-          more = true;
-          break;
-        }
-        at[i] = 0;
+  std::vector<std::vector<double>> axes;
+  for (const Parameter& p : s.parameters) {
+    if (p.values.empty() && !p.has_bounds) return;  // reported elsewhere, if at all
+    if (s.driver == Driver::Sweep || p.integer || !p.has_bounds)
+      axes.push_back(p.values);
+    else
+      axes.push_back({p.min, p.max});
+  }
+  for (const auto& a : axes)
+    if (a.empty()) return;
+  std::vector<std::size_t> at(axes.size(), 0);
+  for (bool more = true; more && points.size() < kMaxChecked;) {
+    std::vector<double> v;
+    for (std::size_t i = 0; i < axes.size(); ++i) v.push_back(axes[i][at[i]]);
+    points.push_back(std::move(v));
+    more = false;
+    for (std::size_t i = axes.size(); i-- > 0;) {
+      if (++at[i] < axes[i].size()) {
+        more = true;
+        break;
       }
+      at[i] = 0;
     }
   }
   for (const std::vector<double>& v : points) {
