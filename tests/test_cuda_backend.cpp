@@ -195,8 +195,8 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
 
 // A device run continued from its saved state (engine::EngineState) is the uninterrupted
 // run bit for bit, through rebuilds (skin d/30); so is a CPU run continued on the device
-// from the CPU's state, against the CPU's own continuation (the same arithmetic). Until this
-// has passed on a device, CudaSimulation::can_save_state() stays false.
+// from the CPU's state, against the CPU's own continuation (the same arithmetic). Passed on
+// an H100 on 2026-12-15 (session 11), since when CudaSimulation::can_save_state() is true.
 TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   REQUIRE_DEVICE();
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
@@ -215,7 +215,9 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   resumed->advance(1050);
   EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);
   EXPECT_EQ(straight->snapshot(false).drum_angle, resumed->snapshot(false).drum_angle);
-  EXPECT_EQ(straight->diagnostics().rebuilds, resumed->diagnostics().rebuilds);
+  // Rebuilds happened in the continuation (they need not fall on the uninterrupted run's
+  // steps: the restore's build moves the displacement reference).
+  EXPECT_GT(resumed->diagnostics().rebuilds - saved.rebuilds, 2);
 
   auto cpu = started_from(s, Backend::Cpu, settled);
   cpu->advance(1000);

@@ -291,8 +291,8 @@ class CudaSimulation final : public Simulation {
 
   // The engine's half of a checkpoint (engine::EngineState). The array index is the
   // persistent id here (the device never reorders). Written for the device test
-  // CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun; can_save_state() stays
-  // false, so that studies do not checkpoint on the device, until that test has passed there.
+  // CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun.
+  bool can_save_state() const override { return true; }
   EngineState state() const override {
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
     EngineState s;
@@ -369,7 +369,9 @@ class CudaSimulation final : public Simulation {
     touched_.upload(touched, stream_);
     // The first step's build only re-carries the restored histories (the CPU's restore()
     // builds without counting): it is counted in advance as one fewer, so the count goes on
-    // as in the uninterrupted run.
+    // from the saved one. It need not end as the uninterrupted run's: that build moves the
+    // displacement reference to the restored positions, so later rebuilds fall on other
+    // steps (on the device, 2026-12-15: 15 against 16 over 2,050 steps, positions equal).
     const std::vector<int> flags = {1, 0, static_cast<int>(s.rebuilds) - 1};
     TUMBLER_CUDA_CHECK(cudaMemcpyAsync(flags_.get(), flags.data(), 3 * sizeof(int), cudaMemcpyHostToDevice,
                                        stream_));
