@@ -30,6 +30,13 @@ nproc > "$L/nproc.txt"
 # STOP_ON_FAIL=1: a failing stage ends the run (e.g. no campaign on an engine whose device
 # tests failed); the logs are tarred either way.
 pack() { tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"; }
+# send_back NAME PATH...: PATHs (under the tree) as $OUT/NAME.tgz, or, when that is over
+# the 16 MiB a returned file may have (the checkpoints of several base-case points are),
+# as NAME.tgz.part-aa, -ab, ... (here: cat NAME.tgz.part-* | tar -xz). The speed_accuracy
+# archive of session 11 (8 checkpoints) did not come back whole.
+send_back() { local name=$1; shift; tar -C "$PWD" -czf "$OUT/$name.tgz" "$@"
+  if [ "$(stat -c %s "$OUT/$name.tgz")" -gt 16000000 ]; then
+    split -b 15000000 "$OUT/$name.tgz" "$OUT/$name.tgz.part-" && rm "$OUT/$name.tgz"; fi; }
 step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
   local left=$(( ${DEADLINE_S:-570} - (t0 - T_START) )) limit=${STAGE_TIMEOUT:-300}
   [ $left -lt $limit ] && limit=$left
@@ -112,14 +119,21 @@ for s in $stages; do
     sanitizers)
       step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
       step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
-      step synccheck compute-sanitizer --tool synccheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/synccheck_out" --quiet
+      # synccheck on the graph path (tumbler run's default) reports 128 "divergent thread(s)
+      # in warp" barrier errors in CUB's BlockReduce of sum_chunks, a rebuild kernel inside
+      # a conditional node's body, and aborts it; the same kernels launched plainly are clean
+      # (H100, 2026-12-15; README, issue 3). Both are run: the plain path must stay clean,
+      # the graph path's report is kept (not stopping the run) until it is explained.
+      S="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1"
+      step synccheck_plain compute-sanitizer --tool synccheck --error-exitcode 9 $S --path plain --lanes 4
+      STOP_ON_FAIL= step synccheck_graph compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 $S --path graph --lanes 4
       # The pooled kernel's warp-level exchanges run only under --pooled (tumbler run uses the
       # default kernel): racecheck and synccheck see them through bench on the same scene.
       P="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --pooled"
       step racecheck_pooled4 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 4
       step synccheck_pooled4 compute-sanitizer --tool synccheck --error-exitcode 9 $P --lanes 4
       step racecheck_pooled1 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 1
-      rm -rf "$L/memcheck_out" "$L/racecheck_out" "$L/synccheck_out" ;;
+      rm -rf "$L/memcheck_out" "$L/racecheck_out" ;;
     cpu_tests)
       step unit_tests "$B/unit_tests"
       step physics_tests "$B/physics_tests"
@@ -136,21 +150,21 @@ for s in $stages; do
         stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
         STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
       done
-      tar -C "$PWD" -czf "$OUT/paper.tgz" $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
+      send_back paper $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
     # points, t_max 5 s; estimated from session 3's concurrent rate, not run: about 515 s
     # of card time in all) with SA_CONC points at once (default 6: the study lists its six
     # reference-step points first, 5.3e6 steps each, about 345 s together; the others then
     # about 80 s), no point started in the
     # stage's last SA_DRAIN s (default 120); give it a call of its own (after cuda_tests at
-    # most). The cache comes back as speed_accuracy.tgz. Here: unpack it, then
+    # most). The cache comes back as speed_accuracy.tgz (or its parts, send_back). Here: unpack it, then
     #   bash scripts/speed_accuracy.sh studies/speed_accuracy.json --cache results/speed_accuracy/cache
     speed_accuracy)
       lim=${SA_TIMEOUT:-${STAGE_TIMEOUT:-300}}; left=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) ))
       [ $left -lt $lim ] && lim=$left
       stop=$(( lim - ${SA_DRAIN:-120} )); [ $stop -lt 0 ] && stop=0
       STOP_ON_FAIL= STAGE_TIMEOUT=$lim step speed_accuracy "$B/tumbler" sweep studies/speed_accuracy.json --backend cuda --cache results/speed_accuracy/cache --concurrent "${SA_CONC:-6}" --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
-      tar -C "$PWD" -czf "$OUT/speed_accuracy.tgz" results/speed_accuracy ;;
+      send_back speed_accuracy results/speed_accuracy ;;
     # Pictures of the bed (issue 7): none / traditional / alternate at the screening level,
     # 10 s of rotation, snapshots every 5 s (scripts/plot_bed.py draws them).
     bed) for a in none traditional alternate; do
