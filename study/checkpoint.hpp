@@ -6,8 +6,11 @@
 // path of one for the same scene, continues from it instead of starting again; the
 // Evaluator keeps them beside the cache (DIR/checkpoints/<key>.h5) and removes a point's
 // once its result is stored. A continued run is the uninterrupted one bit for bit on the
-// CPU backend (tests/test_checkpoint.cpp; engine::EngineState says why) as long as it stays
-// stable: the instability checks' records (energy budget, largest overlap) start again at
+// CPU backend (tests/test_checkpoint.cpp; engine::EngineState says why) and on the CUDA
+// backend (CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun, passed on an H100 on
+// 2026-12-15); a checkpoint of one backend continued on the other (the file does not say
+// which wrote it, the points' cache keys do not either) agrees to 1e-9 in positions after
+// 1,050 steps, not bit for bit (the same test), as long as it stays stable: the instability checks' records (energy budget, largest overlap) start again at
 // the restore, so a run that blows up may be stopped at another step or with another
 // message. The neighbour-rebuild count (diagnostics only) differs too: the restore builds
 // its own list. A checkpoint never makes a point fail: one that cannot be written is
