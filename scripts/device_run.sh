@@ -127,6 +127,13 @@ for s in $stages; do
       S="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1"
       step synccheck_plain compute-sanitizer --tool synccheck --error-exitcode 9 $S --path plain --lanes 4
       STOP_ON_FAIL= step synccheck_graph compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 $S --path graph --lanes 4
+      # The same question on a probe kernel with block-uniform barriers by construction
+      # (tests/cuda_probes/synccheck_conditional_probe.cu; pack it with the binaries).
+      if [ -x "$B/synccheck_conditional_probe" ]; then
+        for m in plain graph conditional conditional_noflag; do
+          STOP_ON_FAIL= step synccheck_probe_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m
+        done
+      fi
       # The pooled kernel's warp-level exchanges run only under --pooled (tumbler run uses the
       # default kernel): racecheck and synccheck see them through bench on the same scene.
       P="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --pooled"

@@ -99,4 +99,10 @@ if(TUMBLER_WITH_CUDA)
     test_cuda_backend.cpp
   )
   target_link_libraries(cuda_tests PRIVATE tumbler_cuda)
+  # Not a test: a diagnostic that scripts/device_run.sh runs under compute-sanitizer's
+  # synccheck on the GPU machine (the file says what it answers).
+  find_package(CUDAToolkit REQUIRED)
+  add_executable(synccheck_conditional_probe cuda_probes/synccheck_conditional_probe.cu)
+  target_link_libraries(synccheck_conditional_probe PRIVATE CUDA::cudart_static)
+  target_compile_options(synccheck_conditional_probe PRIVATE -lineinfo)
 endif()
