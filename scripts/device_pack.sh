@@ -1,15 +1,28 @@
 #!/usr/bin/env bash
-# Builds the binaries the GPU machine runs (sm_90, build/) and packs them with their
-# libraries into .devpack/ (git-ignored; ../shared/GPU.md), for a device call with
+# Builds the binaries the GPU machine runs (Release, sm_90, build/) and packs them with
+# their libraries into .devpack/ (git-ignored; ../shared/GPU.md), for a device call with
 # carry [".devpack"] that runs scripts/device_run.sh. The binaries are configured with this
-# checkout as the source tree (/work/main; device_run.sh links it there).
-#   bash scripts/device_pack.sh
+# checkout as the source tree (/work/main; device_run.sh links it there). Packed: tumbler,
+# the device tests and the synccheck probe; with --cpu-tests also the CPU test binaries
+# (stage cpu_tests), which make the pack about 52 MB: with the tracked tree (25 MB on
+# 2026-12-15) that is over the 64 MiB a call may carry, so only for a call that needs them
+# (and with less of the tree). It prints what would travel.
+#   bash scripts/device_pack.sh [--cpu-tests]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+devpack=../shared/device/devpack
+[ -x "$devpack" ] || { echo "device_pack.sh: $devpack not found (../shared/GPU.md)" >&2; exit 2; }
 export PATH=/usr/local/cuda/bin:$PATH
-[ -f build/CMakeCache.txt ] || cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
-targets="tumbler cuda_tests synccheck_conditional_probe"
-make -C build -j"$(nproc)" $targets
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DTUMBLER_CUDA=ON > /dev/null
+bins="app/tumbler tests/cuda_tests tests/synccheck_conditional_probe"
+[ "${1:-}" = --cpu-tests ] && bins="$bins tests/unit_tests tests/physics_tests tests/cli_tests"
+targets=$(for b in $bins; do basename "$b"; done)
+cmake --build build -j"$(nproc)" --target $targets
 rm -rf .devpack
-../shared/device/devpack .devpack build/app/tumbler build/tests/cuda_tests build/tests/synccheck_conditional_probe
-du -sh .devpack
+"$devpack" .devpack $(for b in $bins; do echo "build/$b"; done)
+pack=$(du -sb .devpack | cut -f1)
+tree=$(git ls-files -z | xargs -0 du -cb 2>/dev/null | tail -1 | cut -f1)
+untracked=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb 2>/dev/null | tail -1 | cut -f1)
+total=$(( pack + tree + ${untracked:-0} ))
+echo "travels: .devpack $pack + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
+[ $total -le 67108864 ] || { echo "device_pack.sh: over the 64 MiB a call may carry" >&2; exit 1; }

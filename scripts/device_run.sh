@@ -9,7 +9,7 @@
 # archive).
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
-# last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz; LANES and
+# last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz (or paper.tgz.part-*, send_back); LANES and
 # BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage).
 # occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
 # and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles
@@ -34,9 +34,15 @@ pack() { tar -C "$OUT" -czf "$OUT/${LOG_TAR:-logs}.tgz" logs && rm -rf "$L"; }
 # the 16 MiB a returned file may have (the checkpoints of several base-case points are),
 # as NAME.tgz.part-aa, -ab, ... (here: cat NAME.tgz.part-* | tar -xz). The speed_accuracy
 # archive of session 11 (8 checkpoints) did not come back whole.
-send_back() { local name=$1; shift; tar -C "$PWD" -czf "$OUT/$name.tgz" "$@"
+# At most 8 files and 64 MiB come back in all: it says what it sent, and warns near that.
+send_back() { local name=$1; shift
+  [ $# -gt 0 ] || { echo "   send_back $name: nothing to send"; return 0; }
+  tar -C "$PWD" -czf "$OUT/$name.tgz" "$@" || { echo "   send_back $name: tar failed"; return 1; }
   if [ "$(stat -c %s "$OUT/$name.tgz")" -gt 16000000 ]; then
-    split -b 15000000 "$OUT/$name.tgz" "$OUT/$name.tgz.part-" && rm "$OUT/$name.tgz"; fi; }
+    split -b 15000000 "$OUT/$name.tgz" "$OUT/$name.tgz.part-" && rm "$OUT/$name.tgz"; fi
+  local files bytes; files=$(find "$OUT" -maxdepth 1 -type f | wc -l); bytes=$(du -sb "$OUT" | cut -f1)
+  echo "   send_back $name: $(ls "$OUT" | grep -c "^$name\.tgz") file(s); \$OUT now $files files, $bytes bytes"
+  if [ "$files" -gt 7 ] || [ "$bytes" -gt 60000000 ]; then echo "   WARNING: near the 8 files / 64 MiB that come back"; fi; }
 step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
   local left=$(( ${DEADLINE_S:-570} - (t0 - T_START) )) limit=${STAGE_TIMEOUT:-300}
   [ $left -lt $limit ] && limit=$left

@@ -5,16 +5,18 @@
 // minutes of wall time (RunOptions::checkpoint_path / checkpoint_interval) and, given the
 // path of one for the same scene, continues from it instead of starting again; the
 // Evaluator keeps them beside the cache (DIR/checkpoints/<key>.h5) and removes a point's
-// once its result is stored. A continued run is the uninterrupted one bit for bit on the
-// CPU backend (tests/test_checkpoint.cpp; engine::EngineState says why) and on the CUDA
-// backend (CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun, passed on an H100 on
-// 2026-12-15); a checkpoint of one backend continued on the other (the file does not say
-// which wrote it, the points' cache keys do not either) agrees to 1e-9 in positions after
-// 1,050 steps, not bit for bit (the same test), as long as it stays stable: the instability checks' records (energy budget, largest overlap) start again at
-// the restore, so a run that blows up may be stopped at another step or with another
-// message. The neighbour-rebuild count (diagnostics only) differs too: the restore builds
-// its own list. A checkpoint never makes a point fail: one that cannot be written is
-// reported and skipped, one that cannot be used is set aside and the point starts again.
+// once its result is stored. A continued run is the uninterrupted one bit for bit, as long
+// as it stays stable, on the CPU backend (tests/test_checkpoint.cpp; engine::EngineState
+// says why) and on the CUDA backend (CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun,
+// passed on an H100 on 2026-12-15). Across backends it is not bit for bit: the file does not
+// say which backend wrote it (nor do the points' cache keys), and the same device test
+// bounds a CPU state continued on the device by 1e-9 relative in positions after 1,050
+// steps (the other direction is not tested). Within a backend, the instability checks'
+// records (energy budget, largest overlap) start again at the restore, so a run that
+// blows up may be stopped at another step or with another message. The neighbour-rebuild
+// count (diagnostics only) differs too: the restore builds its own list. A checkpoint
+// never makes a point fail: one that cannot be written is reported and skipped, one that
+// cannot be used is set aside and the point starts again.
 //
 // File: HDF5, written atomically (temporary, fsync, rename). The root is the point's
 // RunResult so far (result_record's layout: scene JSON, physics version, the curve, the

@@ -212,7 +212,11 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   straight->advance(1050);
   auto resumed = make_simulation(s, Backend::Cuda);
   resumed->restore(saved);
-  resumed->advance(1050);
+  // The restore's own build (on the first step) is counted in advance: after it, the
+  // count is the saved one.
+  resumed->advance(1);
+  EXPECT_EQ(resumed->diagnostics().rebuilds, saved.rebuilds);
+  resumed->advance(1049);
   EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);
   EXPECT_EQ(straight->snapshot(false).drum_angle, resumed->snapshot(false).drum_angle);
   // Rebuilds happened in the continuation (they need not fall on the uninterrupted run's
