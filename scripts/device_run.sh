@@ -139,6 +139,9 @@ for s in $stages; do
         for m in plain graph conditional conditional_noflag; do
           STOP_ON_FAIL= step synccheck_probe_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m
         done
+        for m in plain graph conditional; do  # the engine's own sum_chunks
+          STOP_ON_FAIL= step synccheck_engine_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m engine
+        done
       fi
       # The pooled kernel's warp-level exchanges run only under --pooled (tumbler run uses the
       # default kernel): racecheck and synccheck see them through bench on the same scene.

@@ -103,6 +103,6 @@ if(TUMBLER_WITH_CUDA)
   # synccheck on the GPU machine (the file says what it answers).
   find_package(CUDAToolkit REQUIRED)
   add_executable(synccheck_conditional_probe cuda_probes/synccheck_conditional_probe.cu)
-  target_link_libraries(synccheck_conditional_probe PRIVATE CUDA::cudart_static)
-  target_compile_options(synccheck_conditional_probe PRIVATE -lineinfo)
+  target_link_libraries(synccheck_conditional_probe PRIVATE tumbler_cuda CUDA::cudart_static)
+  target_compile_options(synccheck_conditional_probe PRIVATE --fmad=false -lineinfo --expt-relaxed-constexpr)
 endif()

@@ -12,11 +12,15 @@
 //   conditional_noflag  the same without the flag check
 // and checks every block's sum against the host's. If synccheck reports the conditional
 // modes and not the others on this kernel, whose barriers are block-uniform by
-// construction, the report is the tool's, not tumbler's.
-//   compute-sanitizer --tool synccheck synccheck_conditional_probe conditional
+// construction, the report is the tool's, not tumbler's. With a second argument `engine`
+// the kernel is the engine's own sum_chunks (one chunk of 1,001 cell entries, so that
+// warps 2-3 read past the end, as on the tiny scene) in the first three ways.
+//   compute-sanitizer --tool synccheck synccheck_conditional_probe conditional [engine]
 // Exit code 0: the sums are right; 1: a wrong sum; 2: bad usage or a CUDA error.
 #include <cub/block/block_reduce.cuh>
 #include <cuda_runtime.h>
+
+#include "engine/cuda/neighbour_kernels.cuh"
 
 #include <cstdio>
 #include <cstring>
@@ -74,8 +78,9 @@ int main(int argc, char** argv) {
   const bool plain = !std::strcmp(mode, "plain"), graph = !std::strcmp(mode, "graph");
   const bool conditional = !std::strcmp(mode, "conditional");
   const bool noflag = !std::strcmp(mode, "conditional_noflag");
-  if (!plain && !graph && !conditional && !noflag) {
-    std::fprintf(stderr, "usage: %s plain|graph|conditional|conditional_noflag\n", argv[0]);
+  const bool engine_kernel = argc > 2 && !std::strcmp(argv[2], "engine");
+  if ((!plain && !graph && !conditional && !noflag) || (argc > 2 && !engine_kernel) || (engine_kernel && noflag)) {
+    std::fprintf(stderr, "usage: %s plain|graph|conditional|conditional_noflag [engine]\n", argv[0]);
     return 2;
   }
   const int n = kBlocks * kThreads * kItems;
@@ -96,14 +101,32 @@ int main(int argc, char** argv) {
   PROBE_CHECK(cudaStreamCreate(&stream));
 
   void* func = noflag ? reinterpret_cast<void*>(&sum_blocks<false>) : reinterpret_cast<void*>(&sum_blocks<true>);
-  void* args[] = {&d_flag, &d_in, &d_out};
+  void* probe_args[] = {&d_flag, &d_in, &d_out};
+  void** args = probe_args;
+  int blocks = kBlocks;
+  // The engine's kernel: only the fields sum_chunks reads (flags, grid, cell_start) and
+  // writes (scan_sums) are set; 10 x 10 x 10 cells = 1,001 entries, one chunk.
+  engine::cuda::DeviceView view{};
+  void* view_args[] = {&view};
+  if (engine_kernel) {
+    view.flags = d_flag;
+    view.grid.dims[0] = view.grid.dims[1] = view.grid.dims[2] = 10;
+    view.cell_start = d_in;
+    view.scan_sums = d_out;
+    func = reinterpret_cast<void*>(&engine::cuda::sum_chunks);
+    args = view_args;
+    blocks = engine::cuda::scan_chunks(view.grid);
+    const int total = engine::cuda::cell_entries(view.grid);
+    expected.assign(kBlocks, 0);
+    for (int i = 0; i < total; ++i) expected[i / engine::cuda::kScanChunk] += in[i];
+  }
   if (plain) {
-    PROBE_CHECK(cudaLaunchKernel(func, dim3(kBlocks), dim3(kThreads), args, 0, stream));
+    PROBE_CHECK(cudaLaunchKernel(func, dim3(blocks), dim3(kThreads), args, 0, stream));
   } else {
     cudaGraph_t g;
     PROBE_CHECK(cudaGraphCreate(&g, 0));
     if (graph) {
-      if (!add_kernel(g, nullptr, func, kBlocks, kThreads, args)) return 2;
+      if (!add_kernel(g, nullptr, func, blocks, kThreads, args)) return 2;
     } else {
       cudaGraphConditionalHandle h;
       PROBE_CHECK(cudaGraphConditionalHandleCreate(&h, g, 0, cudaGraphCondAssignDefault));
@@ -117,7 +140,7 @@ int main(int argc, char** argv) {
       cp.conditional.size = 1;
       cudaGraphNode_t cond;
       PROBE_CHECK(cudaGraphAddNode(&cond, g, &open, nullptr, 1, &cp));
-      if (!add_kernel(cp.conditional.phGraph_out[0], nullptr, func, kBlocks, kThreads, args)) return 2;
+      if (!add_kernel(cp.conditional.phGraph_out[0], nullptr, func, blocks, kThreads, args)) return 2;
     }
     cudaGraphExec_t exec;
     PROBE_CHECK(cudaGraphInstantiate(&exec, g, 0));
@@ -127,11 +150,12 @@ int main(int argc, char** argv) {
     PROBE_CHECK(cudaGraphDestroy(g));
   }
   PROBE_CHECK(cudaStreamSynchronize(stream));
-  std::vector<int> out(kBlocks);
-  PROBE_CHECK(cudaMemcpy(out.data(), d_out, kBlocks * sizeof(int), cudaMemcpyDeviceToHost));
+  std::vector<int> out(blocks);
+  PROBE_CHECK(cudaMemcpy(out.data(), d_out, blocks * sizeof(int), cudaMemcpyDeviceToHost));
   int wrong = 0;
-  for (int b = 0; b < kBlocks; ++b) wrong += out[b] != expected[b];
-  std::printf("%s: %d of %d block sums right\n", mode, kBlocks - wrong, kBlocks);
+  for (int b = 0; b < blocks; ++b) wrong += out[b] != expected[b];
+  std::printf("%s (%s kernel): %d of %d block sums right\n", mode, engine_kernel ? "engine" : "probe",
+              blocks - wrong, blocks);
   cudaFree(d_flag);
   cudaFree(d_in);
   cudaFree(d_out);
