@@ -17,21 +17,21 @@
 // warps 2-3 read past the end, as on the tiny scene) in the first three ways.
 //   compute-sanitizer --tool synccheck synccheck_conditional_probe conditional [engine]
 // Exit code 0: the sums are right; 1: a wrong sum; 2: bad usage or a CUDA error.
-#include <cub/block/block_reduce.cuh>
 #include <cuda_runtime.h>
-
-#include "engine/cuda/neighbour_kernels.cuh"
 
 #include <cstdio>
 #include <cstring>
 #include <vector>
 
+#include "engine/cuda/neighbour_kernels.cuh"
+
 namespace {
 
-constexpr int kThreads = 128;  // engine::cuda::kBlock
-constexpr int kItems = 16;     // kScanItems
+// The engine's block size, items per thread and reduction (neighbour_kernels.cuh).
+constexpr int kThreads = engine::cuda::kBlock;
+constexpr int kItems = engine::cuda::kScanItems;
 constexpr int kBlocks = 8;
-using SumBlock = cub::BlockReduce<int, kThreads>;
+using engine::cuda::SumBlock;
 
 bool check(cudaError_t e, const char* what) {
   if (e != cudaSuccess) std::fprintf(stderr, "%s: %s\n", what, cudaGetErrorString(e));
