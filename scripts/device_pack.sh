@@ -20,9 +20,10 @@ targets=$(for b in $bins; do basename "$b"; done)
 cmake --build build -j"$(nproc)" --target $targets
 rm -rf .devpack
 "$devpack" .devpack $(for b in $bins; do echo "build/$b"; done)
-pack=$(du -sb .devpack | cut -f1)
+tar -cf - .devpack | xz -T0 -6 > .devpack.tar.xz.tmp && mv .devpack.tar.xz.tmp .devpack.tar.xz
+pack=$(stat -c %s .devpack.tar.xz)
 tree=$(git ls-files -z | xargs -0 du -cb 2>/dev/null | tail -1 | cut -f1)
 untracked=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb 2>/dev/null | tail -1 | cut -f1)
 total=$(( pack + tree + ${untracked:-0} ))
-echo "travels: .devpack $pack + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
+echo "travels (carrying .devpack.tar.xz; .devpack itself is $(du -sb .devpack | cut -f1)): $pack + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
 [ $total -le 67108864 ] || { echo "device_pack.sh: over the 64 MiB a call may carry" >&2; exit 1; }

@@ -2,7 +2,7 @@
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
 # .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
-#   overheads phases occupancy ncu_settled sanitizers cpu_tests bench_cpu bed paper mpi_one_gpu
+#   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -18,6 +18,9 @@ set -u -o pipefail
 # DEADLINE_S (default 570): no stage runs past this many seconds from the start, so the
 # logs are always packed before the device call's own limit (600 s) ends it.
 T_START=$(date +%s)
+# A call may carry the pack compressed (scripts/device_pack.sh writes .devpack.tar.xz); it
+# replaces any .devpack a warm machine kept from an earlier call.
+if [ -f .devpack.tar.xz ]; then rm -rf .devpack; tar -xJf .devpack.tar.xz || { echo "device_run.sh: .devpack.tar.xz did not unpack" >&2; exit 2; }; fi
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
 # The test binaries were configured with /work/main as the source tree and
@@ -49,6 +52,17 @@ step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
   if [ $limit -lt 5 ]; then echo "   skipped: deadline"; return; fi
   timeout -k 10 "$limit" "$@" > "$L/$name.log" 2>&1; local rc=$?; echo "   rc=$rc ($(( $(date +%s) - t0 )) s)"; tail -n 6 "$L/$name.log"
   if [ $rc -ne 0 ] && [ -n "${STOP_ON_FAIL:-}" ]; then echo "stopping: $name failed"; pack; exit 1; fi; }
+# The synccheck question of the graph path on a probe kernel with block-uniform barriers by
+# construction (tests/cuda_probes/synccheck_conditional_probe.cu; pack it with the
+# binaries); part of the sanitizers stage, and a stage of its own (sync_probe).
+sync_probe() {
+  [ -x "$B/synccheck_conditional_probe" ] || { echo "   sync_probe: no probe in the pack"; return 0; }
+  for m in plain graph conditional conditional_noflag; do
+    STOP_ON_FAIL= step synccheck_probe_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m
+  done
+  for m in plain graph conditional; do  # the engine's own sum_chunks
+    STOP_ON_FAIL= step synccheck_engine_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m engine
+  done; }
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
 for s in $stages; do
   case $s in
@@ -133,16 +147,7 @@ for s in $stages; do
       S="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1"
       step synccheck_plain compute-sanitizer --tool synccheck --error-exitcode 9 $S --path plain --lanes 4
       STOP_ON_FAIL= step synccheck_graph compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 $S --path graph --lanes 4
-      # The same question on a probe kernel with block-uniform barriers by construction
-      # (tests/cuda_probes/synccheck_conditional_probe.cu; pack it with the binaries).
-      if [ -x "$B/synccheck_conditional_probe" ]; then
-        for m in plain graph conditional conditional_noflag; do
-          STOP_ON_FAIL= step synccheck_probe_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m
-        done
-        for m in plain graph conditional; do  # the engine's own sum_chunks
-          STOP_ON_FAIL= step synccheck_engine_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m engine
-        done
-      fi
+      sync_probe
       # The pooled kernel's warp-level exchanges run only under --pooled (tumbler run uses the
       # default kernel): racecheck and synccheck see them through bench on the same scene.
       P="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --pooled"
@@ -150,6 +155,7 @@ for s in $stages; do
       step synccheck_pooled4 compute-sanitizer --tool synccheck --error-exitcode 9 $P --lanes 4
       step racecheck_pooled1 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 1
       rm -rf "$L/memcheck_out" "$L/racecheck_out" ;;
+    sync_probe) sync_probe ;;
     cpu_tests)
       step unit_tests "$B/unit_tests"
       step physics_tests "$B/physics_tests"

@@ -13,6 +13,15 @@ cached and only writes its report.
 
 The values are copied from the table files as they are (no rounding), so a campaign
 point and the table's point are the same scene and share one cache entry.
+
+Tables 5-6 cost about three times one session's device time at 3 seeds, and their
+large points (the 2 mm grains, the 75 and 100 mm drums: 3.4-8x the grains) each need
+most of a 600-s device call. So campaign_systems is also written as two one-seed files,
+campaign_systems_seed1_large.json (those points) and campaign_systems_seed1_small.json
+(the rest), each ordered by estimated cost, largest first so the long runs start first
+(estimate: grains x steps, grains ~ fill R^2 L / d^3, steps ~ 1/d as the screening step
+scales with the Hertz time, which is proportional to d). Seed 1 of a point is the same
+cache entry as replicate 1 of the 3-seed campaign, which later finds it cached.
 """
 import itertools
 import json
@@ -77,6 +86,40 @@ def campaign(name, tables, base):
     }
 
 
+LARGE_COST = 3.0  # relative to the base case: points above it go to the _large file
+
+
+def relative_cost(doc, point, base):
+    """grains x steps of a campaign point relative to the base case (see the docstring)."""
+    v = dict(zip([p["path"] for p in doc["parameters"]], point))
+    get = lambda path: v.get(path, pointer_get(base, path))
+    ratio = lambda path: get(path) / pointer_get(base, path)
+    grains = ratio("/particles/fill") * ratio("/drum/radius") ** 2 * ratio("/drum/length") \
+        / ratio("/particles/diameter") ** 3
+    return grains / ratio("/particles/diameter")
+
+
+def one_seed_splits(doc, base):
+    """The campaign as two one-seed files (large and small points), costliest first."""
+    costed = sorted(((relative_cost(doc, p["values"], base), p) for p in doc["sweep"]["points"]),
+                    key=lambda cp: -cp[0])
+    out = {}
+    for part, keep in (("large", lambda c: c > LARGE_COST), ("small", lambda c: c <= LARGE_COST)):
+        d = dict(doc)
+        d["name"] = doc["name"] + "_seed1_" + part
+        d["replicates"] = 1
+        d["sweep"] = {"points": [p for c, p in costed if keep(c)]}
+        out[part] = d
+    return out
+
+
+def write(path, doc):
+    with open(path, "w") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+    print(f"{path}: {len(doc['sweep']['points'])} points x {doc['replicates']} seeds")
+
+
 def main():
     base = json.load(open(BASE))
     for name, tables in STAGES.items():
@@ -86,12 +129,10 @@ def main():
             for key in ("base_scene", "fidelity", "objective", "replicates", "base_seed"):
                 if s[key] != doc[key]:
                     raise SystemExit(f"{t}.json: {key} differs from the campaign's; one campaign needs one")
-        out = os.path.join(PAPER, name + ".json")
-        with open(out, "w") as f:
-            json.dump(doc, f, indent=2)
-            f.write("\n")
-        print(f"{out}: {len(doc['sweep']['points'])} points x {doc['replicates']} seeds "
-              f"(tables {', '.join(tables)})")
+        write(os.path.join(PAPER, name + ".json"), doc)
+        if name == "campaign_systems":
+            for part, d in one_seed_splits(doc, base).items():
+                write(os.path.join(PAPER, f"{name}_seed1_{part}.json"), d)
 
 
 if __name__ == "__main__":
