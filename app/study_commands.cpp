@@ -539,7 +539,7 @@ void add_stop_after(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("--checkpoint-every", a.checkpoint_every,
                   "checkpoint a point being simulated every SECONDS of wall time (default 300; 0: "
                   "never): a run stopped or killed continues from it when evaluated again "
-                  "(CPU backend; DIR/checkpoints/ beside the cache)")
+                  "(CPU and CUDA backends; DIR/checkpoints/ beside the cache)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--stop-after", a.stop_after,
                   "start no new point after SECONDS of wall time (points running then finish and "
