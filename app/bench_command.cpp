@@ -296,7 +296,7 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_flag("--phases", args->phases,
                 "CUDA: after timing each single scene, the device time of each part of a step");
   cmd->add_option("--fidelity", args->fidelity,
-                  "time the base case at a study fidelity level (screening, production)");
+                  "time the base case at a study fidelity level (screening, fine, production)");
   cmd->add_option("--blocks-per-sm", args->blocks_per_sm,
                   "CUDA: register budget of the step kernel in resident blocks per SM (4, 6, 8)")
       ->check(CLI::IsMember({0, 4, 6, 8}));

@@ -20,7 +20,12 @@ put dt = 1e-6 s, Y = 2e7 Pa, double there, with several seeds). Accuracy of a se
   - |t90 - t90_ref| for the raw and the fitted mixing time (means over seeds).
 The yardstick is the reference's own seed-to-seed spread: the RMS distance of each
 reference seed from the mean of the other seeds, and the standard deviation of t90.
-Cost: wall seconds per simulated second of the mixing phase (mean over seeds).
+Cost: wall seconds per simulated second of the mixing phase (mean over seeds), as the runs
+took it: on the GPU several points share the card (`--concurrent`), so the wall time of one
+point depends on what ran beside it. Hence also the work speed-up, the reference's
+particle-steps per simulated second (N / dt) over the setting's: what the speed-up would be
+at a constant cost per particle-step (it leaves out that float steps are cheaper on the
+GPU and that larger steps rebuild the neighbour list more often).
 """
 import csv
 import json
@@ -141,6 +146,8 @@ def main(argv):
     spread_fit = stdev([number(r["t90_fit_s"]) for r in ref_rows])
     spread_raw = stdev([number(r["t90_raw_s"]) for r in ref_rows])
     ref_cost = mean([number(r["mixing_wall_s"]) / number(r["mixing_simulated_s"]) for r in ref_rows])
+    work = lambda r: number(r["particle_count"]) / number(r["dt_s"])  # particle-steps per simulated s
+    ref_work = work(ref_rows[0])
 
     table = []
     for k, rs in groups.items():
@@ -166,6 +173,7 @@ def main(argv):
             "instability_cause": "/".join(causes),
             "wall_per_simulated_s": cost,
             "speed_up": ref_cost / cost if math.isfinite(cost) else math.nan,
+            "work_speed_up": ref_work / work(rs[0]),
             "t90_raw_s": t90r,
             "t90_fit_s": t90f,
             "abs_dt90_raw_s": abs(t90r - ref_t90_raw),
@@ -190,14 +198,14 @@ def main(argv):
                 f"(largest {fmt(noise_rms_max)}), t90_fit {fmt(ref_t90_fit)} +- {fmt(spread_fit)} s, "
                 f"t90_raw {fmt(ref_t90_raw)} +- {fmt(spread_raw)} s.\n\n")
         f.write("| setting | dt [s] | dt/dt_H | Y [Pa] | precision | N | seeds (unstable) | "
-                "wall s per sim s | speed-up | t90 raw [s] | t90 fit [s] | abs dt90 fit [s] | "
+                "wall s per sim s | speed-up | work speed-up | t90 raw [s] | t90 fit [s] | abs dt90 fit [s] | "
                 "RMS dM | within noise |\n")
-        f.write("|" + "---|" * 14 + "\n")
+        f.write("|" + "---|" * 15 + "\n")
         for t in table:
             unstable = f"{t['seeds']} ({t['unstable_seeds']}{': ' + t['instability_cause'] if t['instability_cause'] else ''})"
             f.write(f"| {t['setting']} | {fmt(t['dt_s'])} | {fmt(t['dt_over_dt_hertz'], 2)} | "
                     f"{fmt(t['youngs_modulus_pa'])} | {t['force_precision']} | {t['particle_count']} | "
-                    f"{unstable} | {fmt(t['wall_per_simulated_s'])} | {fmt(t['speed_up'])} | "
+                    f"{unstable} | {fmt(t['wall_per_simulated_s'])} | {fmt(t['speed_up'])} | {fmt(t['work_speed_up'])} | "
                     f"{fmt(t['t90_raw_s'])} | {fmt(t['t90_fit_s'])} | {fmt(t['abs_dt90_fit_s'], 2)} | "
                     f"{fmt(t['rms_dM'], 2)} | {'yes' if t['within_noise'] else 'no'} |\n")
 
@@ -209,6 +217,14 @@ def main(argv):
         print("speed_accuracy: python3-matplotlib is missing; tables written, no charts", file=sys.stderr)
         return 0
 
+    # What the wall times were measured on (the evaluations record the backend and device).
+    backends = sorted({r["backend"] for r in rows if r.get("backend")})
+    devices = sorted({r["device"] for r in rows if r.get("backend") == "cuda" and r.get("device")})
+    if backends == ["cuda"]:
+        cost_label = ("wall seconds per simulated second (mixing; CUDA, " + ", ".join(devices)
+                      + ", points sharing the card)")
+    else:
+        cost_label = "wall seconds per simulated second (mixing; " + "/".join(backends) + " backend)"
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.2))
     for ax, metric, band, ylabel in (
             (axes[0], "rms_dM", noise_rms_max, "RMS difference of M(t) from the reference"),
@@ -227,7 +243,7 @@ def main(argv):
                         (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7)
         ax.set_xscale("log")
         ax.set_ylim(0, top)
-        ax.set_xlabel("wall seconds per simulated second (mixing, 1 CPU thread)")
+        ax.set_xlabel(cost_label)
         ax.set_ylabel(ylabel)
         ax.legend(loc="upper right", fontsize=8)
     unstable = [t["setting"] for t in table if t["unstable_seeds"] == t["seeds"]]

@@ -7,8 +7,9 @@
 
 namespace study {
 
-// Measured on the reduced scene of studies/speed_accuracy_small.json; the numbers behind
-// each choice are in docs/speed_accuracy.md (keep the two tables identical).
+// Measured on the reduced scene of studies/speed_accuracy_small.json (CPU) and on the base
+// case of studies/speed_accuracy.json (H100, 2026-12-15); the numbers behind each choice
+// are in docs/speed_accuracy.md (keep the two tables identical).
 const std::vector<FidelityLevel>& fidelity_levels() {
   static const std::vector<FidelityLevel> levels = {
       // The material as it is (no softening: softened 4x, the baffled base case overlapped
@@ -16,6 +17,12 @@ const std::vector<FidelityLevel>& fidelity_levels() {
       {"screening", 1.0, 1.6, engine::ForcePrecision::Double,
        "rank designs cheaply (the grains as they are, dt = 1.6 dt_Hertz, 20x the reference "
        "step); confirm the best at production"},
+      // Between the two: the step at 0.8 dt_H (1e-5 s on the base case) with float forces,
+      // the coarsest setting of the base-case sweep that stayed inside the reference's
+      // seed-to-seed noise in both the curve and t90 (double at that step did not).
+      {"fine", 1.0, 0.8, engine::ForcePrecision::Float,
+       "confirm designs at about a tenth of production's cost (base case: dt = 1e-5 s, float "
+       "forces; within the reference's seed-to-seed noise)"},
       {"production", 1.0, 0.08, engine::ForcePrecision::Double,
        "the reference settings (base case: Y = 2e7 Pa, dt = 1e-6 s, double)"},
   };

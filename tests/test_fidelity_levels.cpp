@@ -79,13 +79,16 @@ TEST(FidelityLevels, DocumentedTableIsTheCodeTable) {
 }
 
 // On the base case (Y = 2e7 Pa, nu = 0.3, d = 3 mm, rho = 2500, sample interval 0.05 s):
-// production is the reference (dt = 1e-6 s, double) and screening the same grains at
-// dt = 2e-5 s, each the largest 1-2-5 step at or below its multiple of dt_H.
+// production is the reference (dt = 1e-6 s, double), screening the same grains at
+// dt = 2e-5 s and fine at 1e-5 s, each the largest 1-2-5 step at or below its multiple of
+// dt_H (1.27e-5 s).
 TEST(FidelityLevels, LevelsResolveTheBaseCaseToTheDocumentedSettings) {
   const json base = engine::read_json_file(kSource + "/studies/base_case.json", "scene file");
-  const double expected_dt[] = {2e-5, 1e-6};  // screening, production (table order)
+  const double expected_dt[] = {2e-5, 1e-5, 1e-6};  // screening, fine, production (table order)
+  const engine::ForcePrecision expected_precision[] = {
+      engine::ForcePrecision::Double, engine::ForcePrecision::Float, engine::ForcePrecision::Double};
   const auto& levels = study::fidelity_levels();
-  ASSERT_EQ(levels.size(), 2u);
+  ASSERT_EQ(levels.size(), 3u);
   for (std::size_t i = 0; i < levels.size(); ++i) {
     const study::FidelityLevel& level = levels[i];
     SCOPED_TRACE(level.name);
@@ -98,6 +101,7 @@ TEST(FidelityLevels, LevelsResolveTheBaseCaseToTheDocumentedSettings) {
     EXPECT_LE(s.time.dt, target);
     EXPECT_EQ(s.time.dt, expected_dt[i]);
     EXPECT_EQ(s.numerics.force_precision, level.force_precision);
+    EXPECT_EQ(s.numerics.force_precision, expected_precision[i]);
     EXPECT_EQ(s.fidelity, level.name);
     const double steps = s.mixing.sample_interval / s.time.dt;
     EXPECT_NEAR(steps, std::round(steps), 1e-6 * steps);
@@ -134,7 +138,7 @@ TEST(FidelityLevels, StudyNamesALevelAndUnknownLevelsAreRefused) {
   } catch (const engine::InputError& e) {
     EXPECT_EQ(e.file(), unknown);
     EXPECT_EQ(e.json_path(), "/fidelity");
-    EXPECT_NE(e.message().find("\"screening\", \"production\""), std::string::npos) << e.what();
+    EXPECT_NE(e.message().find("\"screening\", \"fine\", \"production\""), std::string::npos) << e.what();
   }
   const std::string clash = write("fidelity_clash.json", R"({"base_scene": ")" + base + R"(",
       "fidelity": "production", "parameters": [{"path": "/time/dt", "values": [1e-6, 2e-6]}],

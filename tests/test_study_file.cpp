@@ -215,7 +215,7 @@ const std::map<std::string, Expected>& table() {
       {"base_scene_bad_field.json",
        {"/drum/radius", "> 0", "tests/bad_scenes/negative_radius.json"}},
       {"base_scene_missing.json", {"/base_scene", "cannot open"}},
-      {"fidelity_unknown.json", {"/fidelity", "\"screening\", \"production\""}},
+      {"fidelity_unknown.json", {"/fidelity", "\"screening\", \"fine\", \"production\""}},
       {"sweep_point_not_a_value.json", {"/sweep/points/1/1", "values of /numerics/force_precision"}},
       {"sweep_point_invalid_together.json", {"/sweep/points/1", "full drum length"}},
       // Each value is valid on the base (d = 3 mm, dt = 1e-5 s); 2 mm grains with 2e-5 s
