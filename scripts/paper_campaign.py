@@ -16,8 +16,8 @@ point and the table's point are the same scene and share one cache entry.
 
 Tables 5-6 cost about three times one session's device time at 3 seeds, and their
 large points (the 2 mm grains, the 75 and 100 mm drums: 3.4-8x the grains) each need
-most of a 600-s device call. So campaign_systems is also written as two one-seed files,
-campaign_systems_seed1_large.json (those points) and campaign_systems_seed1_small.json
+most of a 600-s device call (the 100 mm drum alone, 8x the grains, about 300 s as a pair). So campaign_systems is also written as two one-seed files,
+campaign_systems_seed1_large.json (the 100 mm drum) and campaign_systems_seed1_small.json
 (the rest), each ordered by estimated cost, largest first so the long runs start first
 (estimate: grains x steps, grains ~ fill R^2 L / d^3, steps ~ 1/d as the screening step
 scales with the Hertz time, which is proportional to d). Seed 1 of a point is the same
@@ -86,7 +86,7 @@ def campaign(name, tables, base):
     }
 
 
-LARGE_COST = 3.0  # relative to the base case: points above it go to the _large file
+LARGE_COST = 6.0  # relative to the base case: points above it (the 100 mm drum, 8x) go to the _large file
 
 
 def relative_cost(doc, point, base):

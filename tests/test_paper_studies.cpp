@@ -44,6 +44,12 @@ void expect_campaign_is_union(const std::string& campaign, const std::vector<std
   EXPECT_EQ(have, want) << "the campaign holds points of no table";
 }
 
+std::set<std::string> common(const std::set<std::string>& a, const std::set<std::string>& b) {
+  std::set<std::string> out;
+  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::inserter(out, out.end()));
+  return out;
+}
+
 }  // namespace
 
 TEST(PaperStudies, CampaignsHoldExactlyTheirTablesPoints) {
@@ -52,21 +58,31 @@ TEST(PaperStudies, CampaignsHoldExactlyTheirTablesPoints) {
   expect_campaign_is_union("campaign_systems", {"fill", "speed", "diameter", "drum_size"});
 }
 
+// Tables 5-6 in one-seed parts (scripts/paper_campaign.py): together the two parts are
+// exactly the first seed of every point of campaign_systems, each point in one part only,
+// so running them and then the 3-seed campaign simulates every run once.
+TEST(PaperStudies, OneSeedSystemsPartsAreTheCampaignsFirstSeed) {
+  const study::Study campaign = study::read_study_file(kPaper + "campaign_systems.json");
+  std::set<std::string> first_seed;
+  for (const study::PointRequest& p : study::sweep_points(campaign)) {
+    if (p.seed == campaign.base_seed)
+      first_seed.insert(study::cache_key(study::scene_for_point(campaign, p.values, p.seed)));
+  }
+  ASSERT_EQ(first_seed.size(), campaign.sweep.points.size());
+  const std::set<std::string> large = keys_of("campaign_systems_seed1_large");
+  const std::set<std::string> small = keys_of("campaign_systems_seed1_small");
+  EXPECT_FALSE(large.empty());
+  EXPECT_TRUE(common(large, small).empty());
+  std::set<std::string> both = large;
+  both.insert(small.begin(), small.end());
+  EXPECT_EQ(both, first_seed);
+}
+
 TEST(PaperStudies, OptimumReadsWithItsSevenBaffleCounts) {
   const study::Study s = study::read_study_file(kPaper + "optimum.json");
   EXPECT_EQ(s.driver, study::Driver::Optimise);
   EXPECT_EQ(study::optimise_levels(s).size(), 7u);
 }
-
-namespace {
-
-std::set<std::string> common(const std::set<std::string>& a, const std::set<std::string>& b) {
-  std::set<std::string> out;
-  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::inserter(out, out.end()));
-  return out;
-}
-
-}  // namespace
 
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
 // varies one thing from the same alternate base point (N_b = 4, L_b/L = 0.75, W_b/R = 5/6),
