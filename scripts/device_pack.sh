@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Builds the binaries the GPU machine runs (Release, sm_90, build/) and packs them with
 # their libraries into .devpack/ (git-ignored; ../shared/GPU.md), for a device call with
-# carry [".devpack"] that runs scripts/device_run.sh. The binaries are configured with this
+# carry [".devpack.tar.xz"] (or [".devpack"]) that runs scripts/device_run.sh. The binaries are configured with this
 # checkout as the source tree (/work/main; device_run.sh links it there). Packed: tumbler,
 # the device tests and the synccheck probe; with --cpu-tests also the CPU test binaries
-# (stage cpu_tests), which make the pack about 52 MB: with the tracked tree (25 MB on
-# 2026-12-15) that is over the 64 MiB a call may carry, so only for a call that needs them
-# (and with less of the tree). It prints what would travel.
+# (stage cpu_tests), which make the pack about 52 MB uncompressed (over the 64 MiB a call
+# may carry beside the tracked tree, 29 MB on 2026-12-15; compressed it should fit, not
+# tried). It prints what would travel and stops if that is over the limit.
 #   bash scripts/device_pack.sh [--cpu-tests]
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs on the GPU test machine (see ../shared/GPU.md) over a copy of the working tree with
-# .devpack/ carried: the named stages (default: all), logs to $OUT (tarred at the end).
+# .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
@@ -19,8 +19,14 @@ set -u -o pipefail
 # logs are always packed before the device call's own limit (600 s) ends it.
 T_START=$(date +%s)
 # A call may carry the pack compressed (scripts/device_pack.sh writes .devpack.tar.xz); it
-# replaces any .devpack a warm machine kept from an earlier call.
-if [ -f .devpack.tar.xz ]; then rm -rf .devpack; tar -xJf .devpack.tar.xz || { echo "device_run.sh: .devpack.tar.xz did not unpack" >&2; exit 2; }; fi
+# replaces any .devpack a warm machine kept from an earlier call, and is removed once
+# unpacked, so that a later call on the same machine carrying .devpack itself does not get
+# this call's binaries back.
+if [ -f .devpack.tar.xz ]; then
+  rm -rf .devpack
+  tar -xJf .devpack.tar.xz || { echo "device_run.sh: .devpack.tar.xz did not unpack" >&2; exit 2; }
+  rm -f .devpack.tar.xz
+fi
 export LD_LIBRARY_PATH=$PWD/.devpack/lib
 B=$PWD/.devpack/bin
 # The test binaries were configured with /work/main as the source tree and

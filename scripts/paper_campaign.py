@@ -19,12 +19,14 @@ large points (the 2 mm grains, the 75 and 100 mm drums: 3.4-8x the grains) each 
 most of a 600-s device call (the 100 mm drum alone, 8x the grains, about 300 s as a pair). So campaign_systems is also written as two one-seed files,
 campaign_systems_seed1_large.json (the 100 mm drum) and campaign_systems_seed1_small.json
 (the rest), each ordered by estimated cost, largest first so the long runs start first
-(estimate: grains x steps, grains ~ fill R^2 L / d^3, steps ~ 1/d as the screening step
-scales with the Hertz time, which is proportional to d). Seed 1 of a point is the same
+(estimate: grains x steps, grains ~ fill R^2 L / d^3, steps ~ 1/dt with dt the screening
+step, the largest 1-2-5 value at or below 1.6 dt_Hertz, which is proportional to d: the
+2 mm grains run at 1e-5 s against the base case's 2e-5 s, 6.75x the base case's cost). Seed 1 of a point is the same
 cache entry as replicate 1 of the 3-seed campaign, which later finds it cached.
 """
 import itertools
 import json
+import math
 import os
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -86,7 +88,24 @@ def campaign(name, tables, base):
     }
 
 
-LARGE_COST = 6.0  # relative to the base case: points above it (the 100 mm drum, 8x) go to the _large file
+LARGE_COST = 7.0  # relative to the base case: points above it (the 100 mm drum, 8x) go to the _large file
+SCREENING_DT_OVER_HERTZ = 1.6  # study/fidelity_levels.cpp, "screening"
+
+
+def hertz_dt(diameter, base):
+    """SPEC 4's Hertz criterion for a grain of this diameter and the base case's material."""
+    p = base["particles"]
+    r = 0.5 * diameter
+    m = p["density"] * 4.0 / 3.0 * math.pi * r ** 3
+    k = (2.0 / 3.0) * p["youngs_modulus"] / (1.0 - p["poisson_ratio"] ** 2) * 0.1 * r
+    return 0.1 * math.sqrt(m / k)
+
+
+def screening_dt(diameter, base):
+    """The largest 1-2-5 step at or below the screening multiple of dt_Hertz."""
+    target = SCREENING_DT_OVER_HERTZ * hertz_dt(diameter, base)
+    k = math.floor(math.log10(target))
+    return max(m * 10.0 ** k for m in (1.0, 2.0, 5.0) if m * 10.0 ** k <= target * (1 + 1e-12))
 
 
 def relative_cost(doc, point, base):
@@ -96,7 +115,8 @@ def relative_cost(doc, point, base):
     ratio = lambda path: get(path) / pointer_get(base, path)
     grains = ratio("/particles/fill") * ratio("/drum/radius") ** 2 * ratio("/drum/length") \
         / ratio("/particles/diameter") ** 3
-    return grains / ratio("/particles/diameter")
+    d0 = pointer_get(base, "/particles/diameter")
+    return grains * screening_dt(d0, base) / screening_dt(get("/particles/diameter"), base)
 
 
 def one_seed_splits(doc, base):

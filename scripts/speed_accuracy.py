@@ -146,7 +146,9 @@ def main(argv):
     spread_fit = stdev([number(r["t90_fit_s"]) for r in ref_rows])
     spread_raw = stdev([number(r["t90_raw_s"]) for r in ref_rows])
     ref_cost = mean([number(r["mixing_wall_s"]) / number(r["mixing_simulated_s"]) for r in ref_rows])
-    work = lambda r: number(r["particle_count"]) / number(r["dt_s"])  # particle-steps per simulated s
+    def work(r):  # particle-steps per simulated second (NaN for a run that recorded none)
+        n, dt = number(r["particle_count"]), number(r["dt_s"])
+        return n / dt if n > 0 and dt > 0 else math.nan
     ref_work = work(ref_rows[0])
 
     table = []
@@ -173,7 +175,7 @@ def main(argv):
             "instability_cause": "/".join(causes),
             "wall_per_simulated_s": cost,
             "speed_up": ref_cost / cost if math.isfinite(cost) else math.nan,
-            "work_speed_up": ref_work / work(rs[0]),
+            "work_speed_up": ref_work / work(rs[0]) if work(rs[0]) > 0 else math.nan,
             "t90_raw_s": t90r,
             "t90_fit_s": t90f,
             "abs_dt90_raw_s": abs(t90r - ref_t90_raw),

@@ -18,11 +18,12 @@ const std::vector<FidelityLevel>& fidelity_levels() {
        "rank designs cheaply (the grains as they are, dt = 1.6 dt_Hertz, 20x the reference "
        "step); confirm the best at production"},
       // Between the two: the step at 0.8 dt_H (1e-5 s on the base case) with float forces,
-      // the coarsest setting of the base-case sweep that stayed inside the reference's
-      // seed-to-seed noise in both the curve and t90 (double at that step did not).
+      // the coarsest setting of the base-case sweep measured inside the reference's
+      // seed-to-seed noise in both the curve and t90, with 2 seeds (double at that step sat
+      // at 1.5x the band, so the true error is likely between the two; see the doc).
       {"fine", 1.0, 0.8, engine::ForcePrecision::Float,
-       "confirm designs at about a tenth of production's cost (base case: dt = 1e-5 s, float "
-       "forces; within the reference's seed-to-seed noise)"},
+       "confirm designs at about a tenth of production's work (base case: dt = 1e-5 s, float "
+       "forces; measured within the reference's seed-to-seed noise with 2 seeds)"},
       {"production", 1.0, 0.08, engine::ForcePrecision::Double,
        "the reference settings (base case: Y = 2e7 Pa, dt = 1e-6 s, double)"},
   };
