@@ -84,6 +84,26 @@ TEST(PaperStudies, OptimumReadsWithItsSevenBaffleCounts) {
   EXPECT_EQ(study::optimise_levels(s).size(), 7u);
 }
 
+// The first pass is the full search restricted to three counts and fewer evaluations:
+// the same scene and continuous parameters, so the points it evaluates are points of the
+// full search's design space with the same cache keys.
+TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
+  const study::Study full = study::read_study_file(kPaper + "optimum.json");
+  const study::Study first = study::read_study_file(kPaper + "optimum_first_pass.json");
+  EXPECT_EQ(first.driver, study::Driver::Optimise);
+  EXPECT_EQ(study::optimise_levels(first).size(), 3u);
+  EXPECT_LT(first.optimise.maxeval, full.optimise.maxeval);
+  ASSERT_EQ(first.parameters.size(), full.parameters.size());
+  for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
+    EXPECT_EQ(first.parameters[i].pointer, full.parameters[i].pointer);
+    EXPECT_EQ(first.parameters[i].min, full.parameters[i].min);
+    EXPECT_EQ(first.parameters[i].max, full.parameters[i].max);
+  }
+  const std::vector<double> x = {0.5, 5.0 / 6.0, 3.0};
+  EXPECT_EQ(study::cache_key(study::scene_for_point(first, x, first.base_seed)),
+            study::cache_key(study::scene_for_point(full, x, full.base_seed)));
+}
+
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
 // varies one thing from the same alternate base point (N_b = 4, L_b/L = 0.75, W_b/R = 5/6),
 // so each pair of tables shares exactly that point's 3 seeds and nothing else; a table
