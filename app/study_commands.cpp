@@ -22,6 +22,7 @@
 #include "study/confirm.hpp"
 #include "study/drivers.hpp"
 #include "study/farm_drivers.hpp"
+#include "study/interrupt.hpp"
 #include "study/mpi_task_farm.hpp"
 #include "study/report.hpp"
 #include "study/study_file.hpp"
@@ -64,6 +65,14 @@ void configure_evaluator(const StudyArgs& a, study::Evaluator& ev) {
 }
 
 int report_stop(const StudyArgs& a, const std::string& cache_dir, const study::StopTimeReached& e) {
+  if (dynamic_cast<const study::Interrupted*>(&e)) {
+    std::fprintf(stderr,
+                 "tumbler: stopped by a signal: %s. The points that finished are in the cache %s, "
+                 "the running ones' checkpoints in %s/checkpoints (where checkpoints are on); no "
+                 "table was written. Run the same command again to continue.\n",
+                 e.what(), cache_dir.c_str(), cache_dir.c_str());
+    return kExitStopped;
+  }
   std::fprintf(stderr,
                "tumbler: stopped by --stop-after %g s: %s. The points that finished are in the cache "
                "%s; no table was written. Run the same command again to continue.\n",
@@ -552,7 +561,10 @@ Command add_driver(CLI::App& root, const char* verb, const char* help, study::Dr
   CLI::App* cmd = root.add_subcommand(verb, help);
   add_common(cmd, *args);
   add_stop_after(cmd, *args);
-  return [args, driver, verb] { return run_study(*args, driver, verb); };
+  return [args, driver, verb] {
+    study::install_interrupt_handlers();  // SIGTERM / SIGINT: checkpoint and exit 4
+    return run_study(*args, driver, verb);
+  };
 }
 
 }  // namespace
@@ -580,7 +592,10 @@ Command add_confirm_command(CLI::App& root) {
   cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(CLI::PositiveNumber);
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");
   cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(CLI::PositiveNumber);
-  return [args] { return run_confirm(*args); };
+  return [args] {
+    study::install_interrupt_handlers();
+    return run_confirm(*args);
+  };
 }
 
 Command add_report_command(CLI::App& root) {

@@ -4,6 +4,7 @@ add_library(tumbler_study
   snapshot_writer.cpp
   scene_run.cpp
   checkpoint.cpp
+  interrupt.cpp
   sampling.cpp
   study_file.cpp
   fidelity_levels.cpp

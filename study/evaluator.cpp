@@ -9,6 +9,7 @@
 
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
+#include "study/interrupt.hpp"
 #include "study/scene_run.hpp"
 
 namespace study {
@@ -93,6 +94,10 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   } else if (cache_only_) {
     e.evaluated = false;
   } else {
+    if (interrupt_requested()) {
+      throw Interrupted(signal_name(interrupt_signal()) + " had arrived when point " + e.cache_key +
+                        " (seed " + std::to_string(p.seed) + ") was due; it was not started");
+    }
     if (std::chrono::steady_clock::now().time_since_epoch().count() >=
         stop_at_.load(std::memory_order_relaxed)) {
       throw StopTimeReached("the stop time had passed when point " + e.cache_key + " (seed " +
@@ -106,6 +111,8 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
       e.result = runner_(scene);
     } catch (const engine::InputError&) {
       throw;  // bad input is the user's to fix, not a failed point
+    } catch (const Interrupted&) {
+      throw;  // stopped by a signal, its checkpoint written: not a result of the point
     } catch (const std::exception& ex) {
       // Recorded, not lost: the failure is stored like any other result.
       e.result = RunResult{};

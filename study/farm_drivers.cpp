@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "engine/errors.hpp"
+#include "study/interrupt.hpp"
 #include "study/point_cache.hpp"
 
 namespace study {
@@ -41,6 +42,8 @@ std::string payload_or_user_error(const std::function<json()>& f) {
     return f().dump();
   } catch (const engine::InputError& e) {
     return json{{"input_error", {e.file(), e.json_path(), e.message()}}}.dump();
+  } catch (const Interrupted& e) {
+    return json{{"stop_time", e.what()}, {"interrupted", true}}.dump();
   } catch (const StopTimeReached& e) {
     return json{{"stop_time", e.what()}}.dump();
   }
@@ -53,7 +56,10 @@ json parse_payload(const std::string& payload) {
     throw engine::InputError(e.at(0).get<std::string>(), e.at(1).get<std::string>(),
                              e.at(2).get<std::string>());
   }
-  if (j.contains("stop_time")) throw StopTimeReached(j.at("stop_time").get<std::string>());
+  if (j.contains("stop_time")) {
+    if (j.value("interrupted", false)) throw Interrupted(j.at("stop_time").get<std::string>());
+    throw StopTimeReached(j.at("stop_time").get<std::string>());
+  }
   return j;
 }
 

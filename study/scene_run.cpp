@@ -16,6 +16,7 @@
 #include "objectives/axial_transport.hpp"
 #include "objectives/lacey.hpp"
 #include "study/checkpoint.hpp"
+#include "study/interrupt.hpp"
 #include "study/point_cache.hpp"
 
 namespace study {
@@ -199,6 +200,42 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     // The first snapshot step after the steps done (what the uninterrupted run has there).
     long long next_snapshot = snapshot_steps > 0 ? (mixing_steps / snapshot_steps + 1) * snapshot_steps : 0;
     resumed.reset();  // its arrays are not needed any more
+    // Writes the point's checkpoint now (study/checkpoint.hpp); false if it could not be.
+    auto save_checkpoint = [&]() -> bool {
+      RunCheckpoint c;
+      c.partial = r;
+      c.partial.timings.mixing_wall = 0.0;
+      c.partial.timings.total_wall = total_wall_before + seconds_since(start);
+      c.engine = sim->state();
+      c.tracker = axial.state();
+      c.mixing_start_step = s_mix;
+      c.mixing_steps = mixing_steps;
+      c.above_since = above_since;
+      c.mixing_wall = mixing_wall_before + seconds_since(t_mix);
+      last_checkpoint = Clock::now();
+      try {
+        write_checkpoint(options.checkpoint_path, c);
+        return true;
+      } catch (const std::exception& e) {
+        // A full disk must not end a run of hours: the point goes on without this one.
+        note("checkpoint '" + options.checkpoint_path + "' not written: " + e.what());
+        return false;
+      }
+    };
+    // SIGTERM / SIGINT (study/interrupt.hpp): the run stops at a sample, after its
+    // checkpoint, so that the next evaluation continues from here.
+    auto stop_if_interrupted = [&] {
+      const int sig = interrupt_signal();
+      if (sig == 0) return;
+      std::string where = "checkpoints are off for this run, so it will start again";
+      if (checkpoints) {
+        where = save_checkpoint() ? "its checkpoint is '" + options.checkpoint_path + "'"
+                                  : "its checkpoint could not be written, so it will start again";
+      }
+      throw Interrupted(signal_name(sig) + " at t = " + std::to_string(sim->time()) +
+                        " s of rotation; " + where);
+    };
+    stop_if_interrupted();
     if (m >= scene.mixing.stop_level) {
       if (std::isnan(above_since)) above_since = sim->time();
     } else {
@@ -229,24 +266,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       } else {
         above_since = nan;
       }
+      stop_if_interrupted();
       if (checkpoints && seconds_since(last_checkpoint) >= options.checkpoint_interval) {
-        RunCheckpoint c;
-        c.partial = r;
-        c.partial.timings.mixing_wall = 0.0;
-        c.partial.timings.total_wall = total_wall_before + seconds_since(start);
-        c.engine = sim->state();
-        c.tracker = axial.state();
-        c.mixing_start_step = s_mix;
-        c.mixing_steps = mixing_steps;
-        c.above_since = above_since;
-        c.mixing_wall = mixing_wall_before + seconds_since(t_mix);
-        try {
-          write_checkpoint(options.checkpoint_path, c);
-        } catch (const std::exception& e) {
-          // A full disk must not end a run of hours: the point goes on without this one.
-          note("checkpoint '" + options.checkpoint_path + "' not written: " + e.what());
-        }
-        last_checkpoint = Clock::now();
+        save_checkpoint();
       }
       if (options.on_progress) {
         const double wall = seconds_since(t_mix);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -123,6 +124,93 @@ TEST(StudyCli, SweepKilledMidwayResumesWithoutLosingPoints) {
   const std::string hits = std::to_string(before.size()) + " cache hits, " +
                            std::to_string(4 - before.size()) + " evaluated";
   EXPECT_NE(o.err.find(hits), std::string::npos) << o.err;
+}
+
+namespace {
+
+std::string read_file(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// Starts `tumbler sweep STUDY` (2 points at once, stderr into err), waits until stderr holds
+// `ready` twice (both points under way; with `ready` empty, 2 s: the points have started,
+// and a signal that comes while they settle is taken at their first sample), sends `sig`
+// and returns the exit code.
+int sweep_until_signalled(const fs::path& dir, const std::string& study, const std::string& ready, int sig,
+                          const fs::path& err) {
+  const pid_t pid = fork();
+  if (pid < 0) return -2;
+  if (pid == 0) {
+    if (chdir(dir.c_str()) != 0) _exit(99);
+    if (!std::freopen(err.c_str(), "w", stderr)) _exit(97);
+    execl(kTumbler.c_str(), kTumbler.c_str(), "sweep", study.c_str(), "--cache", "cache", "--out", "report",
+          "--no-plots", "--threads", "1", "--concurrent", "2", "--checkpoint-every", "1000",
+          static_cast<char*>(nullptr));
+    _exit(98);
+  }
+  if (ready.empty()) std::this_thread::sleep_for(std::chrono::seconds(2));
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!ready.empty() && count_of(read_file(err), ready) < 2 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, sig);
+  kill(pid, sig);  // a second delivery (as from `timeout` and the process group) changes nothing
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+// SIGTERM / SIGINT (study/interrupt.hpp): the running points write their checkpoints at
+// their next sample and stop, nothing is cached as a result, exit 4; the same command
+// continues both points from their checkpoints, and stops again the same way on SIGINT.
+// The periodic checkpoints are off in effect (--checkpoint-every 1000 s), so the files
+// exist only because of the signal.
+TEST(StudyCli, SignalCheckpointsRunningPointsAndExitsFour) {
+  TempDir tmp;
+  const fs::path study = tmp.path / "long_points.json";
+  std::ofstream(study) << R"({"name": "long_points", "base_scene": ")" << TUMBLER_SOURCE_DIR
+                       << R"(/tests/scenes/tiny_baffled.json",
+      "scene_overrides": {"time": {"t_max": 60.0}},
+      "parameters": [{"name": "N_b", "values": [2, 4]}],
+      "backend": "cpu", "driver": "sweep", "sweep": {}})";
+  const fs::path checkpoints = tmp.path / "cache" / "checkpoints";
+  auto checkpoint_count = [&] {
+    std::size_t n = 0;
+    if (fs::exists(checkpoints))
+      for (const auto& e : fs::directory_iterator(checkpoints)) n += e.path().extension() == ".h5";
+    return n;
+  };
+
+  const fs::path err1 = tmp.path / "err1.txt";
+  const int first = sweep_until_signalled(tmp.path, study.string(), "", SIGTERM, err1);
+  const std::string e1 = read_file(err1);
+  EXPECT_EQ(first, 4) << e1;
+  EXPECT_NE(e1.find("stopped by a signal: SIGTERM"), std::string::npos) << e1;
+  EXPECT_NE(e1.find("Run the same command again to continue"), std::string::npos) << e1;
+  EXPECT_EQ(checkpoint_count(), 2u) << e1;
+  EXPECT_TRUE(cache_files(tmp.path / "cache").empty()) << "an interrupted run was stored as a result";
+  EXPECT_FALSE(fs::exists(tmp.path / "report" / "evaluations.csv"));
+
+  const fs::path err2 = tmp.path / "err2.txt";
+  const int second =
+      sweep_until_signalled(tmp.path, study.string(), "continuing from checkpoint", SIGINT, err2);
+  const std::string e2 = read_file(err2);
+  EXPECT_EQ(second, 4) << e2;
+  EXPECT_EQ(count_of(e2, "continuing from checkpoint"), 2u) << e2;
+  EXPECT_NE(e2.find("stopped by a signal: SIGINT"), std::string::npos) << e2;
+  EXPECT_EQ(checkpoint_count(), 2u) << e2;
+  EXPECT_TRUE(cache_files(tmp.path / "cache").empty());
 }
 
 // --stop-after: a sweep told to start nothing after 0 s evaluates nothing, writes no table
