@@ -23,7 +23,7 @@ void install_interrupt_handlers() {
   // No SA_RESETHAND: the same signal often arrives twice (GNU timeout signals the child and
   // then its process group, a scheduler or mpirun may forward it besides), and a second
   // delivery must not kill the process while it writes its checkpoints. SIGKILL still ends it.
-  sa.sa_flags = 0;
+  sa.sa_flags = SA_RESTART;  // blocking calls in other threads resume instead of failing with EINTR
   sigaction(SIGTERM, &sa, nullptr);
   sigaction(SIGINT, &sa, nullptr);
 }

@@ -158,6 +158,12 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     {
       const auto t0 = Clock::now();
       const engine::SettleReport settle = sim->settle([&](const engine::SettleReport& so_far) {
+        // A signal while settling stops the point at once: there is no checkpoint before
+        // rotation, so it starts again next time (settling is a small part of a point).
+        if (const int sig = interrupt_signal()) {
+          throw Interrupted(signal_name(sig) + " while settling (t = " + std::to_string(so_far.simulated_time) +
+                            " s); no checkpoint before rotation, so the point will start again");
+        }
         if (!options.on_progress) return;
         RunProgress p;
         p.phase = "settling";
@@ -212,18 +218,20 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       c.mixing_steps = mixing_steps;
       c.above_since = above_since;
       c.mixing_wall = mixing_wall_before + seconds_since(t_mix);
-      last_checkpoint = Clock::now();
+      bool written = true;
       try {
         write_checkpoint(options.checkpoint_path, c);
-        return true;
       } catch (const std::exception& e) {
         // A full disk must not end a run of hours: the point goes on without this one.
         note("checkpoint '" + options.checkpoint_path + "' not written: " + e.what());
-        return false;
+        written = false;
       }
+      last_checkpoint = Clock::now();  // the interval runs from the end of a write
+      return written;
     };
-    // SIGTERM / SIGINT (study/interrupt.hpp): the run stops at a sample, after its
-    // checkpoint, so that the next evaluation continues from here.
+    // SIGTERM / SIGINT (study/interrupt.hpp): the run stops at a sample (at the top of the
+    // loop, so a run that has just finished is not interrupted), after its checkpoint, so
+    // that the next evaluation continues from here.
     auto stop_if_interrupted = [&] {
       const int sig = interrupt_signal();
       if (sig == 0) return;
@@ -235,7 +243,6 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       throw Interrupted(signal_name(sig) + " at t = " + std::to_string(sim->time()) +
                         " s of rotation; " + where);
     };
-    stop_if_interrupted();
     if (m >= scene.mixing.stop_level) {
       if (std::isnan(above_since)) above_since = sim->time();
     } else {
@@ -247,6 +254,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
         break;
       }
       if (sim->time() >= scene.time.t_max - 0.5 * dt) break;
+      stop_if_interrupted();
       // Advance to the next sample, stopping at snapshot times on the way.
       long long left = sample_steps;
       while (left > 0) {
@@ -266,7 +274,6 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       } else {
         above_since = nan;
       }
-      stop_if_interrupted();
       if (checkpoints && seconds_since(last_checkpoint) >= options.checkpoint_interval) {
         save_checkpoint();
       }

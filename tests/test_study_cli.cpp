@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <sstream>
@@ -142,9 +143,10 @@ std::size_t count_of(const std::string& text, const std::string& what) {
 }
 
 // Starts `tumbler sweep STUDY` (2 points at once, stderr into err), waits until stderr holds
-// `ready` twice (both points under way; with `ready` empty, 2 s: the points have started,
-// and a signal that comes while they settle is taken at their first sample), sends `sig`
-// and returns the exit code.
+// `ready` twice (both points under way; with `ready` empty, until the cache's checkpoint
+// folder exists, which the study's setup makes after the handlers are installed, and 1.5 s
+// more, by which the two points are rotating), sends `sig` twice 200 ms apart (the second
+// must change nothing) and returns the exit code (-1: killed, or still running after 60 s).
 int sweep_until_signalled(const fs::path& dir, const std::string& study, const std::string& ready, int sig,
                           const fs::path& err) {
   const pid_t pid = fork();
@@ -157,39 +159,56 @@ int sweep_until_signalled(const fs::path& dir, const std::string& study, const s
           static_cast<char*>(nullptr));
     _exit(98);
   }
-  if (ready.empty()) std::this_thread::sleep_for(std::chrono::seconds(2));
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (!ready.empty() && count_of(read_file(err), ready) < 2 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  auto wait_for = [&](const std::function<bool()>& ok) {
+    while (!ok() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  };
+  if (ready.empty()) {
+    wait_for([&] { return fs::exists(dir / "cache" / "checkpoints"); });
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  } else {
+    wait_for([&] { return count_of(read_file(err), ready) >= 2; });
   }
   kill(pid, sig);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   kill(pid, sig);  // a second delivery (as from `timeout` and the process group) changes nothing
   int status = 0;
-  waitpid(pid, &status, 0);
+  const auto stop_by = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > stop_by) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 }  // namespace
 
-// SIGTERM / SIGINT (study/interrupt.hpp): the running points write their checkpoints at
-// their next sample and stop, nothing is cached as a result, exit 4; the same command
-// continues both points from their checkpoints, and stops again the same way on SIGINT.
-// The periodic checkpoints are off in effect (--checkpoint-every 1000 s), so the files
-// exist only because of the signal.
+// SIGTERM / SIGINT (study/interrupt.hpp): the two running points write their checkpoints
+// at their next sample and stop, the third point is not started, nothing is cached as a
+// result, exit 4; the same command continues both points from their checkpoints, and
+// stops again the same way on SIGINT, writing both checkpoints anew. The periodic
+// checkpoints are off in effect (--checkpoint-every 1000 s), so the files are written
+// only because of the signals.
 TEST(StudyCli, SignalCheckpointsRunningPointsAndExitsFour) {
   TempDir tmp;
   const fs::path study = tmp.path / "long_points.json";
   std::ofstream(study) << R"({"name": "long_points", "base_scene": ")" << TUMBLER_SOURCE_DIR
                        << R"(/tests/scenes/tiny_baffled.json",
       "scene_overrides": {"time": {"t_max": 60.0}},
-      "parameters": [{"name": "N_b", "values": [2, 4]}],
+      "parameters": [{"name": "N_b", "values": [2, 3, 4]}],
       "backend": "cpu", "driver": "sweep", "sweep": {}})";
   const fs::path checkpoints = tmp.path / "cache" / "checkpoints";
-  auto checkpoint_count = [&] {
-    std::size_t n = 0;
+  auto checkpoint_times = [&] {
+    std::map<std::string, fs::file_time_type> out;
     if (fs::exists(checkpoints))
-      for (const auto& e : fs::directory_iterator(checkpoints)) n += e.path().extension() == ".h5";
-    return n;
+      for (const auto& e : fs::directory_iterator(checkpoints))
+        if (e.path().extension() == ".h5") out[e.path().filename().string()] = e.last_write_time();
+    return out;
   };
 
   const fs::path err1 = tmp.path / "err1.txt";
@@ -198,7 +217,8 @@ TEST(StudyCli, SignalCheckpointsRunningPointsAndExitsFour) {
   EXPECT_EQ(first, 4) << e1;
   EXPECT_NE(e1.find("stopped by a signal: SIGTERM"), std::string::npos) << e1;
   EXPECT_NE(e1.find("Run the same command again to continue"), std::string::npos) << e1;
-  EXPECT_EQ(checkpoint_count(), 2u) << e1;
+  const auto written = checkpoint_times();
+  EXPECT_EQ(written.size(), 2u) << e1;
   EXPECT_TRUE(cache_files(tmp.path / "cache").empty()) << "an interrupted run was stored as a result";
   EXPECT_FALSE(fs::exists(tmp.path / "report" / "evaluations.csv"));
 
@@ -209,7 +229,12 @@ TEST(StudyCli, SignalCheckpointsRunningPointsAndExitsFour) {
   EXPECT_EQ(second, 4) << e2;
   EXPECT_EQ(count_of(e2, "continuing from checkpoint"), 2u) << e2;
   EXPECT_NE(e2.find("stopped by a signal: SIGINT"), std::string::npos) << e2;
-  EXPECT_EQ(checkpoint_count(), 2u) << e2;
+  const auto rewritten = checkpoint_times();
+  ASSERT_EQ(rewritten.size(), 2u) << e2;
+  for (const auto& [name, when] : written) {
+    ASSERT_TRUE(rewritten.count(name)) << name;
+    EXPECT_GT(rewritten.at(name), when) << name << " was not written again at the SIGINT";
+  }
   EXPECT_TRUE(cache_files(tmp.path / "cache").empty());
 }
 
