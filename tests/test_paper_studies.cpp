@@ -104,6 +104,27 @@ TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
             study::cache_key(study::scene_for_point(full, x, full.base_seed)));
 }
 
+// Both searches start from the base case (issue 7: "from the base case"): L_b/L = 0.75,
+// W_b/R = 5/6. Each count's first evaluation is then table 4's point of that count at seed
+// 1, the same cache entry, so the search spends no run on it when table 4 is cached.
+TEST(PaperStudies, OptimumSearchesStartAtTableFourPoints) {
+  const study::Study table4 = study::read_study_file(kPaper + "baffle_count.json");
+  for (const char* file : {"optimum.json", "optimum_first_pass.json"}) {
+    SCOPED_TRACE(file);
+    const study::Study opt = study::read_study_file(kPaper + file);
+    ASSERT_EQ(opt.optimise.start.size(), 2u);
+    EXPECT_EQ(opt.optimise.start[0], 0.75);
+    EXPECT_DOUBLE_EQ(opt.optimise.start[1], 5.0 / 6.0);
+    for (const std::vector<double>& level : study::optimise_levels(opt)) {
+      ASSERT_EQ(level.size(), 1u);
+      const std::vector<double> x = {opt.optimise.start[0], opt.optimise.start[1], level[0]};
+      EXPECT_EQ(study::cache_key(study::scene_for_point(opt, x, opt.base_seed)),
+                study::cache_key(study::scene_for_point(table4, {level[0]}, table4.base_seed)))
+          << "N_b = " << level[0];
+    }
+  }
+}
+
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
 // varies one thing from the same alternate base point (N_b = 4, L_b/L = 0.75, W_b/R = 5/6),
 // so each pair of tables shares exactly that point's 3 seeds and nothing else; a table
