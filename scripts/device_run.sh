@@ -10,7 +10,8 @@
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
 # last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz (or paper.tgz.part-*, send_back); LANES and
-# BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage).
+# BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage); CONFIRM
+# (a study of studies/paper/) then confirms its best designs (below).
 # occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
 # and 4 threads per particle on one scene and 16 concurrent scenes, and for 1e6 particles
 # with LANES_1E6 (default 1 2) threads per particle.
@@ -178,6 +179,13 @@ for s in $stages; do
         stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
         STOP_ON_FAIL= STAGE_TIMEOUT=$lim step paper_$p "$B/tumbler" $driver studies/paper/$p.json --cache results/paper/cache --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
       done
+      # CONFIRM: `tumbler confirm` of that study's CONFIRM_BEST best designs (default 1) at
+      # CONFIRM_FIDELITY (default fine: docs/speed_accuracy.md) with CONFIRM_REPS seeds
+      # (default 3), in the time left; its report lands in results/<study name>_confirm.
+      if [ -n "${CONFIRM:-}" ]; then
+        lim=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) )); stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
+        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step confirm_$CONFIRM "$B/tumbler" confirm studies/paper/$CONFIRM.json --cache results/paper/cache --best "${CONFIRM_BEST:-1}" --replicates "${CONFIRM_REPS:-3}" --fidelity "${CONFIRM_FIDELITY:-fine}" --concurrent "${CONC:-16}" --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
+      fi
       send_back paper $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
     # points, t_max 5 s; estimated from session 3's concurrent rate, not run: about 515 s

@@ -12,6 +12,10 @@ writes:
   DIR/arrangements.png       Lacey curves (mean over the seeds) of none / traditional /
                              alternate, and their mixing times
   DIR/systems.png            none against alternate over fill, speed, diameter, drum size
+  (table 7 in tables.md)     per optimisation (optimum_first_pass, optimum) and N_b: the
+                             evaluations done, the best design found and its t90_fit; the
+                             best overall; with DIR/<study>_confirm/confirm.csv present, the
+                             confirmation of the best designs
 A point whose seeds did not all finish is marked; censored runs (M < 0.9 at t_max) carry
 the fitted extrapolation, flagged with "c".
 """
@@ -135,6 +139,7 @@ def write_tables(out_dir, summaries):
                              "t90_raw_sd": pt["t90_raw"][1], "share_mean": pt["share"][0],
                              "wall_s": pt["wall_s"]})
         md.append("")
+    md += optimum_lines(out_dir)
     with open(os.path.join(out_dir, "tables.md"), "w") as f:
         f.write("\n".join(md) + "\n")
     keys = []
@@ -144,6 +149,59 @@ def write_tables(out_dir, summaries):
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows_csv)
+
+
+# The optimisations (table 7): `tumbler report` of an optimise study replays each N_b
+# search from the cache, so its evaluations.csv lists the evaluated points in search order
+# and the next one the search asks for as "not_evaluated" (the search stops there).
+OPTIMA = [("optimum_first_pass", "first pass: N_b = 3, 4, 6, 12 evaluations each"),
+          ("optimum", "full search: N_b = 2..8, 20 evaluations each")]
+EVALUATED = ("ok", "censored")
+
+
+def optimum_lines(out_dir):
+    md = ["## 7. The optimum (LN_BOBYQA over L_b/L, W_b/R per N_b, from the base case; objective t90_fit)", ""]
+    found = False
+    for study, title in OPTIMA:
+        path = os.path.join(out_dir, study, "evaluations.csv")
+        rows = read_csv(path) if os.path.exists(path) else []
+        done = [r for r in rows if r["status"] in EVALUATED and not math.isnan(number(r["objective"]))]
+        if not done:
+            md += [f"{study} ({title}): not evaluated yet.", ""]
+            continue
+        found = True
+        md += [f"### {study} ({title})", "",
+               "| N_b | evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best ended | worst t90_fit [s] |",
+               "|---|---|---|---|---|---|---|---|"]
+        searches = {}
+        for r in rows:
+            searches.setdefault(r["N_b"], []).append(r)
+        for nb, runs in sorted(searches.items(), key=lambda kv: number(kv[0])):
+            ok = [r for r in runs if r["status"] in EVALUATED and not math.isnan(number(r["objective"]))]
+            bad = sum(1 for r in runs if r["status"] in ("unstable", "failed"))
+            if not ok:
+                md.append(f"| {fmt(nb)} | 0 | {bad} | | | | | |")
+                continue
+            best = min(ok, key=lambda r: number(r["objective"]))
+            worst = max(number(r["objective"]) for r in ok)
+            md.append(f"| {fmt(nb)} | {len(ok)} | {bad} | {fmt(best['L_b/L'])} | {fmt(best['W_b/R'])} | "
+                      f"{number(best['objective']):.3g} | {best['status']} | {worst:.3g} |")
+        best = min(done, key=lambda r: number(r["objective"]))
+        md += ["", f"Best overall: N_b = {fmt(best['N_b'])}, L_b/L = {fmt(best['L_b/L'])}, "
+                   f"W_b/R = {fmt(best['W_b/R'])}: t90_fit {number(best['objective']):.3g} s "
+                   f"({best['status']}, seed {best['seed']}, one seed per evaluation).", ""]
+        confirm = os.path.join(out_dir, study + "_confirm", "confirm.csv")
+        if os.path.exists(confirm):
+            crows = read_csv(confirm)
+            if crows:
+                head = list(crows[0].keys())
+                md += [f"Confirmation ({os.path.relpath(confirm, out_dir)}):", "",
+                       "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                md += ["| " + " | ".join(fmt(r[k]) for k in head) + " |" for r in crows]
+                md.append("")
+    if not found:
+        md.append("")
+    return md
 
 
 def errorbar(ax, xs, ms, label=None, **kw):

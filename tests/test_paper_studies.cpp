@@ -12,8 +12,10 @@
 #include <vector>
 
 #include "study/drivers.hpp"
+#include "study/evaluator.hpp"
 #include "study/point_cache.hpp"
 #include "study/study_file.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -93,6 +95,13 @@ TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
   EXPECT_EQ(first.driver, study::Driver::Optimise);
   EXPECT_EQ(study::optimise_levels(first).size(), 3u);
   EXPECT_LT(first.optimise.maxeval, full.optimise.maxeval);
+  // The same search settings, so the first pass asks for the points the full search asks
+  // for first (BOBYQA is deterministic given the objective values).
+  EXPECT_EQ(first.optimise.algorithm, full.optimise.algorithm);
+  EXPECT_EQ(first.optimise.initial_step, full.optimise.initial_step);
+  EXPECT_EQ(first.optimise.start, full.optimise.start);
+  EXPECT_EQ(first.optimise.xtol_abs, full.optimise.xtol_abs);
+  EXPECT_EQ(first.optimise.ftol_abs, full.optimise.ftol_abs);
   ASSERT_EQ(first.parameters.size(), full.parameters.size());
   for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
     EXPECT_EQ(first.parameters[i].pointer, full.parameters[i].pointer);
@@ -105,22 +114,38 @@ TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
 }
 
 // Both searches start from the base case (issue 7: "from the base case"): L_b/L = 0.75,
-// W_b/R = 5/6. Each count's first evaluation is then table 4's point of that count at seed
-// 1, the same cache entry, so the search spends no run on it when table 4 is cached.
-TEST(PaperStudies, OptimumSearchesStartAtTableFourPoints) {
+// W_b/R = 5/6. The first design NLopt evaluates per count must then be table 4's point of
+// that count at seed 1, the same cache entry, so a search spends no run on it when table 4
+// is cached. (BOBYQA moves a start closer to a bound than its initial step inwards, so this
+// checks the evaluated scene, not the file's start.) A stub stands in for the engine.
+TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
   const study::Study table4 = study::read_study_file(kPaper + "baffle_count.json");
   for (const char* file : {"optimum.json", "optimum_first_pass.json"}) {
     SCOPED_TRACE(file);
-    const study::Study opt = study::read_study_file(kPaper + file);
-    ASSERT_EQ(opt.optimise.start.size(), 2u);
-    EXPECT_EQ(opt.optimise.start[0], 0.75);
-    EXPECT_DOUBLE_EQ(opt.optimise.start[1], 5.0 / 6.0);
-    for (const std::vector<double>& level : study::optimise_levels(opt)) {
-      ASSERT_EQ(level.size(), 1u);
-      const std::vector<double> x = {opt.optimise.start[0], opt.optimise.start[1], level[0]};
-      EXPECT_EQ(study::cache_key(study::scene_for_point(opt, x, opt.base_seed)),
-                study::cache_key(study::scene_for_point(table4, {level[0]}, table4.base_seed)))
-          << "N_b = " << level[0];
+    TempDir tmp;
+    study::Study opt = study::read_study_file(kPaper + file);
+    opt.cache_dir = (tmp.path / "cache").string();
+    opt.optimise.maxeval = 1;
+    std::vector<std::string> first;
+    study::Evaluator ev(opt, [&](const engine::Scene& scene) {
+      first.push_back(study::cache_key(scene));
+      study::RunResult r;
+      r.status = study::RunStatus::Ok;
+      r.particle_count = scene.particles.count;
+      r.mixing.fit_ok = r.mixing.reached = true;
+      r.mixing.t_fit = r.mixing.t_raw = 1.0;
+      r.mixing95 = r.mixing;
+      r.curve.time = {0.0, 1.0};
+      r.curve.index = r.curve.axial_index = {0.0, 0.9};
+      return r;
+    });
+    ev.set_quiet(true);
+    study::run_optimise(opt, ev, {});
+    const std::vector<std::vector<double>> levels = study::optimise_levels(opt);
+    ASSERT_EQ(first.size(), levels.size());
+    for (std::size_t k = 0; k < levels.size(); ++k) {
+      EXPECT_EQ(first[k], study::cache_key(study::scene_for_point(table4, levels[k], table4.base_seed)))
+          << "N_b = " << levels[k][0];
     }
   }
 }
