@@ -215,8 +215,12 @@ for s in $stages; do
     # the two tables compared column by column (every column but wall times and hosts).
     mpi_one_gpu)
       mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
-      STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep studies/paper/baffle_count.json --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots --quiet
-      STOP_ON_FAIL= step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep studies/paper/baffle_count.json --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots --quiet
+      # MPI_STUDY (default baffle_count) from studies/paper/, MPI_BACKEND (default: the
+      # study's) e.g. cuda for the half-scale table (baffle_count_half_scale_cpu, about 15 s
+      # a point on the card instead of about 30).
+      ms=studies/paper/${MPI_STUDY:-baffle_count}.json
+      STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots --quiet
+      STOP_ON_FAIL= step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots --quiet
       STOP_ON_FAIL= step mpi_compare python3 -c "
 import csv,sys
 a=list(csv.DictReader(open('$L/mpi_serial/evaluations.csv'))); b=list(csv.DictReader(open('$L/mpi_ranks/evaluations.csv')))
