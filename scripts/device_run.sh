@@ -181,10 +181,15 @@ for s in $stages; do
       done
       # CONFIRM: `tumbler confirm` of that study's CONFIRM_BEST best designs (default 1) at
       # CONFIRM_FIDELITY (default fine: docs/speed_accuracy.md) with CONFIRM_REPS seeds
-      # (default 3), in the time left; its report lands in results/<study name>_confirm.
+      # (default 3), in the time left.
+      # CONFIRM_FIDELITY may name several levels, confirmed one after the other, each into
+      # results/<study name>_confirm_<level>.
       if [ -n "${CONFIRM:-}" ]; then
-        lim=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) )); stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
-        STOP_ON_FAIL= STAGE_TIMEOUT=$lim step confirm_$CONFIRM "$B/tumbler" confirm studies/paper/$CONFIRM.json --cache results/paper/cache --best "${CONFIRM_BEST:-1}" --replicates "${CONFIRM_REPS:-3}" --fidelity "${CONFIRM_FIDELITY:-fine}" --concurrent "${CONC:-16}" --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots
+        for fid in ${CONFIRM_FIDELITY:-fine}; do
+          lim=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) )); stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
+          name=$(python3 -c "import json;print(json.load(open('studies/paper/$CONFIRM.json'))['name'])")
+          STOP_ON_FAIL= STAGE_TIMEOUT=$lim step confirm_${CONFIRM}_$fid "$B/tumbler" confirm studies/paper/$CONFIRM.json --cache results/paper/cache --best "${CONFIRM_BEST:-1}" --replicates "${CONFIRM_REPS:-3}" --fidelity "$fid" --concurrent "${CONC:-16}" --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots --out "results/${name}_confirm_$fid"
+        done
       fi
       send_back paper $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
