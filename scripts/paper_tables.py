@@ -160,6 +160,8 @@ EVALUATED = ("ok", "censored")
 
 
 def optimum_lines(out_dir):
+    if not any(os.path.isdir(os.path.join(out_dir, study)) for study, _ in OPTIMA):
+        return []  # a report without optimisations (the half-scale drum's)
     md = ["## 7. The optimum (LN_BOBYQA over L_b/L, W_b/R per N_b, from the base case; objective t90_fit)", ""]
     found = False
     for study, title in OPTIMA:
@@ -171,7 +173,7 @@ def optimum_lines(out_dir):
             continue
         found = True
         md += [f"### {study} ({title})", "",
-               "| N_b | evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best ended | worst t90_fit [s] |",
+               "| N_b | designs evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best ended | worst t90_fit [s] |",
                "|---|---|---|---|---|---|---|---|"]
         searches = {}
         for r in rows:
@@ -184,7 +186,10 @@ def optimum_lines(out_dir):
                 continue
             best = min(ok, key=lambda r: number(r["objective"]))
             worst = max(number(r["objective"]) for r in ok)
-            md.append(f"| {fmt(nb)} | {len(ok)} | {bad} | {fmt(best['L_b/L'])} | {fmt(best['W_b/R'])} | "
+            # A replayed search may list a cached design twice (it asks for the start
+            # again once it knows nothing more); count designs, not rows.
+            designs = len({(r["L_b/L"], r["W_b/R"]) for r in ok})
+            md.append(f"| {fmt(nb)} | {designs} | {bad} | {fmt(best['L_b/L'])} | {fmt(best['W_b/R'])} | "
                       f"{number(best['objective']):.3g} | {best['status']} | {worst:.3g} |")
         best = min(done, key=lambda r: number(r["objective"]))
         md += ["", f"Best overall: N_b = {fmt(best['N_b'])}, L_b/L = {fmt(best['L_b/L'])}, "
