@@ -183,15 +183,16 @@ for s in $stages; do
       # CONFIRM_FIDELITY (default fine: docs/speed_accuracy.md) with CONFIRM_REPS seeds
       # (default 3), in the time left.
       # CONFIRM_FIDELITY may name several levels, confirmed one after the other, each into
-      # results/<study name>_confirm_<level>.
+      # results/paper/<CONFIRM>_confirm_<level>/ (confirm.csv: scripts/paper_tables.py).
+      # A production run (dt = 1e-6 s) of the best design is about 1e7 steps (it stops once
+      # M >= 0.95 for a revolution): list the cheap level first.
       if [ -n "${CONFIRM:-}" ]; then
         for fid in ${CONFIRM_FIDELITY:-fine}; do
           lim=$(( ${DEADLINE_S:-570} - ($(date +%s) - T_START) )); stop=$(( lim - ${PAPER_DRAIN:-200} )); [ $stop -lt 0 ] && stop=0
-          name=$(python3 -c "import json;print(json.load(open('studies/paper/$CONFIRM.json'))['name'])")
-          STOP_ON_FAIL= STAGE_TIMEOUT=$lim step confirm_${CONFIRM}_$fid "$B/tumbler" confirm studies/paper/$CONFIRM.json --cache results/paper/cache --best "${CONFIRM_BEST:-1}" --replicates "${CONFIRM_REPS:-3}" --fidelity "$fid" --concurrent "${CONC:-16}" --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots --out "results/${name}_confirm_$fid"
+          STOP_ON_FAIL= STAGE_TIMEOUT=$lim step confirm_${CONFIRM}_$fid "$B/tumbler" confirm studies/paper/$CONFIRM.json --cache results/paper/cache --best "${CONFIRM_BEST:-1}" --replicates "${CONFIRM_REPS:-3}" --fidelity "$fid" --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots --out "results/paper/${CONFIRM}_confirm_$fid"
         done
       fi
-      send_back paper $(ls -d results/paper/cache results/paper_* 2>/dev/null) ;;
+      send_back paper $(ls -d results/paper/cache results/paper_* results/paper/*_confirm_* 2>/dev/null) ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
     # points, t_max 5 s; estimated from session 3's concurrent rate, not run: about 515 s
     # of card time in all) with SA_CONC points at once (default 6: the study lists its six
@@ -221,8 +222,8 @@ for s in $stages; do
     mpi_one_gpu)
       mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
       # MPI_STUDY (default baffle_count) from studies/paper/, MPI_BACKEND (default: the
-      # study's) e.g. cuda for the half-scale table (baffle_count_half_scale_cpu, about 15 s
-      # a point on the card instead of about 30).
+      # study's), e.g. cuda for the half-scale table (baffle_count_half_scale_cpu: 1,754
+      # grains and 20 s of mixing a point against the base table's 14,030 and 30 s).
       ms=studies/paper/${MPI_STUDY:-baffle_count}.json
       STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots --quiet
       STOP_ON_FAIL= step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots --quiet

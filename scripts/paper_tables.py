@@ -13,13 +13,15 @@ writes:
                              alternate, and their mixing times
   DIR/systems.png            none against alternate over fill, speed, diameter, drum size
   (table 7 in tables.md)     per optimisation (optimum_first_pass, optimum) and N_b: the
-                             evaluations done, the best design found and its t90_fit; the
-                             best overall; with DIR/<study>_confirm/confirm.csv present, the
-                             confirmation of the best designs
+                             designs evaluated, the best found and its t90_fit; the best
+                             overall; with DIR/<study>_confirm_<level>/confirm.csv present
+                             (tumbler confirm --out, scripts/device_run.sh CONFIRM), the
+                             confirmation of the best designs at that level
 A point whose seeds did not all finish is marked; censored runs (M < 0.9 at t_max) carry
 the fitted extrapolation, flagged with "c".
 """
 import csv
+import glob
 import math
 import os
 import statistics
@@ -153,7 +155,8 @@ def write_tables(out_dir, summaries):
 
 # The optimisations (table 7): `tumbler report` of an optimise study replays each N_b
 # search from the cache, so its evaluations.csv lists the evaluated points in search order
-# and the next one the search asks for as "not_evaluated" (the search stops there).
+# and then points the replay asked for that are not cached, as "not_evaluated" (which
+# points depends on how the replay goes on without their values; they are not counted).
 OPTIMA = [("optimum_first_pass", "first pass: N_b = 3, 4, 6, 12 evaluations each"),
           ("optimum", "full search: N_b = 2..8, 20 evaluations each")]
 EVALUATED = ("ok", "censored")
@@ -173,7 +176,7 @@ def optimum_lines(out_dir):
             continue
         found = True
         md += [f"### {study} ({title})", "",
-               "| N_b | designs evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best ended | worst t90_fit [s] |",
+               "| N_b | designs evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best run ended | worst t90_fit [s] |",
                "|---|---|---|---|---|---|---|---|"]
         searches = {}
         for r in rows:
@@ -195,8 +198,7 @@ def optimum_lines(out_dir):
         md += ["", f"Best overall: N_b = {fmt(best['N_b'])}, L_b/L = {fmt(best['L_b/L'])}, "
                    f"W_b/R = {fmt(best['W_b/R'])}: t90_fit {number(best['objective']):.3g} s "
                    f"({best['status']}, seed {best['seed']}, one seed per evaluation).", ""]
-        confirm = os.path.join(out_dir, study + "_confirm", "confirm.csv")
-        if os.path.exists(confirm):
+        for confirm in sorted(glob.glob(os.path.join(out_dir, study + "_confirm_*", "confirm.csv"))):
             crows = read_csv(confirm)
             if crows:
                 head = list(crows[0].keys())
