@@ -157,8 +157,8 @@ def write_tables(out_dir, summaries):
 # search from the cache, so its evaluations.csv lists the evaluated points in search order
 # and then points the replay asked for that are not cached, as "not_evaluated" (which
 # points depends on how the replay goes on without their values; they are not counted).
-OPTIMA = [("optimum_first_pass", "first pass: N_b = 3, 4, 6, 12 evaluations each"),
-          ("optimum", "full search: N_b = 2..8, 20 evaluations each")]
+OPTIMA = [("optimum_first_pass", "first pass: N_b = 3, 4, 6, at most 12 evaluations each"),
+          ("optimum", "full search: N_b = 2..8, at most 20 evaluations each")]
 EVALUATED = ("ok", "censored")
 
 
@@ -176,8 +176,8 @@ def optimum_lines(out_dir):
             continue
         found = True
         md += [f"### {study} ({title})", "",
-               "| N_b | designs evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best run ended | worst t90_fit [s] |",
-               "|---|---|---|---|---|---|---|---|"]
+               "| N_b | designs evaluated | unstable / failed | best L_b/L | best W_b/R | best t90_fit [s] | best run ended | share at best | worst t90_fit [s] |",
+               "|---|---|---|---|---|---|---|---|---|"]
         searches = {}
         for r in rows:
             searches.setdefault(r["N_b"], []).append(r)
@@ -185,7 +185,7 @@ def optimum_lines(out_dir):
             ok = [r for r in runs if r["status"] in EVALUATED and not math.isnan(number(r["objective"]))]
             bad = sum(1 for r in runs if r["status"] in ("unstable", "failed"))
             if not ok:
-                md.append(f"| {fmt(nb)} | 0 | {bad} | | | | | |")
+                md.append(f"| {fmt(nb)} | 0 | {bad} | | | | | | |")
                 continue
             best = min(ok, key=lambda r: number(r["objective"]))
             worst = max(number(r["objective"]) for r in ok)
@@ -193,7 +193,8 @@ def optimum_lines(out_dir):
             # again once it knows nothing more); count designs, not rows.
             designs = len({(r["L_b/L"], r["W_b/R"]) for r in ok})
             md.append(f"| {fmt(nb)} | {designs} | {bad} | {fmt(best['L_b/L'])} | {fmt(best['W_b/R'])} | "
-                      f"{number(best['objective']):.3g} | {best['status']} | {worst:.3g} |")
+                      f"{number(best['objective']):.3g} | {best['status']} | "
+                      f"{pm((number(best.get('convective_share')), math.nan), 2)} | {worst:.3g} |")
         best = min(done, key=lambda r: number(r["objective"]))
         md += ["", f"Best overall: N_b = {fmt(best['N_b'])}, L_b/L = {fmt(best['L_b/L'])}, "
                    f"W_b/R = {fmt(best['W_b/R'])}: t90_fit {number(best['objective']):.3g} s "
