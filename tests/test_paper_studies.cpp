@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <iterator>
 #include <set>
 #include <string>
@@ -148,6 +149,32 @@ TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
           << "N_b = " << levels[k][0];
     }
   }
+}
+
+// Seeds 2-3 of each count's best design of the first pass (optimum_first_pass_best.json,
+// the values copied from its evaluations): a sweep of those three points whose seed 1 is
+// the scene the search evaluated, so the sweep runs seeds 2-3 only. The committed cache
+// (results/paper/cache, the search's runs) must hold each seed-1 scene: a value rounded on
+// the way (0.57066 for 0.5706579724568086) would miss its entry and simulate seed 1 again.
+TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
+  const study::Study first = study::read_study_file(kPaper + "optimum_first_pass.json");
+  const study::Study best = study::read_study_file(kPaper + "optimum_first_pass_best.json");
+  EXPECT_EQ(best.driver, study::Driver::Sweep);
+  EXPECT_EQ(best.fidelity, first.fidelity);
+  EXPECT_EQ(best.base_seed, first.base_seed);
+  const std::vector<study::PointRequest> points = study::sweep_points(best);
+  ASSERT_EQ(points.size(), 9u);  // 3 designs x 3 seeds
+  std::set<double> counts;
+  for (const study::PointRequest& p : points) {
+    ASSERT_EQ(p.values.size(), 3u);
+    counts.insert(p.values[2]);
+    if (p.seed != best.base_seed) continue;
+    const std::string key = study::cache_key(study::scene_for_point(best, p.values, p.seed));
+    EXPECT_EQ(key, study::cache_key(study::scene_for_point(first, p.values, first.base_seed)));
+    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/results/paper/cache/" + key + ".h5"))
+        << "N_b = " << p.values[2] << ": seed 1 (" << key << ") is not in the committed cache";
+  }
+  EXPECT_EQ(counts, (std::set<double>{3.0, 4.0, 6.0}));
 }
 
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
