@@ -16,7 +16,9 @@ writes:
                              designs evaluated, the best found and its t90_fit; the best
                              overall; with DIR/<study>_confirm_<level>/confirm.csv present
                              (tumbler confirm --out, scripts/device_run.sh CONFIRM), the
-                             confirmation of the best designs at that level
+                             confirmation of the best designs at that level; with
+                             DIR/<study>_best/ (optimum_first_pass_best.json), each
+                             count's best design over more seeds
 A point whose seeds did not all finish is marked; censored runs (M < 0.9 at t_max) carry
 the fitted extrapolation, flagged with "c".
 """
@@ -199,6 +201,22 @@ def optimum_lines(out_dir):
         md += ["", f"Best overall: N_b = {fmt(best['N_b'])}, L_b/L = {fmt(best['L_b/L'])}, "
                    f"W_b/R = {fmt(best['W_b/R'])}: t90_fit {number(best['objective']):.3g} s "
                    f"({best['status']}, seed {best['seed']}, one seed per evaluation).", ""]
+        # DIR/<study>_best/: each count's best design again with more seeds at the same
+        # level (studies/paper/optimum_first_pass_best.json), the seed spread there.
+        seeds_path = os.path.join(out_dir, study + "_best", "evaluations.csv")
+        seed_rows = read_csv(seeds_path) if os.path.exists(seeds_path) else []
+        if seed_rows:
+            params, points = summarise(seed_rows)
+            md += [f"Each count's best design with more seeds, same level ({study}_best/):", "",
+                   "| " + " | ".join(short(p) for p in params) +
+                   " | seeds (finished) | t90_fit [s] | t90_raw [s] | share |",
+                   "|" + "---|" * (len(params) + 4)]
+            for pt in points:
+                cens = f" ({pt['censored']} c)" if pt["censored"] else ""
+                md.append("| " + " | ".join(fmt(pt["values"][p]) for p in params) +
+                          f" | {pt['seeds']} ({pt['finished']}) | {pm(pt['t90_fit'])}{cens} | "
+                          f"{pm(pt['t90_raw'])} | {pm(pt['share'], 2)} |")
+            md.append("")
         for confirm in sorted(glob.glob(os.path.join(out_dir, study + "_confirm_*", "confirm.csv"))):
             crows = read_csv(confirm)
             if crows:
