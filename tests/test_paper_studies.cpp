@@ -119,10 +119,17 @@ TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
 // that count at seed 1, the same cache entry, so a search spends no run on it when table 4
 // is cached. (BOBYQA moves a start closer to a bound than its initial step inwards, so this
 // checks the evaluated scene, not the file's start.) A stub stands in for the engine.
+// The half-scale first pass (optimum_first_pass_half_scale_cpu.json, a CPU stand-in like
+// the half-scale tables 1-6) must likewise start at its own drum's table 4, and that
+// table's seed-1 runs are in the committed half-scale cache.
 TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
-  const study::Study table4 = study::read_study_file(kPaper + "baffle_count.json");
-  for (const char* file : {"optimum.json", "optimum_first_pass.json"}) {
+  const std::vector<std::pair<std::string, std::string>> searches = {
+      {"optimum.json", "baffle_count.json"},
+      {"optimum_first_pass.json", "baffle_count.json"},
+      {"optimum_first_pass_half_scale_cpu.json", "baffle_count_half_scale_cpu.json"}};
+  for (const auto& [file, table_file] : searches) {
     SCOPED_TRACE(file);
+    const study::Study table4 = study::read_study_file(kPaper + table_file);
     TempDir tmp;
     study::Study opt = study::read_study_file(kPaper + file);
     opt.cache_dir = (tmp.path / "cache").string();
@@ -149,6 +156,41 @@ TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
           << "N_b = " << levels[k][0];
     }
   }
+  const std::string half_cache = std::string(TUMBLER_SOURCE_DIR) + "/results/paper/half_scale_cpu/cache/";
+  const study::Study half4 = study::read_study_file(kPaper + "baffle_count_half_scale_cpu.json");
+  for (const double nb : {3.0, 4.0, 6.0}) {
+    const std::string key = study::cache_key(study::scene_for_point(half4, {nb}, half4.base_seed));
+    EXPECT_TRUE(std::filesystem::exists(half_cache + key + ".h5")) << "N_b = " << nb;
+  }
+}
+
+// The half-scale first pass is the base drum's first pass on the half-scale scene: the
+// same counts, bounds, budget and search settings, the same fidelity and objective, so the
+// two tables 7 differ only in the drum (and the backend it was run on).
+TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
+  const study::Study base = study::read_study_file(kPaper + "optimum_first_pass.json");
+  const study::Study half = study::read_study_file(kPaper + "optimum_first_pass_half_scale_cpu.json");
+  EXPECT_EQ(half.driver, study::Driver::Optimise);
+  EXPECT_EQ(half.fidelity, base.fidelity);
+  EXPECT_EQ(half.objective, base.objective);
+  EXPECT_EQ(half.base_seed, base.base_seed);
+  EXPECT_EQ(half.replicates, base.replicates);
+  EXPECT_EQ(study::optimise_levels(half), study::optimise_levels(base));
+  EXPECT_EQ(half.optimise.algorithm, base.optimise.algorithm);
+  EXPECT_EQ(half.optimise.maxeval, base.optimise.maxeval);
+  EXPECT_EQ(half.optimise.initial_step, base.optimise.initial_step);
+  EXPECT_EQ(half.optimise.start, base.optimise.start);
+  EXPECT_EQ(half.optimise.xtol_abs, base.optimise.xtol_abs);
+  ASSERT_EQ(half.parameters.size(), base.parameters.size());
+  for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
+    EXPECT_EQ(half.parameters[i].pointer, base.parameters[i].pointer);
+    EXPECT_EQ(half.parameters[i].min, base.parameters[i].min);
+    EXPECT_EQ(half.parameters[i].max, base.parameters[i].max);
+  }
+  const engine::Scene scene = study::scene_for_point(half, {0.75, 5.0 / 6.0, 6.0}, half.base_seed);
+  EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
+  EXPECT_DOUBLE_EQ(scene.drum.length, 0.05);
+  EXPECT_EQ(scene.baffles.count, 6);
 }
 
 // Seeds 2-3 of each count's best design of the first pass (optimum_first_pass_best.json,
