@@ -181,6 +181,8 @@ TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
   EXPECT_EQ(half.optimise.initial_step, base.optimise.initial_step);
   EXPECT_EQ(half.optimise.start, base.optimise.start);
   EXPECT_EQ(half.optimise.xtol_abs, base.optimise.xtol_abs);
+  EXPECT_EQ(half.optimise.ftol_abs, base.optimise.ftol_abs);
+  EXPECT_EQ(half.backend, "cpu");  // the CPU stand-in, run where no GPU is
   ASSERT_EQ(half.parameters.size(), base.parameters.size());
   for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
     EXPECT_EQ(half.parameters[i].pointer, base.parameters[i].pointer);
