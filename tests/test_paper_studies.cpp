@@ -47,6 +47,23 @@ void expect_campaign_is_union(const std::string& campaign, const std::vector<std
   EXPECT_EQ(have, want) << "the campaign holds points of no table";
 }
 
+// Two optimise studies with the same search: algorithm, start, steps, tolerances and the
+// bounds of L_b/L and W_b/R, so BOBYQA (deterministic given the objective values) asks for
+// the same designs in both.
+void expect_same_search(const study::Study& a, const study::Study& b) {
+  EXPECT_EQ(a.optimise.algorithm, b.optimise.algorithm);
+  EXPECT_EQ(a.optimise.initial_step, b.optimise.initial_step);
+  EXPECT_EQ(a.optimise.start, b.optimise.start);
+  EXPECT_EQ(a.optimise.xtol_abs, b.optimise.xtol_abs);
+  EXPECT_EQ(a.optimise.ftol_abs, b.optimise.ftol_abs);
+  ASSERT_EQ(a.parameters.size(), b.parameters.size());
+  for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
+    EXPECT_EQ(a.parameters[i].pointer, b.parameters[i].pointer);
+    EXPECT_EQ(a.parameters[i].min, b.parameters[i].min);
+    EXPECT_EQ(a.parameters[i].max, b.parameters[i].max);
+  }
+}
+
 std::set<std::string> common(const std::set<std::string>& a, const std::set<std::string>& b) {
   std::set<std::string> out;
   std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::inserter(out, out.end()));
@@ -97,18 +114,8 @@ TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
   EXPECT_EQ(study::optimise_levels(first).size(), 3u);
   EXPECT_LT(first.optimise.maxeval, full.optimise.maxeval);
   // The same search settings, so the first pass asks for the points the full search asks
-  // for first (BOBYQA is deterministic given the objective values).
-  EXPECT_EQ(first.optimise.algorithm, full.optimise.algorithm);
-  EXPECT_EQ(first.optimise.initial_step, full.optimise.initial_step);
-  EXPECT_EQ(first.optimise.start, full.optimise.start);
-  EXPECT_EQ(first.optimise.xtol_abs, full.optimise.xtol_abs);
-  EXPECT_EQ(first.optimise.ftol_abs, full.optimise.ftol_abs);
-  ASSERT_EQ(first.parameters.size(), full.parameters.size());
-  for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
-    EXPECT_EQ(first.parameters[i].pointer, full.parameters[i].pointer);
-    EXPECT_EQ(first.parameters[i].min, full.parameters[i].min);
-    EXPECT_EQ(first.parameters[i].max, full.parameters[i].max);
-  }
+  // for first.
+  expect_same_search(first, full);
   const std::vector<double> x = {0.5, 5.0 / 6.0, 3.0};
   EXPECT_EQ(study::cache_key(study::scene_for_point(first, x, first.base_seed)),
             study::cache_key(study::scene_for_point(full, x, full.base_seed)));
@@ -176,19 +183,9 @@ TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
   EXPECT_EQ(half.base_seed, base.base_seed);
   EXPECT_EQ(half.replicates, base.replicates);
   EXPECT_EQ(study::optimise_levels(half), study::optimise_levels(base));
-  EXPECT_EQ(half.optimise.algorithm, base.optimise.algorithm);
   EXPECT_EQ(half.optimise.maxeval, base.optimise.maxeval);
-  EXPECT_EQ(half.optimise.initial_step, base.optimise.initial_step);
-  EXPECT_EQ(half.optimise.start, base.optimise.start);
-  EXPECT_EQ(half.optimise.xtol_abs, base.optimise.xtol_abs);
-  EXPECT_EQ(half.optimise.ftol_abs, base.optimise.ftol_abs);
   EXPECT_EQ(half.backend, "cpu");  // the CPU stand-in, run where no GPU is
-  ASSERT_EQ(half.parameters.size(), base.parameters.size());
-  for (std::size_t i = 0; i < 2; ++i) {  // L_b/L and W_b/R
-    EXPECT_EQ(half.parameters[i].pointer, base.parameters[i].pointer);
-    EXPECT_EQ(half.parameters[i].min, base.parameters[i].min);
-    EXPECT_EQ(half.parameters[i].max, base.parameters[i].max);
-  }
+  expect_same_search(half, base);
   const engine::Scene scene = study::scene_for_point(half, {0.75, 5.0 / 6.0, 6.0}, half.base_seed);
   EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
   EXPECT_DOUBLE_EQ(scene.drum.length, 0.05);
