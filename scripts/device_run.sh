@@ -225,8 +225,15 @@ for s in $stages; do
       # study's), e.g. cuda for the half-scale table (baffle_count_half_scale_cpu: 1,754
       # grains and 20 s of mixing a point against the base table's 14,030 and 30 s).
       ms=studies/paper/${MPI_STUDY:-baffle_count}.json
-      STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots --quiet
-      STOP_ON_FAIL= step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots --quiet
+      # Not --quiet: each point's wall time is in the logs. MPI_TIMEOUT (default 2.5x
+      # STAGE_TIMEOUT) for the ranks: in session 16 (H200, 4 workers, baffle_count_half_scale_cpu
+      # on cuda) the serial run took 89 s and the ranks had not finished in 150 s (four
+      # processes' contexts time-slice the card; one process's streams share it). A cut-off
+      # run still says its rate: the cache entries it finished, with their times.
+      STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots
+      STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots
+      for c in /tmp/mpi_c1 /tmp/mpi_c2; do echo "$c: $(ls $c/*.h5 2>/dev/null | wc -l) points cached"; stat -c '%y %n' $c/*.h5 2>/dev/null | sort; done > "$L/mpi_cached_points.txt"
+      head -n 1 "$L/mpi_cached_points.txt"; grep "points cached" "$L/mpi_cached_points.txt" | tail -n 1
       STOP_ON_FAIL= step mpi_compare python3 -c "
 import csv,sys
 a=list(csv.DictReader(open('$L/mpi_serial/evaluations.csv'))); b=list(csv.DictReader(open('$L/mpi_ranks/evaluations.csv')))
