@@ -126,14 +126,16 @@ TEST(PaperStudies, OptimumFirstPassIsTheFullSearchOnThreeCounts) {
 // that count at seed 1, the same cache entry, so a search spends no run on it when table 4
 // is cached. (BOBYQA moves a start closer to a bound than its initial step inwards, so this
 // checks the evaluated scene, not the file's start.) A stub stands in for the engine.
-// The half-scale first pass (optimum_first_pass_half_scale_cpu.json, a CPU stand-in like
-// the half-scale tables 1-6) must likewise start at its own drum's table 4, and that
-// table's seed-1 runs are in the committed half-scale cache.
+// The half-scale searches (optimum_first_pass_half_scale_cpu.json and the full
+// optimum_half_scale_cpu.json, CPU stand-ins like the half-scale tables 1-6) must likewise
+// start at their own drum's table 4, and that table's seed-1 runs are in the committed
+// half-scale cache.
 TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
   const std::vector<std::pair<std::string, std::string>> searches = {
       {"optimum.json", "baffle_count.json"},
       {"optimum_first_pass.json", "baffle_count.json"},
-      {"optimum_first_pass_half_scale_cpu.json", "baffle_count_half_scale_cpu.json"}};
+      {"optimum_first_pass_half_scale_cpu.json", "baffle_count_half_scale_cpu.json"},
+      {"optimum_half_scale_cpu.json", "baffle_count_half_scale_cpu.json"}};
   for (const auto& [file, table_file] : searches) {
     SCOPED_TRACE(file);
     const study::Study table4 = study::read_study_file(kPaper + table_file);
@@ -165,18 +167,21 @@ TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
   }
   const std::string half_cache = std::string(TUMBLER_SOURCE_DIR) + "/results/paper/half_scale_cpu/cache/";
   const study::Study half4 = study::read_study_file(kPaper + "baffle_count_half_scale_cpu.json");
-  for (const double nb : {3.0, 4.0, 6.0}) {
+  for (const double nb : {2.0, 3.0, 4.0, 6.0, 8.0}) {  // table 4's counts
     const std::string key = study::cache_key(study::scene_for_point(half4, {nb}, half4.base_seed));
     EXPECT_TRUE(std::filesystem::exists(half_cache + key + ".h5")) << "N_b = " << nb;
   }
 }
 
-// The half-scale first pass is the base drum's first pass on the half-scale scene: the
-// same counts, bounds, budget and search settings, the same fidelity and objective, so the
-// two tables 7 differ only in the drum (and the backend it was run on).
-TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
-  const study::Study base = study::read_study_file(kPaper + "optimum_first_pass.json");
-  const study::Study half = study::read_study_file(kPaper + "optimum_first_pass_half_scale_cpu.json");
+// A half-scale CPU stand-in of a base-drum search is that search on the half-scale scene:
+// the same counts, bounds, budget and search settings, the same fidelity and objective, so
+// the two tables 7 differ only in the drum (and the backend it was run on).
+namespace {
+
+void expect_half_scale_twin(const std::string& base_file, const std::string& half_file) {
+  SCOPED_TRACE(half_file);
+  const study::Study base = study::read_study_file(kPaper + base_file);
+  const study::Study half = study::read_study_file(kPaper + half_file);
   EXPECT_EQ(half.driver, study::Driver::Optimise);
   EXPECT_EQ(half.fidelity, base.fidelity);
   EXPECT_EQ(half.objective, base.objective);
@@ -190,6 +195,27 @@ TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
   EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
   EXPECT_DOUBLE_EQ(scene.drum.length, 0.05);
   EXPECT_EQ(scene.baffles.count, 6);
+}
+
+}  // namespace
+
+TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
+  expect_half_scale_twin("optimum_first_pass.json", "optimum_first_pass_half_scale_cpu.json");
+}
+
+// The half-scale full search (N_b = 2..8, 20 evaluations) is optimum.json on the half-scale
+// drum, and a design of a count both searches have is the same scene (cache entry) in the
+// half-scale first pass, so the full search finds the first pass's runs in the cache.
+TEST(PaperStudies, HalfScaleFullSearchIsTheFullSearchOnTheHalfScaleDrum) {
+  expect_half_scale_twin("optimum.json", "optimum_half_scale_cpu.json");
+  const study::Study full = study::read_study_file(kPaper + "optimum_half_scale_cpu.json");
+  const study::Study first = study::read_study_file(kPaper + "optimum_first_pass_half_scale_cpu.json");
+  for (const double nb : {3.0, 4.0, 6.0}) {
+    const std::vector<double> x = {0.6514, 0.9325, nb};
+    EXPECT_EQ(study::cache_key(study::scene_for_point(full, x, full.base_seed)),
+              study::cache_key(study::scene_for_point(first, x, first.base_seed)))
+        << "N_b = " << nb;
+  }
 }
 
 // Seeds 2-3 of each count's best design of the first pass (optimum_first_pass_best.json,
