@@ -186,6 +186,11 @@ std::vector<std::vector<double>> optimise_levels(const Study& s) {
   return product(s, integer_indices(s));
 }
 
+namespace {
+// Thrown by a search's objective in a cache-only replay at the first design not cached.
+struct NextDesignNotCached {};
+}  // namespace
+
 SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
                         const std::function<void(const Evaluation&)>& on_evaluation) {
   const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
@@ -221,15 +226,22 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
     for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = level[k];
     double sum = 0.0;
     int finite = 0;
+    bool missing = false;
     for (int r = 0; r < s.replicates; ++r) {
       const Evaluation e =
           ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r), level_index});
       if (on_evaluation) on_evaluation(e);
+      missing = missing || !e.evaluated;
       if (std::isfinite(e.objective)) {
         sum += e.objective;
         ++finite;
       }
     }
+    // A cache-only replay (`tumbler report`, `confirm`'s reading of the screening) ends the
+    // search at its first design not in the cache: that design is the one the search asks
+    // for next, listed as not evaluated. Going on with a penalty in its place would list
+    // designs the real search never asks for.
+    if (missing) throw NextDesignNotCached{};
     const double f = finite == s.replicates ? sum / finite : kFailedObjective;
     ++sr.evaluations;
     if (f < sr.best_objective) {
@@ -243,9 +255,13 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
   // themselves, so the objective keeps the exception, stops NLopt, and it is thrown again
   // once NLopt has returned.
   std::exception_ptr pending;
+  bool replay_ended = false;
   std::function<double(const std::vector<double>&)> fn = [&](const std::vector<double>& x) {
     try {
       return objective(x);
+    } catch (const NextDesignNotCached&) {
+      replay_ended = true;
+      throw nlopt::forced_stop();
     } catch (...) {
       pending = std::current_exception();
       throw nlopt::forced_stop();
@@ -265,6 +281,7 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
     sr.stop_reason = std::string("stopped: ") + e.what();
   }
   if (pending) std::rethrow_exception(pending);
+  if (replay_ended) sr.stop_reason = "replay: the next design is not in the cache yet";
   return sr;
 }
 

@@ -91,6 +91,57 @@ TEST(Optimise, FindsTheKnownMinimumPerBaffleCountAndOverall) {
   EXPECT_EQ(r2.searches[r2.best].best_objective, r.searches[r.best].best_objective);
 }
 
+// A report of a search that has not ended (cache-only replay) lists the designs cached so
+// far and then exactly one not evaluated: the design the real search asks for next. A
+// 6-evaluation run fills the cache; a 12-evaluation run in another cache is the reference
+// for what comes next.
+TEST(Optimise, ReplayOfAnUnfinishedSearchEndsAtTheNextDesign) {
+  TempDir tmp;
+  const std::string block = R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": MAXEVAL,
+                   "start": [0.6, 0.5], "initial_step": [0.1, 0.1]})";
+  auto study_with = [&](const std::string& sub, int maxeval) {
+    std::string b = block;
+    b.replace(b.find("MAXEVAL"), 7, std::to_string(maxeval));
+    fs::create_directories(tmp.path / sub);
+    return read_study_file(write_study(tmp.path / sub, b));
+  };
+  const Study partial = study_with("partial", 6);
+  const Study full = study_with("full", 12);
+  int calls = 0;
+  auto runner = [&](const engine::Scene& sc) { return analytic_runner(sc, &calls); };
+  Evaluator run6(partial, runner), run12(full, runner);
+  run6.set_quiet(true);
+  run12.set_quiet(true);
+  run_optimise(partial, run6, {});
+  run_optimise(full, run12, {});
+
+  Study replayed = full;  // the 12-evaluation study, reading the 6-evaluation run's cache
+  replayed.cache_dir = partial.cache_dir;
+  Evaluator replay(replayed, [](const engine::Scene&) -> RunResult { throw std::logic_error("no"); });
+  replay.set_cache_only(true);
+  replay.set_quiet(true);
+  const OptimiseResult r = run_optimise(replayed, replay, {});
+  ASSERT_EQ(r.searches.size(), 3u);
+  for (const SearchResult& sr : r.searches) {
+    const double n = sr.level.at(0);
+    std::vector<Evaluation> got, want;
+    for (const Evaluation& e : replay.history()) {
+      if (e.request.values[2] == n) got.push_back(e);
+    }
+    for (const Evaluation& e : run12.history()) {
+      if (e.request.values[2] == n) want.push_back(e);
+    }
+    ASSERT_EQ(got.size(), 7u) << "N_b = " << n << ": the 6 cached designs and the next";
+    ASSERT_GT(want.size(), 7u);
+    for (std::size_t k = 0; k < got.size(); ++k) {
+      EXPECT_EQ(got[k].evaluated, k < 6) << "N_b = " << n << ", design " << k;
+      EXPECT_EQ(got[k].request.values, want[k].request.values) << "N_b = " << n << ", design " << k;
+    }
+    EXPECT_EQ(sr.evaluations, 6);
+    EXPECT_NE(sr.stop_reason.find("not in the cache"), std::string::npos) << sr.stop_reason;
+  }
+}
+
 TEST(Optimise, PointsOutsideTheBoundsAreClampedAndFailuresRecorded) {
   TempDir tmp;
   const Study s = read_study_file(write_study(
