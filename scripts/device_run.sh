@@ -227,8 +227,9 @@ for s in $stages; do
       ms=studies/paper/${MPI_STUDY:-baffle_count}.json
       # Not --quiet: each point's wall time is in the logs. MPI_TIMEOUT (default 2.5x
       # STAGE_TIMEOUT) for the ranks: in session 16 (H200, 4 workers, baffle_count_half_scale_cpu
-      # on cuda) the serial run took 89 s and the ranks had not finished in 150 s (four
-      # processes' contexts time-slice the card; one process's streams share it). A cut-off
+      # on cuda) the serial run took 89 s and the ranks had not finished in 150 s (likely,
+      # not measured: four processes' contexts time-slice the card, where one process's
+      # streams share it). A cut-off
       # run still says its rate: the cache entries it finished, with their times.
       STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots
       STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots

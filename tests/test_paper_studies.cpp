@@ -64,6 +64,28 @@ void expect_same_search(const study::Study& a, const study::Study& b) {
   }
 }
 
+// A half-scale CPU stand-in of a base-drum search is that search on the half-scale scene:
+// the same counts, bounds, budget and search settings, the same fidelity and objective, so
+// the two tables 7 differ only in the drum (and the backend it was run on).
+void expect_half_scale_twin(const std::string& base_file, const std::string& half_file) {
+  SCOPED_TRACE(half_file);
+  const study::Study base = study::read_study_file(kPaper + base_file);
+  const study::Study half = study::read_study_file(kPaper + half_file);
+  EXPECT_EQ(half.driver, study::Driver::Optimise);
+  EXPECT_EQ(half.fidelity, base.fidelity);
+  EXPECT_EQ(half.objective, base.objective);
+  EXPECT_EQ(half.base_seed, base.base_seed);
+  EXPECT_EQ(half.replicates, base.replicates);
+  EXPECT_EQ(study::optimise_levels(half), study::optimise_levels(base));
+  EXPECT_EQ(half.optimise.maxeval, base.optimise.maxeval);
+  EXPECT_EQ(half.backend, "cpu");  // the CPU stand-in, run where no GPU is
+  expect_same_search(half, base);
+  const engine::Scene scene = study::scene_for_point(half, {0.75, 5.0 / 6.0, 6.0}, half.base_seed);
+  EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
+  EXPECT_DOUBLE_EQ(scene.drum.length, 0.05);
+  EXPECT_EQ(scene.baffles.count, 6);
+}
+
 std::set<std::string> common(const std::set<std::string>& a, const std::set<std::string>& b) {
   std::set<std::string> out;
   std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::inserter(out, out.end()));
@@ -172,32 +194,6 @@ TEST(PaperStudies, OptimumSearchesFirstEvaluateTableFourPoints) {
     EXPECT_TRUE(std::filesystem::exists(half_cache + key + ".h5")) << "N_b = " << nb;
   }
 }
-
-// A half-scale CPU stand-in of a base-drum search is that search on the half-scale scene:
-// the same counts, bounds, budget and search settings, the same fidelity and objective, so
-// the two tables 7 differ only in the drum (and the backend it was run on).
-namespace {
-
-void expect_half_scale_twin(const std::string& base_file, const std::string& half_file) {
-  SCOPED_TRACE(half_file);
-  const study::Study base = study::read_study_file(kPaper + base_file);
-  const study::Study half = study::read_study_file(kPaper + half_file);
-  EXPECT_EQ(half.driver, study::Driver::Optimise);
-  EXPECT_EQ(half.fidelity, base.fidelity);
-  EXPECT_EQ(half.objective, base.objective);
-  EXPECT_EQ(half.base_seed, base.base_seed);
-  EXPECT_EQ(half.replicates, base.replicates);
-  EXPECT_EQ(study::optimise_levels(half), study::optimise_levels(base));
-  EXPECT_EQ(half.optimise.maxeval, base.optimise.maxeval);
-  EXPECT_EQ(half.backend, "cpu");  // the CPU stand-in, run where no GPU is
-  expect_same_search(half, base);
-  const engine::Scene scene = study::scene_for_point(half, {0.75, 5.0 / 6.0, 6.0}, half.base_seed);
-  EXPECT_DOUBLE_EQ(scene.drum.radius, 0.025);
-  EXPECT_DOUBLE_EQ(scene.drum.length, 0.05);
-  EXPECT_EQ(scene.baffles.count, 6);
-}
-
-}  // namespace
 
 TEST(PaperStudies, HalfScaleFirstPassIsTheFirstPassOnTheHalfScaleDrum) {
   expect_half_scale_twin("optimum_first_pass.json", "optimum_first_pass_half_scale_cpu.json");
