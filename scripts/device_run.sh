@@ -9,7 +9,11 @@
 # archive).
 # paper: the study files named in PAPER (default: arrangements) from studies/paper/, CONC
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
-# last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz (or paper.tgz.part-*, send_back); LANES and
+# last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz (or paper.tgz.part-*, send_back),
+# the checkpoints of points cut off to paper_checkpoints.tgz where they fit. Unpack both here
+# before the next call: each call's tree is this checkout again, so a result the device
+# wrote that was not copied back here is gone from it at the next call (session 17 lost
+# one call's points that way until they were found in its archive). LANES and
 # BLOCKS_SM pass --lanes / --blocks-per-sm (pick them from the occupancy stage); CONFIRM
 # (a study of studies/paper/) then confirms its best designs (below).
 # occupancy: the step kernel's register budgets (BLOCKS, default 4 6 8 blocks/SM) with 1
@@ -53,6 +57,15 @@ send_back() { local name=$1; shift
   local files bytes; files=$(find "$OUT" -maxdepth 1 -type f | wc -l); bytes=$(du -sb "$OUT" | cut -f1)
   echo "   send_back $name: $(ls "$OUT" | grep -c "^$name\.tgz") file(s); \$OUT now $files files, $bytes bytes"
   if [ "$files" -gt 7 ] || [ "$bytes" -gt 60000000 ]; then echo "   WARNING: near the 8 files / 64 MiB that come back"; fi; }
+# send_back_if_room NAME PATH...: send_back, then take it out again if $OUT would pass 7
+# files or 62 MiB (room kept for the logs): what is sent this way only saves time (a
+# checkpoint), so it must never push a result out of what comes back. Session 17's
+# paper.tgz held the cache and 70 MiB of checkpoints in one archive; its last part did not
+# come back, and with it went finished points written after the checkpoints.
+send_back_if_room() { local name=$1; shift; send_back "$name" "$@" || return 1
+  local files bytes; files=$(find "$OUT" -maxdepth 1 -type f | wc -l); bytes=$(du -sb "$OUT" | cut -f1)
+  if [ "$files" -gt 7 ] || [ "$bytes" -gt 62000000 ]; then rm -f "$OUT/$name".tgz "$OUT/$name".tgz.part-*
+    echo "   send_back $name: taken out again (no room: $files files, $bytes bytes); those runs start over in the next call"; fi; }
 step() { local name=$1; shift; echo "== $name"; local t0=$(date +%s)
   local left=$(( ${DEADLINE_S:-570} - (t0 - T_START) )) limit=${STAGE_TIMEOUT:-300}
   [ $left -lt $limit ] && limit=$left
@@ -192,7 +205,10 @@ for s in $stages; do
           STOP_ON_FAIL= STAGE_TIMEOUT=$lim step confirm_${CONFIRM}_$fid "$B/tumbler" confirm studies/paper/$CONFIRM.json --cache results/paper/cache --best "${CONFIRM_BEST:-1}" --replicates "${CONFIRM_REPS:-3}" --fidelity "$fid" --concurrent "${CONC:-16}" ${LANES:+--lanes $LANES} ${BLOCKS_SM:+--blocks-per-sm $BLOCKS_SM} ${POOLED:+--pooled} --stop-after $stop --checkpoint-every ${CKPT:-120} --no-plots --out "results/paper/${CONFIRM}_confirm_$fid"
         done
       fi
-      send_back paper $(ls -d results/paper/cache results/paper_* results/paper/*_confirm_* 2>/dev/null) ;;
+      # The finished points and tables first and whole; the checkpoints of points cut off
+      # (up to 25 MiB each at R = 100 mm) after them, only where they fit.
+      send_back paper --exclude=results/paper/cache/checkpoints $(ls -d results/paper/cache results/paper_* results/paper/*_confirm_* 2>/dev/null)
+      [ -d results/paper/cache/checkpoints ] && send_back_if_room paper_checkpoints results/paper/cache/checkpoints ;;
     # Speed against accuracy on the base case (issue 5): studies/speed_accuracy.json (31
     # points, t_max 5 s; estimated from session 3's concurrent rate, not run: about 515 s
     # of card time in all) with SA_CONC points at once (default 6: the study lists its six
