@@ -26,7 +26,7 @@ report() {
 }
 report results/paper/cache results/paper "" \
   arrangements baffle_length baffle_width baffle_count fill speed diameter drum_size optimum \
-  optimum_first_pass optimum_first_pass_best
+  optimum_first_pass optimum_first_pass_best optimum_best
 # The half-scale drum's tables on the CPU (R = 25 mm, L = 50 mm, 1,754 grains; run on the dev
 # VM while the GPU machine could not be started; docs/reproduction.md), from their own cache.
 report results/paper/half_scale_cpu/cache results/paper/half_scale_cpu _half_scale_cpu \

@@ -17,7 +17,7 @@ writes:
                              overall; with DIR/<study>_confirm_<level>/confirm.csv present
                              (tumbler confirm --out, scripts/device_run.sh CONFIRM), the
                              confirmation of the best designs at that level; with
-                             DIR/<study>_best/ (optimum_first_pass_best.json), each
+                             DIR/<study>_best/ (optimum_first_pass_best.json, optimum_best.json), each
                              count's best design over more seeds
 A point whose seeds did not all finish is marked; censored runs (M < 0.9 at t_max) carry
 the fitted extrapolation, flagged with "c".

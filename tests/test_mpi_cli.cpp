@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "csv_rows.hpp"
 #include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -57,47 +58,8 @@ Outcome run(const std::string& prefix, const std::string& args, const fs::path& 
 
 std::string mpirun(int ranks) { return "'" + kMpiexec + "' " + kMpiexecFlags + " -n " + std::to_string(ranks); }
 
-// evaluations.csv as rows of named fields (the report quotes every text field and never
-// writes a newline inside one).
 using Row = std::map<std::string, std::string>;
-std::vector<Row> read_csv(const fs::path& p) {
-  std::ifstream f(p);
-  std::vector<std::vector<std::string>> lines;
-  for (std::string line; std::getline(f, line);) {
-    std::vector<std::string> fields;
-    std::string field;
-    bool quoted = false;
-    for (std::size_t i = 0; i < line.size(); ++i) {
-      const char c = line[i];
-      if (quoted) {
-        if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-          field += '"';
-          ++i;
-        } else if (c == '"') {
-          quoted = false;
-        } else {
-          field += c;
-        }
-      } else if (c == '"') {
-        quoted = true;
-      } else if (c == ',') {
-        fields.push_back(field);
-        field.clear();
-      } else {
-        field += c;
-      }
-    }
-    fields.push_back(field);
-    lines.push_back(fields);
-  }
-  std::vector<Row> rows;
-  for (std::size_t r = 1; r < lines.size(); ++r) {
-    Row row;
-    for (std::size_t c = 0; c < lines[0].size() && c < lines[r].size(); ++c) row[lines[0][c]] = lines[r][c];
-    rows.push_back(row);
-  }
-  return rows;
-}
+const auto read_csv = tumbler_test::read_csv_rows;
 
 // The columns that measure the run rather than the point: wall times and the finishing
 // time. Every other column (parameters, seeds, objectives, curves' digest, cache keys,

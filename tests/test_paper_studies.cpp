@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <iterator>
 #include <set>
 #include <string>
@@ -16,6 +17,7 @@
 #include "study/evaluator.hpp"
 #include "study/point_cache.hpp"
 #include "study/study_file.hpp"
+#include "csv_rows.hpp"
 #include "temp_dir.hpp"
 
 namespace {
@@ -238,6 +240,46 @@ TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
         << "N_b = " << p.values[2] << ": seed 1 (" << key << ") is not in the committed cache";
   }
   EXPECT_EQ(counts, (std::set<double>{3.0, 4.0, 6.0}));
+}
+
+// Seeds 2 and 3 of the full search's best design per count (docs/reproduction.md, table
+// 7): the sweep's seed-1 points are the search's own scenes, already in the committed
+// cache, and each is the lowest objective its count reached in the search's report
+// (results/paper/optimum/evaluations.csv), read here apart from the study file: a design
+// copied wrongly, rounded or taken from a stale report would differ from it.
+TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
+  const study::Study search = study::read_study_file(kPaper + "optimum.json");
+  const study::Study best = study::read_study_file(kPaper + "optimum_best.json");
+  EXPECT_EQ(best.driver, study::Driver::Sweep);
+  EXPECT_EQ(best.fidelity, search.fidelity);
+  EXPECT_EQ(best.objective, search.objective);
+  EXPECT_EQ(best.base_seed, search.base_seed);
+  std::map<int, std::pair<double, std::string>> lowest;  // N_b -> (objective, cache key)
+  for (const auto& row : tumbler_test::read_csv_rows(std::string(TUMBLER_SOURCE_DIR) +
+                                                     "/results/paper/optimum/evaluations.csv")) {
+    if (row.at("objective").empty()) continue;  // no objective: never the best
+    const int n = static_cast<int>(std::stod(row.at("N_b")));
+    const double objective = std::stod(row.at("objective"));
+    auto it = lowest.find(n);
+    if (it == lowest.end() || objective < it->second.first) lowest[n] = {objective, row.at("cache_key")};
+  }
+  ASSERT_EQ(lowest.size(), 7u);
+  const std::vector<study::PointRequest> points = study::sweep_points(best);
+  ASSERT_EQ(points.size(), 21u);  // 7 designs x 3 seeds
+  std::set<int> counts;
+  for (const study::PointRequest& p : points) {
+    ASSERT_EQ(p.values.size(), 3u);
+    const int n = static_cast<int>(p.values[2]);
+    counts.insert(n);
+    if (p.seed != best.base_seed) continue;
+    const std::string key = study::cache_key(study::scene_for_point(best, p.values, p.seed));
+    EXPECT_EQ(key, study::cache_key(study::scene_for_point(search, p.values, search.base_seed)));
+    ASSERT_TRUE(lowest.count(n)) << "N_b = " << n;
+    EXPECT_EQ(key, lowest[n].second) << "N_b = " << n << ": not the search's best design";
+    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/results/paper/cache/" + key + ".h5"))
+        << "N_b = " << n << ": seed 1 (" << key << ") is not in the committed cache";
+  }
+  EXPECT_EQ(counts, (std::set<int>{2, 3, 4, 5, 6, 7, 8}));
 }
 
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table

@@ -21,6 +21,7 @@
 
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
+#include "csv_rows.hpp"
 #include "temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -314,51 +315,8 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
 // finite objective.
 namespace {
 
-std::vector<std::string> csv_fields(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cur;
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted) {
-      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-        cur += '"';
-        ++i;
-      } else if (c == '"') {
-        quoted = false;
-      } else {
-        cur += c;
-      }
-    } else if (c == '"') {
-      quoted = true;
-    } else if (c == ',') {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur += c;
-    }
-  }
-  out.push_back(cur);
-  return out;
-}
-
-// A CSV table as rows of column name -> cell (a missing column throws at .at(), which
-// fails the test).
-std::vector<std::map<std::string, std::string>> read_csv_rows(const fs::path& path) {
-  std::ifstream f(path);
-  std::string line;
-  std::vector<std::map<std::string, std::string>> rows;
-  if (!std::getline(f, line)) return rows;
-  const std::vector<std::string> header = csv_fields(line);
-  while (std::getline(f, line)) {
-    const std::vector<std::string> cells = csv_fields(line);
-    EXPECT_EQ(cells.size(), header.size()) << path << ": " << line;
-    std::map<std::string, std::string> row;
-    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i) row[header[i]] = cells[i];
-    rows.push_back(std::move(row));
-  }
-  return rows;
-}
+using tumbler_test::csv_fields;
+using tumbler_test::read_csv_rows;
 
 // Bad input: exit 2, a message containing `names`, and no report directory `out`.
 void expect_bad_input(const Outcome& o, const std::string& names, const fs::path& out) {
