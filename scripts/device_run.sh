@@ -11,6 +11,7 @@
 # points at once (default 16), each stage at most PAPER_TIMEOUT s, starting no point in its
 # last PAPER_DRAIN s (--stop-after; finished points stay in the cache), cache results/paper/cache and tables tarred to $OUT/paper.tgz (or paper.tgz.part-*, send_back),
 # the checkpoints of points cut off to paper_checkpoints.tgz where they fit. Unpack both here
+# (bash scripts/device_unpack.sh FILES_AT)
 # before the next call: each call's tree is this checkout again, so a result the device
 # wrote that was not copied back here is gone from it at the next call (session 17 lost
 # one call's points that way until they were found in its archive). LANES and
