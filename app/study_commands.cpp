@@ -525,7 +525,8 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("--concurrent", a.concurrent,
                   "design points evaluated at once (separate simulations; on the CUDA backend "
                   "they share the GPU, each on its own stream); the search of each N_b is one "
-                  "stream of points for optimise; under mpirun, per worker rank")
+                  "stream of points for optimise (whose searches still running take over the "
+                  "--threads of those that ended); under mpirun, per worker rank")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--lanes", a.cuda.threads_per_particle,
                   "CUDA threads per particle (1, 2, 4, 8; default: by the scene's size); with "

@@ -1,6 +1,7 @@
 #include "study/drivers.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <nlopt.hpp>
@@ -128,8 +129,11 @@ std::vector<PointRequest> shard_of(const std::vector<PointRequest>& points, int 
 
 // Runs task(i) for i in [0, n) on up to `concurrency` threads; done(i) is called in
 // index order (under a lock) as soon as i and everything before it have finished.
+// on_idle (optional) is called by each worker thread as it leaves, once no task is left
+// for it.
 static void parallel_in_order(std::size_t n, int concurrency, const std::function<void(std::size_t)>& task,
-                       const std::function<void(std::size_t)>& done) {
+                       const std::function<void(std::size_t)>& done,
+                       const std::function<void()>& on_idle = {}) {
   if (concurrency <= 1 || n <= 1) {
     for (std::size_t i = 0; i < n; ++i) {
       task(i);
@@ -150,7 +154,10 @@ static void parallel_in_order(std::size_t n, int concurrency, const std::functio
       std::size_t i;
       {
         std::lock_guard<std::mutex> g(m);
-        if (next >= n || error) return;
+        if (next >= n || error) {
+          if (on_idle) on_idle();
+          return;
+        }
         i = next++;
       }
       try {
@@ -303,15 +310,39 @@ OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& re
   out.searches.resize(levels);
   std::mutex report_mutex;
   int counter = 0;
+  // The cores a finished search leaves are handed on: the CPU threads of the run
+  // (--threads) times the searches at once (--concurrent) are the budget, and each search
+  // still running starts its next point with the budget shared among those still
+  // running (never fewer threads than the caller's, never more than the machine's cores
+  // unless the caller's count already is). Without it, the last search of a study runs
+  // alone on its share, the others' cores idle (session 16, docs/reproduction.md). The CPU
+  // backend's results do not depend on its thread count
+  // (EngineInvariants.ResultsIndependentOfThreadCount), so only the speed changes.
+  const int caller_threads = omp_get_max_threads();
+  const int workers = std::max(1, concurrency);
+  const int budget = std::max(caller_threads, std::min(caller_threads * workers, omp_get_num_procs()));
+  // parallel_in_order runs a single search on this thread (no worker to leave), more on
+  // `workers` threads, each of which leaves through on_idle.
+  std::atomic<int> working{levels <= 1 ? 1 : workers};
+  struct RestoreThreads {  // the single search ran here: give the caller its count back
+    int n;
+    ~RestoreThreads() { omp_set_num_threads(n); }
+  } restore{caller_threads};
   auto on_evaluation = [&](const Evaluation& e) {
-    std::lock_guard<std::mutex> g(report_mutex);
-    if (report) report(counter, 0, e);
-    ++counter;
+    {
+      std::lock_guard<std::mutex> g(report_mutex);
+      if (report) report(counter, 0, e);
+      ++counter;
+    }
+    if (workers > 1) omp_set_num_threads(std::max(caller_threads, budget / std::max(1, working.load())));
   };
   parallel_in_order(
       levels, concurrency,
-      [&](std::size_t li) { out.searches[li] = run_search(s, ev, static_cast<int>(li), on_evaluation); },
-      [](std::size_t) {});
+      [&](std::size_t li) {
+        if (workers > 1) omp_set_num_threads(std::max(caller_threads, budget / std::max(1, working.load())));
+        out.searches[li] = run_search(s, ev, static_cast<int>(li), on_evaluation);
+      },
+      [](std::size_t) {}, [&] { --working; });
   out.best = best_search(out.searches);
   return out;
 }
