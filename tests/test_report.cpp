@@ -11,29 +11,14 @@
 #include <string>
 #include <vector>
 
+#include "csv_rows.hpp"
 #include "study/report.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::string> split_line(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  bool quoted = false;
-  for (char c : line) {
-    if (c == '"') {
-      quoted = !quoted;
-    } else if (c == ',' && !quoted) {
-      out.push_back(cell);
-      cell.clear();
-    } else {
-      cell += c;
-    }
-  }
-  out.push_back(cell);
-  return out;
-}
+using tumbler_test::csv_fields;
 
 }  // namespace
 
@@ -57,14 +42,14 @@ TEST(Report, AxialColumnsComeLastAndAreEmptyForOldRecords) {
   std::ifstream csv(dir / "evaluations.csv");
   std::string line;
   ASSERT_TRUE(std::getline(csv, line));
-  const auto header = split_line(line);
+  const auto header = csv_fields(line);
   ASSERT_GE(header.size(), 3u);
   const std::size_t n = header.size();
   EXPECT_EQ(header[n - 3], "D_A_m2_per_s");
   EXPECT_EQ(header[n - 2], "D_B_m2_per_s");
   EXPECT_EQ(header[n - 1], "convective_share");
   std::vector<std::vector<std::string>> rows;
-  while (std::getline(csv, line)) rows.push_back(split_line(line));
+  while (std::getline(csv, line)) rows.push_back(csv_fields(line));
   ASSERT_EQ(rows.size(), 3u);
   for (const auto& r : rows) ASSERT_EQ(r.size(), n);
   EXPECT_EQ(std::stod(rows[0][n - 3]), 1.5e-5);
