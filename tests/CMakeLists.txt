@@ -56,6 +56,13 @@ tumbler_test(cli_tests cli
 )
 add_dependencies(cli_tests tumbler)
 
+# The device tooling's unpacking of a call's archives (scripts/device_unpack.sh), on
+# made-up archives: a lost or overwritten result there is work lost on the GPU.
+add_test(NAME Scripts.DeviceUnpackKeepsEveryResult
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_device_unpack.sh)
+set_tests_properties(Scripts.DeviceUnpackKeepsEveryResult PROPERTIES
+  LABELS cli SKIP_REGULAR_EXPRESSION "SKIPPED: " TIMEOUT 60)
+
 # mpirun of the tiny studies. The launcher is the one CMake's FindMPI found; Open MPI's
 # needs --allow-run-as-root (CI runs as root) and --oversubscribe (3 ranks on 2 cores).
 # Built without MPI, the tests that need it skip and the refusal of a launch is tested.
