@@ -328,18 +328,22 @@ OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& re
     int n;
     ~RestoreThreads() { omp_set_num_threads(n); }
   } restore{caller_threads};
+  // Before each point of a search, on the thread that runs it.
+  auto share_threads = [&] {
+    if (workers > 1) omp_set_num_threads(std::max(caller_threads, budget / std::max(1, working.load())));
+  };
   auto on_evaluation = [&](const Evaluation& e) {
     {
       std::lock_guard<std::mutex> g(report_mutex);
       if (report) report(counter, 0, e);
       ++counter;
     }
-    if (workers > 1) omp_set_num_threads(std::max(caller_threads, budget / std::max(1, working.load())));
+    share_threads();  // for the search's next point
   };
   parallel_in_order(
       levels, concurrency,
       [&](std::size_t li) {
-        if (workers > 1) omp_set_num_threads(std::max(caller_threads, budget / std::max(1, working.load())));
+        share_threads();
         out.searches[li] = run_search(s, ev, static_cast<int>(li), on_evaluation);
       },
       [](std::size_t) {}, [&] { --working; });

@@ -216,44 +216,62 @@ TEST(PaperStudies, HalfScaleFullSearchIsTheFullSearchOnTheHalfScaleDrum) {
   }
 }
 
-// Seeds 2-3 of each count's best design of the first pass (optimum_first_pass_best.json,
-// the values copied from its evaluations): a sweep of those three points whose seed 1 is
-// the scene the search evaluated, so the sweep runs seeds 2-3 only. The committed cache
+// A sweep of a search's best designs with more seeds (optimum_first_pass_best.json,
+// optimum_best.json, the values copied from the search's evaluations): the same level,
+// objective and base seed as the search, and each design's seed-1 point the scene the
+// search evaluated, so the sweep runs seeds 2-3 only. The committed cache
 // (results/paper/cache, the search's runs) must hold each seed-1 scene: a value rounded on
 // the way (0.57066 for 0.5706579724568086) would miss its entry and simulate seed 1 again.
-TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
-  const study::Study first = study::read_study_file(kPaper + "optimum_first_pass.json");
-  const study::Study best = study::read_study_file(kPaper + "optimum_first_pass_best.json");
-  EXPECT_EQ(best.driver, study::Driver::Sweep);
-  EXPECT_EQ(best.fidelity, first.fidelity);
-  EXPECT_EQ(best.base_seed, first.base_seed);
-  const std::vector<study::PointRequest> points = study::sweep_points(best);
-  ASSERT_EQ(points.size(), 9u);  // 3 designs x 3 seeds
-  std::set<double> counts;
-  for (const study::PointRequest& p : points) {
-    ASSERT_EQ(p.values.size(), 3u);
-    counts.insert(p.values[2]);
-    if (p.seed != best.base_seed) continue;
-    const std::string key = study::cache_key(study::scene_for_point(best, p.values, p.seed));
-    EXPECT_EQ(key, study::cache_key(study::scene_for_point(first, p.values, first.base_seed)));
-    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/results/paper/cache/" + key + ".h5"))
-        << "N_b = " << p.values[2] << ": seed 1 (" << key << ") is not in the committed cache";
-  }
-  EXPECT_EQ(counts, (std::set<double>{3.0, 4.0, 6.0}));
-}
+// Returns N_b -> the seed-1 cache key; *points is the sweep's point count.
+namespace {
 
-// Seeds 2 and 3 of the full search's best design per count (docs/reproduction.md, table
-// 7): the sweep's seed-1 points are the search's own scenes, already in the committed
-// cache, and each is the lowest objective its count reached in the search's report
-// (results/paper/optimum/evaluations.csv), read here apart from the study file: a design
-// copied wrongly, rounded or taken from a stale report would differ from it.
-TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
-  const study::Study search = study::read_study_file(kPaper + "optimum.json");
-  const study::Study best = study::read_study_file(kPaper + "optimum_best.json");
+std::map<int, std::string> best_designs_seed1_keys(const std::string& search_file, const std::string& best_file,
+                                                   std::size_t* points) {
+  const study::Study search = study::read_study_file(kPaper + search_file);
+  const study::Study best = study::read_study_file(kPaper + best_file);
   EXPECT_EQ(best.driver, study::Driver::Sweep);
   EXPECT_EQ(best.fidelity, search.fidelity);
   EXPECT_EQ(best.objective, search.objective);
   EXPECT_EQ(best.base_seed, search.base_seed);
+  const std::vector<study::PointRequest> requests = study::sweep_points(best);
+  *points = requests.size();
+  std::map<int, std::string> keys;
+  for (const study::PointRequest& p : requests) {
+    if (p.values.size() != 3u) {
+      ADD_FAILURE() << best_file << ": a point without its three values";
+      continue;
+    }
+    const int n = static_cast<int>(p.values[2]);
+    if (p.seed != best.base_seed) {
+      keys.emplace(n, "");  // the count is there; its key comes with seed 1
+      continue;
+    }
+    const std::string key = study::cache_key(study::scene_for_point(best, p.values, p.seed));
+    EXPECT_EQ(key, study::cache_key(study::scene_for_point(search, p.values, search.base_seed)));
+    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/results/paper/cache/" + key + ".h5"))
+        << "N_b = " << n << ": seed 1 (" << key << ") is not in the committed cache";
+    keys[n] = key;
+  }
+  return keys;
+}
+
+}  // namespace
+
+TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
+  std::size_t points = 0;
+  const std::map<int, std::string> keys =
+      best_designs_seed1_keys("optimum_first_pass.json", "optimum_first_pass_best.json", &points);
+  EXPECT_EQ(points, 9u);  // 3 designs x 3 seeds
+  std::set<int> counts;
+  for (const auto& [n, key] : keys) counts.insert(n);
+  EXPECT_EQ(counts, (std::set<int>{3, 4, 6}));
+}
+
+// The full search's best design per count (docs/reproduction.md, table 7), and each is
+// the lowest objective its count reached in the search's report
+// (results/paper/optimum/evaluations.csv), read here apart from the study file: a design
+// copied wrongly, rounded or taken from a stale report would differ from it.
+TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
   std::map<int, std::pair<double, std::string>> lowest;  // N_b -> (objective, cache key)
   for (const auto& row : tumbler_test::read_csv_rows(std::string(TUMBLER_SOURCE_DIR) +
                                                      "/results/paper/optimum/evaluations.csv")) {
@@ -264,22 +282,14 @@ TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
     if (it == lowest.end() || objective < it->second.first) lowest[n] = {objective, row.at("cache_key")};
   }
   ASSERT_EQ(lowest.size(), 7u);
-  const std::vector<study::PointRequest> points = study::sweep_points(best);
-  ASSERT_EQ(points.size(), 21u);  // 7 designs x 3 seeds
-  std::set<int> counts;
-  for (const study::PointRequest& p : points) {
-    ASSERT_EQ(p.values.size(), 3u);
-    const int n = static_cast<int>(p.values[2]);
-    counts.insert(n);
-    if (p.seed != best.base_seed) continue;
-    const std::string key = study::cache_key(study::scene_for_point(best, p.values, p.seed));
-    EXPECT_EQ(key, study::cache_key(study::scene_for_point(search, p.values, search.base_seed)));
+  std::size_t points = 0;
+  const std::map<int, std::string> keys = best_designs_seed1_keys("optimum.json", "optimum_best.json", &points);
+  EXPECT_EQ(points, 21u);  // 7 designs x 3 seeds
+  ASSERT_EQ(keys.size(), lowest.size());
+  for (const auto& [n, key] : keys) {
     ASSERT_TRUE(lowest.count(n)) << "N_b = " << n;
     EXPECT_EQ(key, lowest[n].second) << "N_b = " << n << ": not the search's best design";
-    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/results/paper/cache/" + key + ".h5"))
-        << "N_b = " << n << ": seed 1 (" << key << ") is not in the committed cache";
   }
-  EXPECT_EQ(counts, (std::set<int>{2, 3, 4, 5, 6, 7, 8}));
 }
 
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
