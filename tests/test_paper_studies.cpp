@@ -226,7 +226,7 @@ TEST(PaperStudies, HalfScaleFullSearchIsTheFullSearchOnTheHalfScaleDrum) {
 namespace {
 
 std::map<int, std::string> best_designs_seed1_keys(const std::string& search_file, const std::string& best_file,
-                                                   std::size_t* points) {
+                                                   std::size_t* points, const std::string& cache = "results/paper/cache") {
   const study::Study search = study::read_study_file(kPaper + search_file);
   const study::Study best = study::read_study_file(kPaper + best_file);
   EXPECT_EQ(best.driver, study::Driver::Sweep);
@@ -248,7 +248,7 @@ std::map<int, std::string> best_designs_seed1_keys(const std::string& search_fil
     }
     const std::string key = study::cache_key(study::scene_for_point(best, p.values, p.seed));
     EXPECT_EQ(key, study::cache_key(study::scene_for_point(search, p.values, search.base_seed)));
-    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/results/paper/cache/" + key + ".h5"))
+    EXPECT_TRUE(std::filesystem::exists(std::string(TUMBLER_SOURCE_DIR) + "/" + cache + "/" + key + ".h5"))
         << "N_b = " << n << ": seed 1 (" << key << ") is not in the committed cache";
     keys[n] = key;
   }
@@ -267,29 +267,52 @@ TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
   EXPECT_EQ(counts, (std::set<int>{3, 4, 6}));
 }
 
-// The full search's best design per count (docs/reproduction.md, table 7), and each is
-// the lowest objective its count reached in the search's report
-// (results/paper/optimum/evaluations.csv), read here apart from the study file: a design
-// copied wrongly, rounded or taken from a stale report would differ from it.
-TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
-  std::map<int, std::pair<double, std::string>> lowest;  // N_b -> (objective, cache key)
-  for (const auto& row : tumbler_test::read_csv_rows(std::string(TUMBLER_SOURCE_DIR) +
-                                                     "/results/paper/optimum/evaluations.csv")) {
+namespace {
+
+// Each count's lowest objective in a search's report (evaluations.csv under the source
+// tree), read apart from the study files: N_b -> (objective, cache key).
+std::map<int, std::pair<double, std::string>> lowest_per_count(const std::string& report) {
+  std::map<int, std::pair<double, std::string>> lowest;
+  for (const auto& row : tumbler_test::read_csv_rows(std::string(TUMBLER_SOURCE_DIR) + "/" + report)) {
     if (row.at("objective").empty()) continue;  // no objective: never the best
     const int n = static_cast<int>(std::stod(row.at("N_b")));
     const double objective = std::stod(row.at("objective"));
     auto it = lowest.find(n);
     if (it == lowest.end() || objective < it->second.first) lowest[n] = {objective, row.at("cache_key")};
   }
-  ASSERT_EQ(lowest.size(), 7u);
+  return lowest;
+}
+
+// A best-designs sweep holds each count's best design of its search, 3 seeds each: a
+// design copied wrongly, rounded or taken from a stale report would differ from the
+// report's lowest.
+void expect_best_designs_of_search(const std::string& search_file, const std::string& best_file,
+                                   const std::string& report, const std::string& cache) {
+  const std::map<int, std::pair<double, std::string>> lowest = lowest_per_count(report);
+  ASSERT_EQ(lowest.size(), 7u) << report;
   std::size_t points = 0;
-  const std::map<int, std::string> keys = best_designs_seed1_keys("optimum.json", "optimum_best.json", &points);
+  const std::map<int, std::string> keys = best_designs_seed1_keys(search_file, best_file, &points, cache);
   EXPECT_EQ(points, 21u);  // 7 designs x 3 seeds
   ASSERT_EQ(keys.size(), lowest.size());
   for (const auto& [n, key] : keys) {
     ASSERT_TRUE(lowest.count(n)) << "N_b = " << n;
-    EXPECT_EQ(key, lowest[n].second) << "N_b = " << n << ": not the search's best design";
+    EXPECT_EQ(key, lowest.at(n).second) << best_file << ", N_b = " << n << ": not the search's best design";
   }
+}
+
+}  // namespace
+
+// The full search's best design per count (docs/reproduction.md, table 7).
+TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
+  expect_best_designs_of_search("optimum.json", "optimum_best.json", "results/paper/optimum/evaluations.csv",
+                                "results/paper/cache");
+}
+
+// The same on the half-scale drum (its CPU search and its own cache).
+TEST(PaperStudies, HalfScaleBestDesignsAreTheSearchsBestScenes) {
+  expect_best_designs_of_search("optimum_half_scale_cpu.json", "optimum_half_scale_best_cpu.json",
+                                "results/paper/half_scale_cpu/optimum/evaluations.csv",
+                                "results/paper/half_scale_cpu/cache");
 }
 
 // The half-scale CPU stand-in (docs/reproduction.md): four tables on one drum. Each table
