@@ -31,4 +31,4 @@ report results/paper/cache results/paper "" \
 # VM while the GPU machine could not be started; docs/reproduction.md), from their own cache.
 report results/paper/half_scale_cpu/cache results/paper/half_scale_cpu _half_scale_cpu \
   arrangements baffle_length baffle_width baffle_count fill speed diameter drum_size \
-  optimum_first_pass optimum
+  optimum_first_pass optimum optimum_best

@@ -310,7 +310,7 @@ TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
 
 // The same on the half-scale drum (its CPU search and its own cache).
 TEST(PaperStudies, HalfScaleBestDesignsAreTheSearchsBestScenes) {
-  expect_best_designs_of_search("optimum_half_scale_cpu.json", "optimum_half_scale_best_cpu.json",
+  expect_best_designs_of_search("optimum_half_scale_cpu.json", "optimum_best_half_scale_cpu.json",
                                 "results/paper/half_scale_cpu/optimum/evaluations.csv",
                                 "results/paper/half_scale_cpu/cache");
 }
