@@ -3,6 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
+#   mpi_multi_gpu
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -252,12 +253,38 @@ for s in $stages; do
       STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots
       for c in /tmp/mpi_c1 /tmp/mpi_c2; do echo "$c: $(ls $c/*.h5 2>/dev/null | wc -l) points cached"; stat -c '%y %n' $c/*.h5 2>/dev/null | sort; done > "$L/mpi_cached_points.txt"
       head -n 1 "$L/mpi_cached_points.txt"; grep "points cached" "$L/mpi_cached_points.txt" | tail -n 1
-      STOP_ON_FAIL= step mpi_compare python3 -c "
-import csv,sys
-a=list(csv.DictReader(open('$L/mpi_serial/evaluations.csv'))); b=list(csv.DictReader(open('$L/mpi_ranks/evaluations.csv')))
-skip={'settle_wall_s','mixing_wall_s','total_wall_s','particle_steps_per_s','cache_hit','host','finished_utc'}
-bad=[(i,k) for i,(x,y) in enumerate(zip(a,b)) for k in x if k not in skip and x[k]!=y.get(k)]
-print(len(a),'rows each' if len(a)==len(b) else 'rows differ', len(bad),'cells differ', bad[:5]); sys.exit(1 if bad or len(a)!=len(b) else 0)" ;;
+      STOP_ON_FAIL= step mpi_compare python3 scripts/compare_tables.py "$L/mpi_serial/evaluations.csv" "$L/mpi_ranks/evaluations.csv" ;;
+    # Issue 8 on a machine of G >= 2 GPUs (a kind with several lent): the table MPI_STUDY
+    # (default baffle_count) once for each K of MPI_GPUS (default 1 2 4 8; those above G are
+    # skipped) as `mpirun -n K+1`: rank 0 hands out the points, worker r (local rank r) runs
+    # on GPU r % G (engine::select_cuda_device_for_local_rank), CONC points at once (default
+    # 4), each K into its own cache. Meanwhile `nvidia-smi dmon` samples every GPU's
+    # utilisation once a second (mpi_gpus_K_dmon.log). mpi_gpus_rates.txt: each K's points
+    # cached, wall seconds and points per hour, and the mean SM utilisation of each GPU over
+    # the samples; then each K's table is compared with K = 1's (the same seeds), column by
+    # column. Each K is one step (STAGE_TIMEOUT): size MPI_STUDY and DEADLINE_S so that they
+    # all fit, or pass fewer MPI_GPUS. The half-scale table (MPI_STUDY=
+    # baffle_count_half_scale_cpu: 15 points of 1,754 grains) took 89 s in one process at
+    # CONC=4 on one H200 (bench/RESULTS.md); the base drum's table 4 is 8x the grains.
+    # Not yet run: no kind with several GPUs has been lent (scripts/mpi_gpu_rate.py and
+    # compare_tables.py are tested on made-up inputs: tests/scripts/test_table_scripts.sh).
+    mpi_multi_gpu)
+      mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
+      ms=studies/paper/${MPI_STUDY:-baffle_count}.json
+      G=$(nvidia-smi -L 2>/dev/null | grep -c '^GPU')
+      echo "   $G GPU(s)"; : > "$L/mpi_gpus_rates.txt"
+      for K in ${MPI_GPUS:-1 2 4 8}; do
+        [ "$K" -le "$G" ] || { echo "   K = $K: skipped ($G GPUs)"; continue; }
+        nvidia-smi dmon -s u -d 1 > "$L/mpi_gpus_${K}_dmon.log" 2>&1 & dmon=$!
+        t0=$(date +%s.%N)
+        STOP_ON_FAIL= step mpi_gpus_$K $mpi -n $(( K + 1 )) "$B/tumbler" sweep $ms --backend cuda --cache /tmp/mpi_g$K --out "$L/mpi_gpus_$K" --concurrent "${CONC:-4}" --no-plots
+        t1=$(date +%s.%N); kill $dmon 2>/dev/null; wait $dmon 2>/dev/null
+        python3 scripts/mpi_gpu_rate.py "$K" /tmp/mpi_g$K "$t0" "$t1" "$L/mpi_gpus_${K}_dmon.log" | tee -a "$L/mpi_gpus_rates.txt"
+      done
+      for K in ${MPI_GPUS:-1 2 4 8}; do
+        [ "$K" -gt 1 ] && [ "$K" -le "$G" ] || continue
+        STOP_ON_FAIL= step mpi_gpus_compare_$K python3 scripts/compare_tables.py "$L/mpi_gpus_1/evaluations.csv" "$L/mpi_gpus_$K/evaluations.csv"
+      done ;;
     bench_cpu) step bench_cpu "$B/tumbler" bench --backend cpu --steps 100 --repeats 3 --sizes 1e5 ;;
     *) echo "unknown stage $s" ;;
   esac

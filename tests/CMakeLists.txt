@@ -63,6 +63,12 @@ add_test(NAME Scripts.DeviceUnpackKeepsEveryResult
 set_tests_properties(Scripts.DeviceUnpackKeepsEveryResult PROPERTIES
   LABELS cli SKIP_REGULAR_EXPRESSION "SKIPPED: " TIMEOUT 60)
 
+# The multi-GPU record's helpers (scripts/compare_tables.py, scripts/mpi_gpu_rate.py; issue 8)
+# on made-up tables, caches and nvidia-smi logs.
+add_test(NAME Scripts.TableCompareAndGpuRate
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_table_scripts.sh)
+set_tests_properties(Scripts.TableCompareAndGpuRate PROPERTIES LABELS cli TIMEOUT 60)
+
 # mpirun of the tiny studies. The launcher is the one CMake's FindMPI found; Open MPI's
 # needs --allow-run-as-root (CI runs as root) and --oversubscribe (3 ranks on 2 cores).
 # Built without MPI, the tests that need it skip and the refusal of a launch is tested.
