@@ -249,6 +249,7 @@ for s in $stages; do
       # not measured: four processes' contexts time-slice the card, where one process's
       # streams share it). A cut-off
       # run still says its rate: the cache entries it finished, with their times.
+      rm -rf /tmp/mpi_c1 /tmp/mpi_c2  # a warm machine keeps /tmp: each run starts from an empty cache
       STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots
       STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots
       for c in /tmp/mpi_c1 /tmp/mpi_c2; do echo "$c: $(ls $c/*.h5 2>/dev/null | wc -l) points cached"; stat -c '%y %n' $c/*.h5 2>/dev/null | sort; done > "$L/mpi_cached_points.txt"
@@ -275,6 +276,7 @@ for s in $stages; do
       echo "   $G GPU(s)"; : > "$L/mpi_gpus_rates.txt"
       for K in ${MPI_GPUS:-1 2 4 8}; do
         [ "$K" -le "$G" ] || { echo "   K = $K: skipped ($G GPUs)"; continue; }
+        rm -rf /tmp/mpi_g$K  # a warm machine keeps /tmp: old entries would count as points
         nvidia-smi dmon -s u -d 1 > "$L/mpi_gpus_${K}_dmon.log" 2>&1 & dmon=$!
         t0=$(date +%s.%N)
         STOP_ON_FAIL= step mpi_gpus_$K $mpi -n $(( K + 1 )) "$B/tumbler" sweep $ms --backend cuda --cache /tmp/mpi_g$K --out "$L/mpi_gpus_$K" --concurrent "${CONC:-4}" --no-plots
