@@ -85,6 +85,8 @@ sync_probe() {
   for m in plain graph conditional; do  # the engine's own sum_chunks
     STOP_ON_FAIL= step synccheck_engine_$m compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 "$B/synccheck_conditional_probe" $m engine
   done; }
+# The MPI stages' launcher (root on the device machine; more ranks than cores at times).
+mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
 for s in $stages; do
   case $s in
@@ -238,7 +240,6 @@ for s in $stages; do
     # workers share the GPU, each point on its own stream); wall times in the logs, and
     # the two tables compared column by column (every column but wall times and hosts).
     mpi_one_gpu)
-      mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
       # MPI_STUDY (default baffle_count) from studies/paper/, MPI_BACKEND (default: the
       # study's), e.g. cuda for the half-scale table (baffle_count_half_scale_cpu: 1,754
       # grains and 20 s of mixing a point against the base table's 14,030 and 30 s).
@@ -270,7 +271,6 @@ for s in $stages; do
     # Not yet run: no kind with several GPUs has been lent (scripts/mpi_gpu_rate.py and
     # compare_tables.py are tested on made-up inputs: tests/scripts/test_table_scripts.sh).
     mpi_multi_gpu)
-      mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
       ms=studies/paper/${MPI_STUDY:-baffle_count}.json
       G=$(nvidia-smi -L 2>/dev/null | grep -c '^GPU')
       echo "   $G GPU(s)"; : > "$L/mpi_gpus_rates.txt"

@@ -255,20 +255,6 @@ std::map<int, std::string> best_designs_seed1_keys(const std::string& search_fil
   return keys;
 }
 
-}  // namespace
-
-TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
-  std::size_t points = 0;
-  const std::map<int, std::string> keys =
-      best_designs_seed1_keys("optimum_first_pass.json", "optimum_first_pass_best.json", &points);
-  EXPECT_EQ(points, 9u);  // 3 designs x 3 seeds
-  std::set<int> counts;
-  for (const auto& [n, key] : keys) counts.insert(n);
-  EXPECT_EQ(counts, (std::set<int>{3, 4, 6}));
-}
-
-namespace {
-
 // Each count's lowest objective in a search's report (evaluations.csv under the source
 // tree), read apart from the study files: N_b -> (objective, cache key).
 std::map<int, std::pair<double, std::string>> lowest_per_count(const std::string& report) {
@@ -301,6 +287,16 @@ void expect_best_designs_of_search(const std::string& search_file, const std::st
 }
 
 }  // namespace
+
+TEST(PaperStudies, FirstPassBestDesignsAreTheSearchsScenes) {
+  std::size_t points = 0;
+  const std::map<int, std::string> keys =
+      best_designs_seed1_keys("optimum_first_pass.json", "optimum_first_pass_best.json", &points);
+  EXPECT_EQ(points, 9u);  // 3 designs x 3 seeds
+  std::set<int> counts;
+  for (const auto& [n, key] : keys) counts.insert(n);
+  EXPECT_EQ(counts, (std::set<int>{3, 4, 6}));
+}
 
 // The full search's best design per count (docs/reproduction.md, table 7).
 TEST(PaperStudies, FullSearchBestDesignsAreTheSearchsBestScenes) {
