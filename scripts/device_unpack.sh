@@ -7,8 +7,8 @@
 #   - cache entries this checkout lacks; an entry it already has is never overwritten (the
 #     cache is written once per point), and one that differs is named, so a clash is seen;
 #   - checkpoints of points not yet cached (a point that finished needs none);
-#   - each tgz's results/paper/*_confirm_* folders (their confirm.csv is a report, rewritten
-#     by each confirm run).
+#   - each tgz's results/paper/*_confirm_* folders that hold a confirm.csv (a report,
+#     rewritten by each confirm run); one without it is left alone here.
 # Why a script: each device call's tree is this checkout again, so a result the device
 # wrote is gone from the device at the next call unless it was copied here first; session
 # 17 lost a call's points for a while by copying by hand from the wrong archive.
@@ -57,9 +57,19 @@ done
 for f in "$cache"/checkpoints/*.h5; do [ -e "$f" ] || break; [ -e "$cache/$(basename "$f")" ] && rm -f "$f"; done
 echo "checkpoints: $ck copied, $stale of finished points skipped"
 
+# Only a folder holding its confirm.csv replaces this checkout's: a warm device machine keeps
+# git-ignored files between calls (the folder's curves.csv), so a later call's archive can
+# hold a confirm folder with nothing else in it, which in session 19 replaced the whole
+# production confirmation of table 7 with its curves until it was restored from the first
+# call's archive.
 for d in "$scratch"/results/paper/*_confirm_*; do
   [ -d "$d" ] || break
-  rm -rf "$here/results/paper/$(basename "$d")"; cp -r "$d" "$here/results/paper/"
-  echo "confirm: results/paper/$(basename "$d")"
+  name=$(basename "$d")
+  if [ ! -f "$d/confirm.csv" ]; then
+    echo "confirm: results/paper/$name skipped (no confirm.csv in this archive; kept as it was here)"
+    continue
+  fi
+  rm -rf "$here/results/paper/$name"; cp -r "$d" "$here/results/paper/"
+  echo "confirm: results/paper/$name"
 done
 echo "next: bash scripts/paper_report.sh"

@@ -214,7 +214,12 @@ def optimum_lines(out_dir):
         if seed_rows:
             md += [f"Each count's best design with more seeds, same level ({study}_best/):", ""]
             md += point_table(*summarise(seed_rows)) + [""]
-        for confirm in sorted(glob.glob(os.path.join(out_dir, study + "_confirm_*", "confirm.csv"))):
+        # The confirmations: of the search's own study (optimum_first_pass_confirm_*) or of
+        # its best designs' seeds study (optimum_best_confirm_*, `tumbler confirm
+        # studies/paper/optimum_best.json`), whichever ran.
+        confirms = [c for pattern in (study + "_confirm_*", study + "_best_confirm_*")
+                    for c in sorted(glob.glob(os.path.join(out_dir, pattern, "confirm.csv")))]
+        for confirm in confirms:
             crows = read_csv(confirm)
             if crows:
                 head = list(crows[0].keys())

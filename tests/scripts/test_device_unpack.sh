@@ -3,7 +3,7 @@
 # entry is copied; one this checkout already has is never overwritten, even when the
 # device's differs; a file that does not open as HDF5 is not copied; the checkpoint of a
 # point not yet cached is copied, that of a finished point is not, and a stale local one
-# is removed; a confirm folder is copied; an archive whose last part is missing gives
+# is removed; a confirm folder is copied, but not one that lacks its confirm.csv; an archive whose last part is missing gives
 # what it held. Exit 0 when all hold, else 1 with the failed checks.
 set -u -o pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
@@ -58,4 +58,11 @@ cp "$tmp/ck.tgz" "$files/paper_checkpoints.tgz"; rm -f "$files"/paper_checkpoint
 bash "$co/scripts/device_unpack.sh" "$files" > /dev/null 2>&1
 check "the checkpoint of a point still running is copied" "[ \"\$(attr $c/checkpoints/eeee.h5)\" = running ]"
 check "a second unpack changes no entry" "[ \"\$(attr $c/aaaa.h5)\" = here ] && [ \"\$(attr $c/bbbb.h5)\" = new ]"
+# A later call on the same warm machine: its confirm folder holds only the git-ignored
+# curves.csv the machine kept (session 19). It must not replace the full folder here.
+later=$tmp/later; mkdir -p "$later/results/paper/x_confirm_fine" "$tmp/files2"
+echo "t,M" > "$later/results/paper/x_confirm_fine/curves.csv"
+tar -C "$later" -czf "$tmp/files2/paper.tgz" results/paper
+out=$(bash "$co/scripts/device_unpack.sh" "$tmp/files2" 2>&1)
+check "a confirm folder without confirm.csv leaves the full one" "[ -f $co/results/paper/x_confirm_fine/confirm.csv ] && grep -q 'x_confirm_fine skipped' <<< \"\$out\""
 [ $fails -eq 0 ] || { echo "$fails check(s) failed"; exit 1; }
