@@ -143,6 +143,17 @@ void* step_function(int lanes, int blocks_per_sm, bool float_forces, bool pooled
                               "threads per particle");
 }
 
+// Phase 1 of the default step kernel alone (bench --phases), for L threads per particle.
+void* touch_phase_function(int lanes) {
+  switch (lanes) {
+    case 1: return reinterpret_cast<void*>(&touch_phase_kernel<1>);
+    case 2: return reinterpret_cast<void*>(&touch_phase_kernel<2>);
+    case 4: return reinterpret_cast<void*>(&touch_phase_kernel<4>);
+    case 8: return reinterpret_cast<void*>(&touch_phase_kernel<8>);
+    default: return nullptr;
+  }
+}
+
 void* persistent_function(int lanes) {
   switch (lanes) {
     case 1: return reinterpret_cast<void*>(&persistent_steps<1>);
@@ -505,6 +516,31 @@ class CudaSimulation final : public Simulation {
       t = std::chrono::duration<double, std::micro>(Clock::now() - a).count();
     }
     out.push_back({"diagnostics kernel + read-back (host wall), median", median(diag), "us"});
+
+    // 5. The step kernel's phase 1 alone (touching tests and queue; step_kernels.cuh,
+    //    TouchOnly) on the state as it is, against the whole kernel of section 2: what
+    //    finding the contacts costs and what evaluating and integrating them adds. The
+    //    default kernel only (double forces, default budget, not pooled). Last, because it
+    //    rewrites the contact counts (with the values the next step would write).
+    if (void* touch = touch_phase_function(lanes_); touch && !float_forces_ && !pooled_ &&
+                                                  blocks_per_sm_ == kStepBlocksPerSm) {
+      constexpr int kTouchRuns = 50;
+      Events touch_marks(2 * kTouchRuns);
+      DeviceView dv = view();
+      int row = 0;
+      void* args[] = {&dv, &cur_, &row};
+      for (int k = 0; k < kTouchRuns; ++k) {
+        touch_marks.record(2 * k, stream_);
+        TUMBLER_CUDA_CHECK(cudaLaunchKernel(touch, dim3(step_blocks()), dim3(kBlock), args, 0, stream_));
+        touch_marks.record(2 * k + 1, stream_);
+      }
+      TUMBLER_CUDA_LAUNCHED("the touch-phase kernels");
+      TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+      std::vector<double> touch_us(kTouchRuns);
+      for (int k = 0; k < kTouchRuns; ++k) touch_us[k] = touch_marks.microseconds(2 * k, 2 * k + 1);
+      out.push_back({"step kernel's phase 1 alone (touching tests, queue; plain launch), median",
+                     median(touch_us), "us"});
+    }
     return out;
   }
 

@@ -196,7 +196,13 @@ __device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, dou
 // Pool (pooled_step_kernel): phase 2 runs over the whole warp (PoolShared above). Every
 // lane of the warp must then take part, so the kernel calls this for particles past the
 // last too (i >= n): they touch nothing, load only particle 0's state and write nothing.
-template <int L, class Real = double, bool Pool = false>
+//
+// TouchOnly (touch_phase_kernel, `tumbler bench --phases` only): phase 1 alone, to split
+// the kernel's time between finding the touching contacts and evaluating them. It writes
+// what phase 1 decides (the contact counts and touched mask, the histories of contacts
+// that ended: what the next full step would write too), so the compiler keeps its work,
+// and it leaves the state, the histories of live contacts and the rebuild flag alone.
+template <int L, class Real = double, bool Pool = false, bool TouchOnly = false>
 __device__ void step_particle(const DeviceView& d, int cur, int table_row, double omega,
                               RebuildSignal sig, int i_in, int tid, StepShared<L>& sh,
                               const cooperative_groups::thread_block_tile<L>& tile,
@@ -275,6 +281,14 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     __syncwarp();  // the other tiles' queues are read below
   } else {
     tile.sync();
+  }
+  if constexpr (TouchOnly) {
+    if (r == 0 && active) {
+      d.pair_contacts[i] = pairs;
+      d.wall_contacts[i] = tasks - pairs;
+      if (now != was) d.touched[i] = now;
+    }
+    return;
   }
 
   // 2. Evaluate the touching contacts, L at a time.
@@ -376,6 +390,18 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
   const int tid = threadIdx.x / L;
   const int i = blockIdx.x * (kBlock / L) + tid;
   step_particle<L, Real, true>(d, cur, table_row, omega, sig, i, tid, sh, tile, &pool);
+}
+
+// Phase 1 of the step kernel alone (step_particle's TouchOnly), with the default kernel's
+// launch shape and register budget, for `tumbler bench --phases`.
+template <int L>
+__global__ void __launch_bounds__(kBlock, kStepBlocksPerSm) touch_phase_kernel(DeviceView d, int cur,
+                                                                             int table_row) {
+  __shared__ StepShared<L> sh;
+  const auto tile = cooperative_groups::tiled_partition<L>(cooperative_groups::this_thread_block());
+  const int tid = threadIdx.x / L;
+  const int i = blockIdx.x * (kBlock / L) + tid;
+  if (i < d.n) step_particle<L, double, false, true>(d, cur, table_row, 0.0, RebuildSignal{}, i, tid, sh, tile);
 }
 
 // The graph's first node: the first step's conditional node opens when a rebuild is due
