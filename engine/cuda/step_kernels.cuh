@@ -202,6 +202,8 @@ __device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, dou
 // what phase 1 decides (the contact counts and touched mask, the histories of contacts
 // that ended: what the next full step would write too), so the compiler keeps its work,
 // and it leaves the state, the histories of live contacts and the rebuild flag alone.
+// The queue in shared memory is not read then, so the compiler may drop its stores: the
+// figure is of the loads and tests, a little below phase 1 inside the whole kernel.
 template <int L, class Real = double, bool Pool = false, bool TouchOnly = false>
 __device__ void step_particle(const DeviceView& d, int cur, int table_row, double omega,
                               RebuildSignal sig, int i_in, int tid, StepShared<L>& sh,
