@@ -150,7 +150,7 @@ void* touch_phase_function(int lanes) {
     case 2: return reinterpret_cast<void*>(&touch_phase_kernel<2>);
     case 4: return reinterpret_cast<void*>(&touch_phase_kernel<4>);
     case 8: return reinterpret_cast<void*>(&touch_phase_kernel<8>);
-    default: return nullptr;
+    default: throw std::invalid_argument("CUDA backend: threads_per_particle must be 1, 2, 4 or 8");
   }
 }
 
@@ -522,8 +522,8 @@ class CudaSimulation final : public Simulation {
     //    finding the contacts costs and what evaluating and integrating them adds. The
     //    default kernel only (double forces, default budget, not pooled). Last, because it
     //    rewrites the contact counts (with the values the next step would write).
-    if (void* touch = touch_phase_function(lanes_); touch && !float_forces_ && !pooled_ &&
-                                                  blocks_per_sm_ == kStepBlocksPerSm) {
+    if (!float_forces_ && !pooled_ && blocks_per_sm_ == kStepBlocksPerSm) {
+      void* touch = touch_phase_function(lanes_);
       constexpr int kTouchRuns = 50;
       Events touch_marks(2 * kTouchRuns);
       DeviceView dv = view();
