@@ -3,7 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
-#   mpi_multi_gpu
+#   mpi_multi_gpu prefetch ncu_lines
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -105,6 +105,8 @@ for s in $stages; do
            base) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases ;;
            screening) step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening ;;
            1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
+           # the base case with half the Verlet skin (studies/bench/README.md)
+           skin) step phases_skin "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_skin_0.1d.json --steps 1000 --repeats 3 --phases ;;
            *) echo "unknown phase set $ps" ;;
          esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
@@ -129,6 +131,14 @@ for s in $stages; do
            [ "${POOLED_1E6:-1}" = 0 ] && break
            step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
          done ;;
+    # The step kernel's latency-hiding levels (CudaExecution::prefetch, PREFETCH_LEVELS,
+    # default 0 1 2 3 4): the base case with its phases, 16 concurrent base cases, and 1e6
+    # particles with 1 thread per particle, each level in turn.
+    prefetch) for p in ${PREFETCH_LEVELS:-0 1 2 3 4}; do
+           step prefetch_base_$p "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --prefetch $p
+           step prefetch_16_$p "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 --prefetch $p
+           step prefetch_1e6_$p "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --prefetch $p
+         done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;
     sizes_persistent) step bench_sizes_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 --path persistent ;;
@@ -146,14 +156,29 @@ for s in $stages; do
     # its duration with warm caches, the full section set, and per-instruction stall
     # samples (source page, SASS with line info). The machine code and resource use of
     # every kernel go along (cuobjdump).
+    # NCU_SCENE (default --concurrent 1: the base case) picks the scene, e.g. "--sizes 1e6".
     ncu_settled) R=$L/step_settled
          step ncu_settled ncu --clock-control none --cache-control none --profile-from-start off -k regex:step_kernel -s 10 -c 1 --set full -o "$R" \
-           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.1 --steps 100 --repeats 1 --concurrent 1 --path plain --lanes ${LANES:-4}
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.1 --steps 100 --repeats 1 ${NCU_SCENE:---concurrent 1} --path plain --lanes ${LANES:-4}
          step ncu_settled_details ncu -i "$R.ncu-rep" --page details
          step ncu_settled_source ncu -i "$R.ncu-rep" --page source --print-source sass --csv
          rm -f "$R.ncu-rep"
          step sass bash -c "set -o pipefail; cuobjdump -sass '$B/tumbler' | gzip > '$L/sass.txt.gz'"
          step res_usage cuobjdump -res-usage "$B/tumbler" ;;
+    # Where the warps of the settled scene's step kernel (and of its phase 1 alone, from
+    # bench --phases) wait, per CUDA source line (the binaries carry -lineinfo; the source
+    # tree is at /work/main there too) and per SASS instruction, sampled every 32 cycles.
+    ncu_lines) R=$L/lines; A="--clock-control none --cache-control none --warp-sampling-interval 0 --section WarpStateStats --section SourceCounters --section InstructionStats"
+         step ncu_lines ncu $A --profile-from-start off -k regex:step_kernel -s 10 -c 1 -o "$R" \
+           "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.1 --steps 100 --repeats 1 ${NCU_SCENE:---concurrent 1} --path plain --lanes ${LANES:-4}
+         step ncu_lines_touch ncu $A -k regex:touch_phase -c 1 -o "$R.touch" \
+           "$B/tumbler" bench --backend cuda --settle-time 0.1 --steps 100 --repeats 1 --phases --lanes ${LANES:-4}
+         for r in "$R" "$R.touch"; do
+           ncu -i "$r.ncu-rep" --page source --print-source cuda --csv > "$r.cuda.csv" 2>&1
+           ncu -i "$r.ncu-rep" --page source --print-source sass --csv 2>&1 | gzip > "$r.sass.csv.gz"
+           ncu -i "$r.ncu-rep" --page details > "$r.details.txt" 2>&1
+           rm -f "$r.ncu-rep"
+         done ;;
     # GPU time per 100 steps of the graph and persistent paths (warm caches), to separate
     # the in-graph overhead from the host round trip every 100 steps.
     overheads) T="$B/tumbler bench --backend cuda --skip-base --settle-time 0.001 --steps 200 --repeats 1 --concurrent 1 --lanes 4"

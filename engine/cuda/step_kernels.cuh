@@ -230,16 +230,58 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const double ratio_before = r == 0 && active ? d.overlap_max[i] : 0.0;
   const int count = active ? d.nbr_count[i] : 0;
   const unsigned long long was = active ? d.touched[i] : 0ull;
+  // DeviceView::prefetch: no result depends on it (hints, loads of slots that exist, and
+  // the walls' touching tests moved ahead of the pairs' while the queue keeps its order).
+  const int pf = d.prefetch;
+  const bool early = pf >= 1;
+  const bool partner_prefetch = pf == 2 || pf == 4;
+  const bool walls_first = pf >= 3;
+  const int nw = active ? kFixedWalls + d.plates : 0;
+  if (early && active) {
+    if (r == 0) {  // the end of the step's loads (integration, running maxima, rebuild test)
+      prefetch_l1(&d.inv_mass[i]);
+      prefetch_l1(&d.stability_max[i]);
+      prefetch_l1(&d.x_build[i]);
+    }
+    for (int k = r; k < d.plates; k += L) prefetch_l1(&d.plate_dir[table_row * d.plates + k]);
+    // The row's later batches (one lane: batches of 4), up to the 16 slots a dense bed's
+    // longest row fits in: their index loads then wait for L1.
+    const int row_end = d.k_max < 16 ? d.k_max : 16;
+    for (int k = kRounds * L + r; k < row_end; k += L) prefetch_l1(&d.nbr_idx[k * n + i]);
+  }
+  // The walls' touching tests, lane r taking walls r, r + L, ...: bit m of my_walls is wall
+  // m L + r. Run after the pairs' tests, or (walls_first) while the first batch's
+  // positions are in flight; their queue entries follow the pairs' either way.
+  unsigned my_walls = 0;
+  bool walls_tested = false;
+  auto test_walls = [&] {
+    for (int base = 0, m = 0; base < nw; base += L, ++m) {
+      const int wi = base + r;
+      if (wi < nw) {
+        const bool touch = wall_at(d, wi, xi, ri, table_row).touching;  // the geometry is double
+        if (!touch && ((was >> (kWallBit + wi)) & 1ull)) d.wall_hist[wi * n + i] = Vec3{};
+        if (touch) {
+          my_walls |= 1u << m;
+          if (partner_prefetch) prefetch_l1(&d.wall_hist[wi * n + i]);
+        }
+      }
+    }
+    walls_tested = true;
+  };
+  // With `early` the first batch's indices are loaded for every slot the row has room for
+  // (k < k_max), so their loads leave with the row's length instead of after it; slots at
+  // or past the length are never tested.
+  const int index_bound = early ? d.k_max : count;
   unsigned long long now = 0;
   int tasks = 0;
-  for (int batch = 0; batch < count; batch += kRounds * L) {
+  for (int batch = 0; batch < count || (batch == 0 && early); batch += kRounds * L) {
     unsigned cand[kRounds];
     Vec3 xj[kRounds];
     double rj[kRounds];
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
       const int k = batch + q * L + r;
-      cand[q] = k < count ? d.nbr_idx[k * n + i] : 0u;
+      cand[q] = k < index_bound ? d.nbr_idx[k * n + i] : 0u;
     }
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
@@ -248,6 +290,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         rj[q] = radius_of(d, cand[q]);
       }
     }
+    if (walls_first && batch == 0) test_walls();
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
       const int base = batch + q * L;
@@ -255,6 +298,13 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       const int k = base + r;
       const bool touch = k < count && spheres_touch<Real>(xi, ri, xj[q], rj[q]);
       if (k < count && !touch && ((was >> k) & 1ull)) d.hist[k * n + i] = Vec3{};
+      if (touch && partner_prefetch) {  // what phase 2 loads for this pair
+        const unsigned j = cand[q];
+        prefetch_l1(&d.v[cur][j]);
+        prefetch_l1(&d.w[cur][j]);
+        prefetch_l1(&d.contacts[cur][j]);
+        prefetch_l1(&d.hist[k * n + i]);
+      }
       const unsigned m = tile.ballot(touch);
       if (touch) {
         const int p = tasks + __popc(m & below);
@@ -266,18 +316,13 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     }
   }
   const int pairs = tasks;
-  const int nw = active ? kFixedWalls + d.plates : 0;
-  for (int base = 0; base < nw; base += L) {
-    const int wi = base + r;
-    bool touch = false;
-    if (wi < nw) {
-      touch = wall_at(d, wi, xi, ri, table_row).touching;  // the geometry is double
-      if (!touch && ((was >> (kWallBit + wi)) & 1ull)) d.wall_hist[wi * n + i] = Vec3{};
-    }
-    const unsigned m = tile.ballot(touch);
-    if (touch) queue[tid][tasks + __popc(m & below)] = static_cast<unsigned char>(kWallTask + wi);
-    tasks += __popc(m);
-    now |= static_cast<unsigned long long>(m) << (kWallBit + base);
+  if (!walls_tested) test_walls();
+  for (int base = 0, m = 0; base < nw; base += L, ++m) {
+    const bool touch = (my_walls >> m) & 1u;
+    const unsigned ballot = tile.ballot(touch);
+    if (touch) queue[tid][tasks + __popc(ballot & below)] = static_cast<unsigned char>(kWallTask + base + r);
+    tasks += __popc(ballot);
+    now |= static_cast<unsigned long long>(ballot) << (kWallBit + base);
   }
   if constexpr (Pool) {
     __syncwarp();  // the other tiles' queues are read below
