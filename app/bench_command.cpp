@@ -45,7 +45,6 @@ struct BenchArgs {
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
   bool pooled = false;    // CudaExecution::pooled
-  int prefetch = -1;      // CudaExecution::prefetch (-1: the default)
   std::vector<double> sizes;
   std::vector<int> concurrent;
   bool phases = false;
@@ -79,7 +78,6 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
   }
   if (e.blocks_per_sm > 0) s << ", " << e.blocks_per_sm << " blocks/SM";
   if (e.pooled) s << ", pooled";
-  if (e.prefetch >= 0) s << ", prefetch " << e.prefetch;
   return s.str();
 }
 
@@ -219,7 +217,7 @@ int bench(const BenchArgs& a) {
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   const engine::Scene eighth = eighth_scene(base);
   const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
-                                        a.pooled, a.prefetch};
+                                        a.pooled};
   check_cuda_options(automatic);
   const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
   const BedState bed = as_bed(base_bed);
@@ -244,7 +242,7 @@ int bench(const BenchArgs& a) {
         // persistent path only; the other variants keep the default.
         const bool budget = (lanes == 1 || lanes == 4) && path != engine::StepPath::Persistent;
         add(time_scenes("base case", base, bed, backend,
-                        engine::CudaExecution{lanes, path, budget ? a.blocks_per_sm : 0, false, a.prefetch}, 1,
+                        engine::CudaExecution{lanes, path, budget ? a.blocks_per_sm : 0}, 1,
                         a.steps, a.repeats));
       }
     }
@@ -256,8 +254,8 @@ int bench(const BenchArgs& a) {
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
     const std::vector<engine::CudaExecution> runs =
-        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm, a.pooled, a.prefetch},
-                                                                   {4, automatic.path, a.blocks_per_sm, a.pooled, a.prefetch}}
+        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm, a.pooled},
+                                                                   {4, automatic.path, a.blocks_per_sm, a.pooled}}
              : std::vector<engine::CudaExecution>{automatic};
     for (const engine::CudaExecution& e : runs) {
       add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
@@ -305,10 +303,6 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_flag("--pooled", args->pooled,
                 "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
                 "(graph and plain paths, 1 or 4 threads per particle, default budget)");
-  cmd->add_option("--prefetch", args->prefetch,
-                  "CUDA: latency hiding in the step kernel, 0 to 4 (engine/cuda_execution.hpp); "
-                  "same results")
-      ->check(CLI::IsMember({-1, 0, 1, 2, 3, 4}));
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")

@@ -539,10 +539,6 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
   cmd->add_flag("--pooled", a.cuda.pooled,
                 "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
                 "(1 or 4 lanes, default budget; bench --pooled)");
-  cmd->add_option("--prefetch", a.cuda.prefetch,
-                  "CUDA step kernel's latency hiding, 0 to 4 (default: the engine's; same "
-                  "results; bench --prefetch)")
-      ->check(CLI::IsMember({-1, 0, 1, 2, 3, 4}));
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "
                   "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");

@@ -27,15 +27,6 @@ struct CudaExecution {
   // Fewer rounds of the contact law where a warp's particles have uneven contact counts;
   // measured against the per-particle evaluation in bench/RESULTS.md.
   bool pooled = false;
-  // Latency hiding in the step kernel; no result depends on it. 0: every load issued
-  // where its value is used. 1: the neighbour row's indices loaded before the row's length
-  // is known, and what the walls and the end of the step read prefetched into L1 at the
-  // start. 2: 1, and each touching partner's state and the contact's history prefetched
-  // the moment the touching test finds it (in flight while the walls are tested). 3: 1,
-  // and the walls tested while the candidates' positions are in flight. 4: 3 and 2's
-  // partner prefetch. -1 = the default (engine/cuda/cuda_simulation.cu, kDefaultPrefetch;
-  // measured in bench/RESULTS.md).
-  int prefetch = -1;
 };
 
 // The combinations the CUDA step kernels are compiled for (step_function in
@@ -58,7 +49,6 @@ inline void check_cuda_execution(const CudaExecution& e) {
   if (e.pooled && (l == 2 || l == 8)) refuse("--pooled: compiled for 1 or 4 threads per particle (--lanes)");
   if (e.pooled && budget) refuse("--pooled: compiled for the default register budget (4 blocks per SM)");
   if (e.pooled && e.path == StepPath::Persistent) refuse("--pooled: runs on the graph and plain paths");
-  if (e.prefetch < -1 || e.prefetch > 4) refuse("--prefetch: the latency-hiding levels are 0 to 4");
 }
 
 inline const char* to_string(StepPath p) {

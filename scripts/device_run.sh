@@ -3,7 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
-#   mpi_multi_gpu prefetch ncu_lines
+#   mpi_multi_gpu ncu_lines
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -131,14 +131,6 @@ for s in $stages; do
            [ "${POOLED_1E6:-1}" = 0 ] && break
            step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
          done ;;
-    # The step kernel's latency-hiding levels (CudaExecution::prefetch, PREFETCH_LEVELS,
-    # default 0 1 2 3 4): the base case with its phases, 16 concurrent base cases, and 1e6
-    # particles with 1 thread per particle, each level in turn.
-    prefetch) for p in ${PREFETCH_LEVELS:-0 1 2 3 4}; do
-           step prefetch_base_$p "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --prefetch $p
-           step prefetch_16_$p "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 --prefetch $p
-           step prefetch_1e6_$p "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --prefetch $p
-         done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;
     sizes_persistent) step bench_sizes_persistent "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 --path persistent ;;
@@ -165,15 +157,13 @@ for s in $stages; do
          rm -f "$R.ncu-rep"
          step sass bash -c "set -o pipefail; cuobjdump -sass '$B/tumbler' | gzip > '$L/sass.txt.gz'"
          step res_usage cuobjdump -res-usage "$B/tumbler" ;;
-    # Where the warps of the settled scene's step kernel (and of its phase 1 alone, from
-    # bench --phases) wait, per CUDA source line (the binaries carry -lineinfo; the source
-    # tree is at /work/main there too) and per SASS instruction, sampled every 32 cycles.
+    # Where the warps of the settled scene's step kernel wait, per SASS instruction, sampled
+    # every 32 cycles (session 20: ncu's CUDA-source page came back without metrics, and
+    # the phase-1 kernel of bench --phases was not found by -k regex:touch_phase).
     ncu_lines) R=$L/lines; A="--clock-control none --cache-control none --warp-sampling-interval 0 --section WarpStateStats --section SourceCounters --section InstructionStats"
          step ncu_lines ncu $A --profile-from-start off -k regex:step_kernel -s 10 -c 1 -o "$R" \
            "$B/tumbler" bench --backend cuda --skip-base --settle-time 0.1 --steps 100 --repeats 1 ${NCU_SCENE:---concurrent 1} --path plain --lanes ${LANES:-4}
-         step ncu_lines_touch ncu $A -k regex:touch_phase -c 1 -o "$R.touch" \
-           "$B/tumbler" bench --backend cuda --settle-time 0.1 --steps 100 --repeats 1 --phases --lanes ${LANES:-4}
-         for r in "$R" "$R.touch"; do
+         for r in "$R"; do
            ncu -i "$r.ncu-rep" --page source --print-source cuda --csv > "$r.cuda.csv" 2>&1
            ncu -i "$r.ncu-rep" --page source --print-source sass --csv 2>&1 | gzip > "$r.sass.csv.gz"
            ncu -i "$r.ncu-rep" --page details > "$r.details.txt" 2>&1

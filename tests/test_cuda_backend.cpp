@@ -78,11 +78,11 @@ void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>&
     auto gpu = started_from(s, Backend::Cuda, settled, e);
     gpu->advance(steps);
     const double diff = max_relative_difference(a, gpu->snapshot(false));
-    std::printf("%s, %s, %d threads/particle%s, prefetch %d: max relative position difference "
-                "after %lld steps: %.3e\n", label, to_string(e.path), e.threads_per_particle,
-                e.pooled ? ", pooled" : "", e.prefetch, steps, diff);
+    std::printf("%s, %s, %d threads/particle%s: max relative position difference after %lld "
+                "steps: %.3e\n", label, to_string(e.path), e.threads_per_particle,
+                e.pooled ? ", pooled" : "", steps, diff);
     EXPECT_LE(diff, bound) << label << ", " << to_string(e.path) << ", " << e.threads_per_particle
-                           << " lanes" << (e.pooled ? ", pooled" : "") << ", prefetch " << e.prefetch;
+                           << " lanes" << (e.pooled ? ", pooled" : "");
     const Diagnostics d = gpu->diagnostics();
     EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
     EXPECT_EQ(cpu_diag.contacts, d.contacts);
@@ -191,44 +191,6 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
   EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{2, StepPath::Graph, 0, true}), std::invalid_argument);
   EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Graph, 8, true}), std::invalid_argument);
   EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Persistent, 0, true}),
-               std::invalid_argument);
-}
-
-// The step kernel's latency hiding (CudaExecution::prefetch) adds hints, loads of row
-// slots that exist and an earlier place for the walls' touching tests, never arithmetic or
-// a different order of the sums: every level agrees with the CPU bit for bit, over
-// plain steps and through rebuilds (skin d/30), on every path and for 1 to 8 lanes and the
-// pooled kernel.
-TEST(CudaBackend, PrefetchLevelsMatchCpu) {
-  REQUIRE_DEVICE();
-  std::vector<CudaExecution> runs;
-  for (const int level : {0, 1, 2, 3, 4}) {
-    runs.push_back(CudaExecution{1, StepPath::Graph, 0, false, level});
-    runs.push_back(CudaExecution{2, StepPath::Plain, 0, false, level});
-    runs.push_back(CudaExecution{4, StepPath::Graph, 0, false, level});
-    runs.push_back(CudaExecution{8, StepPath::Persistent, 0, false, level});
-    runs.push_back(CudaExecution{4, StepPath::Graph, 0, true, level});
-  }
-  expect_device_matches_cpu(base_case_for_comparison(), runs, "prefetch levels", 0.0);
-  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
-  s.settling.max_time = 0.2;
-  s.neighbours.skin = s.particles.diameter / 30.0;
-  const Snapshot settled = settled_on_device(s);
-  auto cpu = started_from(s, Backend::Cpu, settled);
-  const long long before = cpu->diagnostics().rebuilds;
-  cpu->advance(2000);
-  ASSERT_GE(cpu->diagnostics().rebuilds - before, 3);
-  for (const int level : {1, 2, 3, 4}) {
-    for (const CudaExecution e : {CudaExecution{1, StepPath::Graph, 0, false, level},
-                                  CudaExecution{4, StepPath::Persistent, 0, false, level}}) {
-      auto gpu = started_from(s, Backend::Cuda, settled, e);
-      gpu->advance(2000);
-      EXPECT_EQ(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), 0.0)
-          << "prefetch " << level << ", " << e.threads_per_particle << " lanes, " << to_string(e.path);
-      EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
-    }
-  }
-  EXPECT_THROW(make_simulation(s, Backend::Cuda, CudaExecution{4, StepPath::Graph, 0, false, 5}),
                std::invalid_argument);
 }
 

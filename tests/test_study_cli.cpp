@@ -415,7 +415,7 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
   // The last three parse but are combinations no step kernel is compiled for: refused
   // before anything runs, on any machine, rather than stored as failed points.
   for (const char* bad : {"--lanes 3", "--blocks-per-sm 5", "--pooled --lanes 2", "--pooled --blocks-per-sm 8",
-                          "--blocks-per-sm 6 --lanes 8", "--prefetch 5"}) {
+                          "--blocks-per-sm 6 --lanes 8"}) {
     const Outcome o = run(std::string("sweep '") + study + "' --cache cache --out out " + bad, tmp.path);
     EXPECT_EQ(o.code, 2) << bad << ": " << o.err;
     const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));

@@ -169,9 +169,6 @@ void* persistent_function(int lanes) {
 // fill the card anyway. The crossover is measured in bench/RESULTS.md.
 int default_lanes(int n) { return n <= 200000 ? 4 : 1; }
 
-// CudaExecution::prefetch when the caller leaves it to us (bench/RESULTS.md, session 20).
-constexpr int kDefaultPrefetch = 0;
-
 class CudaSimulation final : public Simulation {
  public:
   CudaSimulation(const Scene& scene, const CudaExecution& execution)
@@ -199,7 +196,6 @@ class CudaSimulation final : public Simulation {
                                                 : default_lanes(static_cast<int>(n));
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
-    prefetch_ = execution.prefetch >= 0 ? execution.prefetch : kDefaultPrefetch;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
     // Everything that may refuse the scene has run: from here the stream is owned, and a
     // later failure destroys it before the exception leaves (no destructor runs then).
@@ -642,7 +638,6 @@ class CudaSimulation final : public Simulation {
     DeviceView d{};
     d.n = n_;
     d.k_max = k_max_;
-    d.prefetch = prefetch_;
     d.plates = walls_.plate_count;
     d.radius = radius_.get();
     d.inv_mass = inv_mass_.get();
@@ -883,7 +878,6 @@ class CudaSimulation final : public Simulation {
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   bool pooled_ = false;
-  int prefetch_ = kDefaultPrefetch;
   double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;

@@ -33,8 +33,6 @@ struct GridSpec {
 
 struct DeviceView {
   int n, k_max, plates;
-  // CudaExecution::prefetch (resolved, 0..4; step_particle). Uniform over the grid.
-  int prefetch;
   const double *radius, *inv_mass, *inv_inertia;
   // > 0 when every particle has this radius / inverse moment of inertia (a monodisperse
   // scene): the kernels then take it from here instead of gathering it per partner (the
@@ -67,16 +65,6 @@ struct DeviceView {
   double dt, skin, rebuild_threshold2;
   GridSpec grid;
 };
-
-// A hint that brings the cache line at p into the SM's L1 without holding a register for
-// the value (the step kernel is at its register budget): a later load of it waits for L1,
-// not for L2. The pointers are cudaMalloc'd global memory (generic = global address).
-__device__ inline void prefetch_l1(const void* p) { asm volatile("prefetch.global.L1 [%0];" ::"l"(p)); }
-// A 24-byte vector may straddle two lines: its first and last doubles.
-__device__ inline void prefetch_l1(const Vec3* p) {
-  prefetch_l1(static_cast<const void*>(&p->x));
-  prefetch_l1(static_cast<const void*>(&p->z));
-}
 
 __device__ inline double radius_of(const DeviceView& d, unsigned j) {
   return d.uniform_radius > 0.0 ? d.uniform_radius : d.radius[j];

@@ -197,6 +197,17 @@ __device__ void pooled_contacts(const DeviceView& d, int cur, int table_row, dou
 // lane of the warp must then take part, so the kernel calls this for particles past the
 // last too (i >= n): they touch nothing, load only particle 0's state and write nothing.
 //
+// Warp-wide control flow: every ballot, barrier and shuffle runs over all the lanes of
+// the warp that hold a particle at once (`lanes`), and every loop that contains one runs
+// to a bound the same for all of them (the warp's longest row, its most tasks), the
+// shorter tiles' extra rounds predicated off. A tile-wide ballot inside a loop whose trip
+// count differs between the tiles of a warp leaves the warp diverged there, and the
+// compiler's fallback for a diverged warp runs the vote once per tile, one after
+// another: ncu on the settled base case (session 20, bench/RESULTS.md) found every warp
+// on that path at each ballot, 8 votes per ballot at 4 lanes, about 12 % of the kernel's
+// stall samples. The callers give the tiles of a warp consecutive particles, so the tiles
+// past the last particle are the warp's last ones (and a pooled step has every lane).
+//
 // TouchOnly (touch_phase_kernel, `tumbler bench --phases` only): phase 1 alone, to split
 // the kernel's time between finding the touching contacts and evaluating them. It writes
 // what phase 1 decides (the contact counts and touched mask, the histories of contacts
@@ -215,6 +226,20 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const unsigned below = (1u << r) - 1u;
   const bool active = !Pool || i_in < n;  // always true without Pool (the caller checks)
   const int i = active ? i_in : 0;
+  const int shift = static_cast<int>(threadIdx.x & 31u) - r;  // the tile's first lane in the warp
+  unsigned lanes = 0xffffffffu;  // the lanes of the warp in this call (see above)
+  if constexpr (!Pool) {
+    const int tiles = min(32 / L, n - (i_in - shift / L));
+    if (tiles * L < 32) lanes = (1u << (tiles * L)) - 1u;
+  }
+  // The tile's bits of a warp-wide ballot.
+  auto tile_ballot = [&](bool p) -> unsigned {
+    if constexpr (L == 1) {
+      return p ? 1u : 0u;
+    } else {
+      return (__ballot_sync(lanes, p) >> shift) & ((1u << L) - 1u);
+    }
+  };
 
   // 1. Which contacts touch. A batch of up to 16 candidates has all its loads issued before
   // any test, so the tile waits for memory about twice per batch (indices, then
@@ -230,58 +255,18 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const double ratio_before = r == 0 && active ? d.overlap_max[i] : 0.0;
   const int count = active ? d.nbr_count[i] : 0;
   const unsigned long long was = active ? d.touched[i] : 0ull;
-  // DeviceView::prefetch: no result depends on it (hints, loads of slots that exist, and
-  // the walls' touching tests moved ahead of the pairs' while the queue keeps its order).
-  const int pf = d.prefetch;
-  const bool early = pf >= 1;
-  const bool partner_prefetch = pf == 2 || pf == 4;
-  const bool walls_first = pf >= 3;
-  const int nw = active ? kFixedWalls + d.plates : 0;
-  if (early && active) {
-    if (r == 0) {  // the end of the step's loads (integration, running maxima, rebuild test)
-      prefetch_l1(&d.inv_mass[i]);
-      prefetch_l1(&d.stability_max[i]);
-      prefetch_l1(&d.x_build[i]);
-    }
-    for (int k = r; k < d.plates; k += L) prefetch_l1(&d.plate_dir[table_row * d.plates + k]);
-    // The row's later batches (one lane: batches of 4), up to the 16 slots a dense bed's
-    // longest row fits in: their index loads then wait for L1.
-    const int row_end = d.k_max < 16 ? d.k_max : 16;
-    for (int k = kRounds * L + r; k < row_end; k += L) prefetch_l1(&d.nbr_idx[k * n + i]);
-  }
-  // The walls' touching tests, lane r taking walls r, r + L, ...: bit m of my_walls is wall
-  // m L + r. Run after the pairs' tests, or (walls_first) while the first batch's
-  // positions are in flight; their queue entries follow the pairs' either way.
-  unsigned my_walls = 0;
-  bool walls_tested = false;
-  auto test_walls = [&] {
-    for (int base = 0, m = 0; base < nw; base += L, ++m) {
-      const int wi = base + r;
-      if (wi < nw) {
-        const bool touch = wall_at(d, wi, xi, ri, table_row).touching;  // the geometry is double
-        if (!touch && ((was >> (kWallBit + wi)) & 1ull)) d.wall_hist[wi * n + i] = Vec3{};
-        if (touch) {
-          my_walls |= 1u << m;
-          if (partner_prefetch) prefetch_l1(&d.wall_hist[wi * n + i]);
-        }
-      }
-    }
-    walls_tested = true;
-  };
-  // With `early` the first batch's indices are loaded for every slot the row has room for
-  // (k < k_max), so their loads leave with the row's length instead of after it; slots at
-  // or past the length are never tested.
-  const int index_bound = early ? d.k_max : count;
+  // One lane per particle has no warp-wide operation in its loops: its own bounds.
+  const int rounds_count = L == 1 ? count : __reduce_max_sync(lanes, count);
   unsigned long long now = 0;
   int tasks = 0;
-  for (int batch = 0; batch < count || (batch == 0 && early); batch += kRounds * L) {
+  for (int batch = 0; batch < rounds_count; batch += kRounds * L) {
     unsigned cand[kRounds];
     Vec3 xj[kRounds];
     double rj[kRounds];
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
       const int k = batch + q * L + r;
-      cand[q] = k < index_bound ? d.nbr_idx[k * n + i] : 0u;
+      cand[q] = k < count ? d.nbr_idx[k * n + i] : 0u;
     }
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
@@ -290,22 +275,14 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         rj[q] = radius_of(d, cand[q]);
       }
     }
-    if (walls_first && batch == 0) test_walls();
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
       const int base = batch + q * L;
-      if (base >= count) break;
+      if (base >= rounds_count) break;
       const int k = base + r;
       const bool touch = k < count && spheres_touch<Real>(xi, ri, xj[q], rj[q]);
       if (k < count && !touch && ((was >> k) & 1ull)) d.hist[k * n + i] = Vec3{};
-      if (touch && partner_prefetch) {  // what phase 2 loads for this pair
-        const unsigned j = cand[q];
-        prefetch_l1(&d.v[cur][j]);
-        prefetch_l1(&d.w[cur][j]);
-        prefetch_l1(&d.contacts[cur][j]);
-        prefetch_l1(&d.hist[k * n + i]);
-      }
-      const unsigned m = tile.ballot(touch);
+      const unsigned m = tile_ballot(touch);
       if (touch) {
         const int p = tasks + __popc(m & below);
         queue[tid][p] = static_cast<unsigned char>(k);
@@ -316,19 +293,22 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     }
   }
   const int pairs = tasks;
-  if (!walls_tested) test_walls();
-  for (int base = 0, m = 0; base < nw; base += L, ++m) {
-    const bool touch = (my_walls >> m) & 1u;
-    const unsigned ballot = tile.ballot(touch);
-    if (touch) queue[tid][tasks + __popc(ballot & below)] = static_cast<unsigned char>(kWallTask + base + r);
-    tasks += __popc(ballot);
-    now |= static_cast<unsigned long long>(ballot) << (kWallBit + base);
+  // The same number of wall rounds for every lane (a pooled step's idle lanes test none).
+  const int walls_all = kFixedWalls + d.plates;
+  const int nw = active ? walls_all : 0;
+  for (int base = 0; base < walls_all; base += L) {
+    const int wi = base + r;
+    bool touch = false;
+    if (wi < nw) {
+      touch = wall_at(d, wi, xi, ri, table_row).touching;  // the geometry is double
+      if (!touch && ((was >> (kWallBit + wi)) & 1ull)) d.wall_hist[wi * n + i] = Vec3{};
+    }
+    const unsigned m = tile_ballot(touch);
+    if (touch) queue[tid][tasks + __popc(m & below)] = static_cast<unsigned char>(kWallTask + wi);
+    tasks += __popc(m);
+    now |= static_cast<unsigned long long>(m) << (kWallBit + base);
   }
-  if constexpr (Pool) {
-    __syncwarp();  // the other tiles' queues are read below
-  } else {
-    tile.sync();
-  }
+  __syncwarp(lanes);  // the tile's queue (a pooled step: the other tiles' too) is read below
   if constexpr (TouchOnly) {
     if (r == 0 && active) {
       d.pair_contacts[i] = pairs;
@@ -349,7 +329,8 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
     pooled_contacts<L, Real>(d, cur, table_row, omega, tid, tasks, pairs, sh, *pool, pp, pw, dt, r == 0,
                              f, t, stiffness_pp, stiffness_pw, max_ratio);
   } else {
-  for (int base = 0; base < tasks; base += L) {
+  const int rounds_tasks = L == 1 ? tasks : __reduce_max_sync(lanes, tasks);
+  for (int base = 0; base < rounds_tasks; base += L) {
     const int p = base + r;
     ContactForce cf;
     if (p < tasks) {
@@ -371,7 +352,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
       mine[0] = cf.force.x, mine[1] = cf.force.y, mine[2] = cf.force.z;
       mine[3] = cf.torque.x, mine[4] = cf.torque.y, mine[5] = cf.torque.z;
       mine[6] = cf.stiffness;
-      tile.sync();
+      __syncwarp(lanes);
       if (r == 0) {
         const int in_round = tasks - base < L ? tasks - base : L;
         for (int q = 0; q < in_round; ++q) {
@@ -385,12 +366,12 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
           }
         }
       }
-      tile.sync();
+      __syncwarp(lanes);
     }
   }
   }  // not Pool
   for (int offset = L / 2; offset > 0; offset /= 2) {
-    max_ratio = fmax(max_ratio, tile.shfl_down(max_ratio, offset));
+    max_ratio = fmax(max_ratio, __shfl_down_sync(lanes, max_ratio, offset, L));
   }
   if (r != 0 || !active) return;
 

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Runs on the GPU test machine after scripts/device_run.sh has unpacked the current pack
+# (.devpack/): times it (B) against an earlier pack carried as .devpack_prev.tar.xz (A,
+# git-ignored; e.g. `cp .devpack.tar.xz .devpack_prev.tar.xz` before repacking), so that a
+# kernel change is compared on the same card in the same call. Each case runs A, B, A, B
+# (separate processes, bench medians), so a drift of the card's clock shows up as a
+# difference between the rounds rather than between A and B. Logs: $OUT/ab.tgz.
+#   AB_CASES (default "base c16 1e6"): base = the base case with --phases, c16 = 16
+#   concurrent base cases, 1e6 = 996,130 particles with 1 thread per particle.
+set -u -o pipefail
+[ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
+if [ ! -d .devpack_prev ]; then
+  [ -f .devpack_prev.tar.xz ] || { echo "device_ab.sh: no .devpack_prev.tar.xz carried" >&2; exit 2; }
+  rm -rf .devpack_prev.x && mkdir .devpack_prev.x && tar -xJf .devpack_prev.tar.xz -C .devpack_prev.x &&
+    mv .devpack_prev.x/.devpack .devpack_prev && rm -rf .devpack_prev.x || exit 2
+fi
+D=$OUT/ab; mkdir -p "$D"
+bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
+for round in 1 2; do
+  for c in ${AB_CASES:-base c16 1e6}; do
+    case $c in
+      base) args="--steps 1000 --repeats 3 --phases" ;;
+      c16) args="--skip-base --steps 1000 --repeats 3 --concurrent 16" ;;
+      1e6) args="--skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1" ;;
+      *) echo "unknown case $c"; continue ;;
+    esac
+    for side in A B; do
+      pack=.devpack; [ $side = A ] && pack=.devpack_prev
+      bench $pack $args > "$D/${c}_${side}_$round.log" 2>&1
+      echo "$c $side round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}_$round.log" | awk '{printf "%s us/step; ", $(NF-7)}')"
+    done
+  done
+done
+tar -C "$OUT" -czf "$OUT/ab.tgz" ab && rm -rf "$D"
