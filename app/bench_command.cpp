@@ -253,17 +253,23 @@ int bench(const BenchArgs& a) {
     const BedState tiled = tile_along_axis(base_bed, copies, base.drum.length);
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
-    const std::vector<engine::CudaExecution> runs =
+    std::vector<engine::CudaExecution> runs =
         cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm, a.pooled},
                                                                    {4, automatic.path, a.blocks_per_sm, a.pooled}}
              : std::vector<engine::CudaExecution>{automatic};
+    // 2 lanes (the default between 3e4 and 5e5 particles) where a kernel exists for them.
+    if (cuda && a.lanes == 0 && !a.pooled && a.blocks_per_sm != 6 && a.blocks_per_sm != 8) {
+      runs.insert(runs.begin() + 1, engine::CudaExecution{2, automatic.path, a.blocks_per_sm, false});
+    }
     for (const engine::CudaExecution& e : runs) {
       add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
                       std::min(a.repeats, 3), a.phases));
     }
   }
   for (const int k : a.concurrent) {
-    add(time_scenes("base case", base, bed, backend, automatic, k, a.steps, a.repeats));
+    engine::CudaExecution shared = automatic;
+    shared.concurrent_scenes = k;  // the default lanes count all k scenes' particles, as a study's
+    add(time_scenes("base case", base, bed, backend, shared, k, a.steps, a.repeats));
   }
   print(figures, a, backend);
   if (cuda && !a.json) {
@@ -291,7 +297,7 @@ Command add_bench_command(CLI::App& root) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--path", args->path, "CUDA step path: graph, persistent or plain")
       ->check(CLI::IsMember({"graph", "persistent", "plain"}));
-  cmd->add_option("--lanes", args->lanes, "CUDA threads per particle (1, 2, 4, 8; default: by size)")
+  cmd->add_option("--lanes", args->lanes, "CUDA threads per particle (1, 2, 4, 8; default: by the particles on the card)")
       ->check(CLI::IsMember({0, 1, 2, 4, 8}));
   cmd->add_flag("--phases", args->phases,
                 "CUDA: after timing each single scene, the device time of each part of a step");

@@ -57,7 +57,9 @@ const Clock::time_point kCommandStart = Clock::now();
 // the clock's nanoseconds would overflow).
 void configure_evaluator(const StudyArgs& a, study::Evaluator& ev) {
   ev.set_quiet(a.quiet);
-  ev.set_cuda_execution(a.cuda);
+  engine::CudaExecution cuda = a.cuda;
+  cuda.concurrent_scenes = a.concurrent;  // the default lanes count every point on the card
+  ev.set_cuda_execution(cuda);
   ev.set_checkpoint_interval(a.checkpoint_every);
   if (a.stop_after < 0.0 || !(a.stop_after < 1e9)) return;
   ev.set_stop_time(kCommandStart +
@@ -529,8 +531,8 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "--threads of those that ended); under mpirun, per worker rank")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--lanes", a.cuda.threads_per_particle,
-                  "CUDA threads per particle (1, 2, 4, 8; default: by the scene's size); with "
-                  "many concurrent points 1 may be faster (bench --concurrent K --lanes N)")
+                  "CUDA threads per particle (1, 2, 4, 8; default: by the particles of all "
+                  "--concurrent points together, engine/cuda_execution.hpp threads_per_particle)")
       ->check(CLI::IsMember({0, 1, 2, 4, 8}));
   cmd->add_option("--blocks-per-sm", a.cuda.blocks_per_sm,
                   "CUDA step kernel's register budget in resident blocks per SM (4, 6, 8; "

@@ -27,6 +27,10 @@ struct CudaExecution {
   // Fewer rounds of the contact law where a warp's particles have uneven contact counts;
   // measured against the per-particle evaluation in bench/RESULTS.md.
   bool pooled = false;
+  // Scenes that share the device at once (a study's --concurrent, bench --concurrent): the
+  // default threads per particle is chosen from the particles of all of them together,
+  // the card's load, not from one scene's (threads_per_particle below).
+  int concurrent_scenes = 1;
 };
 
 // The combinations the CUDA step kernels are compiled for (step_function in
@@ -49,6 +53,26 @@ inline void check_cuda_execution(const CudaExecution& e) {
   if (e.pooled && (l == 2 || l == 8)) refuse("--pooled: compiled for 1 or 4 threads per particle (--lanes)");
   if (e.pooled && budget) refuse("--pooled: compiled for the default register budget (4 blocks per SM)");
   if (e.pooled && e.path == StepPath::Persistent) refuse("--pooled: runs on the graph and plain paths");
+}
+
+// Threads per particle when CudaExecution::threads_per_particle is 0, from the particles
+// on the card (a scene's particles times concurrent_scenes). Few particles leave the card
+// latency-bound and want several threads per particle; many fill it, and one thread per
+// particle does the least work per particle-step. Measured on an H200 in session 20
+// (bench/RESULTS.md): one base case (14,030 particles) 15.3 µs per step with 4 lanes,
+// 19.8 with 2; 4, 16 and 32 concurrent base cases fastest with 2 lanes (29.3, 111.5,
+// 217.6 µs per step of all, against 32.8, 132.8, 264.0 with 4 and 36.0, 114.3, 232.4
+// with 1); 98,210 particles 55.2 µs (1 lane), 55.9 (2), 65.8 (4); 996,130 particles
+// 381 (1), 470 (2). The 3e4 boundary lies between the one- and four-scene measurements
+// (nothing measured closer), 5e5 between 32 base cases (4.5e5, 2 best) and 1e6 (1 best).
+// The pooled kernel and the other register budgets exist for 1 and 4 lanes: they take 1
+// where the rule says 2.
+inline int threads_per_particle(const CudaExecution& e, long long particles) {
+  if (e.threads_per_particle > 0) return e.threads_per_particle;
+  const double on_card = static_cast<double>(particles) * (e.concurrent_scenes > 1 ? e.concurrent_scenes : 1);
+  const int lanes = on_card <= 3e4 ? 4 : on_card <= 5e5 ? 2 : 1;
+  const bool one_or_four = e.pooled || e.blocks_per_sm == 6 || e.blocks_per_sm == 8;
+  return one_or_four && lanes == 2 ? 1 : lanes;
 }
 
 inline const char* to_string(StepPath p) {

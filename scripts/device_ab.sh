@@ -6,7 +6,8 @@
 # (separate processes, bench medians), so a drift of the card's clock shows up as a
 # difference between the rounds rather than between A and B. Logs: $OUT/ab.tgz.
 #   AB_CASES (default "base c16 1e6"): base = the base case with --phases, c16 = 16
-#   concurrent base cases, 1e6 = 996,130 particles with 1 thread per particle.
+#   concurrent base cases (c16l1: with 1 thread per particle), 1e6 = 996,130 particles with
+#   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--staging 3").
 set -u -o pipefail
 [ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
 if [ ! -d .devpack_prev ]; then
@@ -22,13 +23,14 @@ for round in 1 2; do
       base) args="--steps 1000 --repeats 3 --phases" ;;
       c16) args="--skip-base --steps 1000 --repeats 3 --concurrent 16" ;;
       1e6) args="--skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1" ;;
+      c16l1) args="--skip-base --steps 1000 --repeats 3 --concurrent 16 --lanes 1" ;;
       *) echo "unknown case $c"; continue ;;
     esac
     for side in A B; do
-      pack=.devpack; [ $side = A ] && pack=.devpack_prev
-      bench $pack $args > "$D/${c}_${side}_$round.log" 2>&1
-      echo "$c $side round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}_$round.log" | awk '{printf "%s us/step; ", $(NF-7)}')"
+      pack=.devpack; extra=${AB_ARGS:-}; [ $side = A ] && pack=.devpack_prev extra=
+      bench $pack $args $extra > "$D/${c}_${side}${AB_TAG:-}_$round.log" 2>&1
+      echo "$c $side${AB_TAG:-} ${extra} round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}${AB_TAG:-}_$round.log" | awk '{printf "%s us/step; ", $(NF-7)}')"
     done
   done
 done
-tar -C "$OUT" -czf "$OUT/ab.tgz" ab && rm -rf "$D"
+tar -C "$OUT" -czf "$OUT/ab${AB_TAG:-}.tgz" ab && rm -rf "$D"

@@ -41,6 +41,7 @@ tumbler_test(unit_tests unit
   test_paper_studies.cpp
   test_pool_entry.cpp
   test_checkpoint.cpp
+  test_cuda_execution.cpp
 )
 
 tumbler_test(physics_tests physics

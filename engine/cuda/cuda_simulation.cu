@@ -164,11 +164,6 @@ void* persistent_function(int lanes) {
   }
 }
 
-// Threads per particle when the caller leaves it to us (CudaExecution::threads_per_particle
-// = 0). Small scenes are latency-bound and want several threads per particle; large ones
-// fill the card anyway. The crossover is measured in bench/RESULTS.md.
-int default_lanes(int n) { return n <= 200000 ? 4 : 1; }
-
 class CudaSimulation final : public Simulation {
  public:
   CudaSimulation(const Scene& scene, const CudaExecution& execution)
@@ -192,8 +187,7 @@ class CudaSimulation final : public Simulation {
     walls_ = make_wall_set(scene);
     InitialPacking packing = initial_packing(scene);
     const std::size_t n = packing.position.size();
-    lanes_ = execution.threads_per_particle > 0 ? execution.threads_per_particle
-                                                : default_lanes(static_cast<int>(n));
+    lanes_ = threads_per_particle(execution, n);
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too

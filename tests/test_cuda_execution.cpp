@@ -1,0 +1,53 @@
+// The CUDA backend's choice of threads per particle (engine/cuda_execution.hpp), which
+// needs no device: the particles of every concurrent scene count together, an explicit
+// choice is kept, and the choice is always one a step kernel is compiled for.
+#include <gtest/gtest.h>
+
+#include "engine/cuda_execution.hpp"
+
+using engine::CudaExecution;
+using engine::StepPath;
+
+TEST(CudaExecution, ThreadsPerParticleFollowTheParticlesOnTheCard) {
+  CudaExecution one;
+  EXPECT_EQ(threads_per_particle(one, 1754), 4);     // the 1/8-size base case
+  EXPECT_EQ(threads_per_particle(one, 14030), 4);    // the base case alone
+  EXPECT_EQ(threads_per_particle(one, 98210), 2);
+  EXPECT_EQ(threads_per_particle(one, 996130), 1);
+  CudaExecution shared;
+  shared.concurrent_scenes = 16;                      // 16 base cases: 224,480 on the card
+  EXPECT_EQ(threads_per_particle(shared, 14030), 2);
+  shared.concurrent_scenes = 64;                      // 897,920 on the card
+  EXPECT_EQ(threads_per_particle(shared, 14030), 1);
+  shared.concurrent_scenes = 0;                       // not set: one scene
+  EXPECT_EQ(threads_per_particle(shared, 14030), 4);
+  // The boundaries, from either side.
+  EXPECT_EQ(threads_per_particle(one, 30000), 4);
+  EXPECT_EQ(threads_per_particle(one, 30001), 2);
+  EXPECT_EQ(threads_per_particle(one, 500000), 2);
+  EXPECT_EQ(threads_per_particle(one, 500001), 1);
+}
+
+TEST(CudaExecution, AnExplicitChoiceIsKeptAndEveryDefaultIsCompiled) {
+  CudaExecution e;
+  e.threads_per_particle = 8;
+  e.concurrent_scenes = 32;
+  EXPECT_EQ(threads_per_particle(e, 14030), 8);
+  // The pooled kernel and the 6 and 8 blocks/SM budgets exist for 1 and 4 lanes only.
+  for (const long long n : {1754LL, 14030LL, 98210LL, 996130LL}) {
+    for (const int k : {1, 4, 16, 64}) {
+      for (const int variant : {0, 1, 2, 3}) {
+        CudaExecution c;
+        c.concurrent_scenes = k;
+        c.pooled = variant == 1;
+        c.blocks_per_sm = variant == 2 ? 6 : variant == 3 ? 8 : 0;
+        const int lanes = threads_per_particle(c, n);
+        c.threads_per_particle = lanes;
+        EXPECT_NO_THROW(check_cuda_execution(c)) << n << " particles, " << k << " scenes, variant " << variant;
+        if (variant != 0) {
+          EXPECT_TRUE(lanes == 1 || lanes == 4) << lanes;
+        }
+      }
+    }
+  }
+}
