@@ -45,6 +45,7 @@ struct BenchArgs {
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
   bool pooled = false;    // CudaExecution::pooled
+  bool shuffled = false;  // every bed in a random particle order (shuffle_particles)
   std::vector<double> sizes;
   std::vector<int> concurrent;
   bool phases = false;
@@ -187,11 +188,11 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
   }
   std::printf("backend %s, %lld steps x %d repeats (median; min, max)\n", engine::to_string(backend),
               a.steps, a.repeats);
-  std::printf("%-24s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s\n", "case", "execution",
+  std::printf("%-30s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s\n", "case", "execution",
               "particles", "scenes", "us/step", "min", "max", "particle-steps/s", "contacts/p",
               "max nbr", "dev B/p", "rebuilds/1k");
   for (const Figure& f : figures) {
-    std::printf("%-24s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f\n",
+    std::printf("%-30s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f\n",
                 f.name.c_str(), f.execution.c_str(), f.particles, f.scenes, f.us_per_step,
                 f.us_per_step_min, f.us_per_step_max, f.particle_steps_per_second,
                 f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle,
@@ -220,7 +221,13 @@ int bench(const BenchArgs& a) {
                                         a.pooled};
   check_cuda_options(automatic);
   const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
-  const BedState bed = as_bed(base_bed);
+  // --shuffled: every timed bed's particles in a random order, the same for every case.
+  auto prepared = [&a](BedState b) {
+    if (a.shuffled) shuffle_particles(b, 1u);
+    return b;
+  };
+  const std::string order = a.shuffled ? ", shuffled" : "";
+  const BedState bed = prepared(as_bed(base_bed));
 
   std::vector<Figure> figures;
   auto add = [&](Figure f) {
@@ -229,10 +236,10 @@ int bench(const BenchArgs& a) {
                               figures.back().execution.c_str(), figures.back().us_per_step);
   };
   if (!a.skip_base) {
-    add(time_scenes("base case", base, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
-    add(time_scenes("1/8-size base case", eighth,
-                    as_bed(settled_bed(eighth, backend, automatic, a.settle_time)), backend, automatic, 1,
-                    a.steps, a.repeats));
+    add(time_scenes("base case" + order, base, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
+    add(time_scenes("1/8-size base case" + order, eighth,
+                    prepared(as_bed(settled_bed(eighth, backend, automatic, a.settle_time))), backend,
+                    automatic, 1, a.steps, a.repeats));
   }
   if (a.variants && cuda) {
     for (const engine::StepPath path :
@@ -241,7 +248,7 @@ int bench(const BenchArgs& a) {
         // A register budget other than the default exists for 1 or 4 lanes off the
         // persistent path only; the other variants keep the default.
         const bool budget = (lanes == 1 || lanes == 4) && path != engine::StepPath::Persistent;
-        add(time_scenes("base case", base, bed, backend,
+        add(time_scenes("base case" + order, base, bed, backend,
                         engine::CudaExecution{lanes, path, budget ? a.blocks_per_sm : 0}, 1,
                         a.steps, a.repeats));
       }
@@ -250,7 +257,7 @@ int bench(const BenchArgs& a) {
   for (const double target : a.sizes) {
     const int copies = std::max(1, static_cast<int>(std::lround(target / base_bed.position.size())));
     const engine::Scene s = long_drum_scene(base, copies, static_cast<std::int64_t>(base_bed.position.size()));
-    const BedState tiled = tile_along_axis(base_bed, copies, base.drum.length);
+    const BedState tiled = prepared(tile_along_axis(base_bed, copies, base.drum.length));
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
     std::vector<engine::CudaExecution> runs =
@@ -262,14 +269,14 @@ int bench(const BenchArgs& a) {
       runs.insert(runs.begin() + 1, engine::CudaExecution{2, automatic.path, a.blocks_per_sm, false});
     }
     for (const engine::CudaExecution& e : runs) {
-      add(time_scenes("long drum x" + std::to_string(copies), s, tiled, backend, e, 1, steps,
+      add(time_scenes("long drum x" + std::to_string(copies) + order, s, tiled, backend, e, 1, steps,
                       std::min(a.repeats, 3), a.phases));
     }
   }
   for (const int k : a.concurrent) {
     engine::CudaExecution shared = automatic;
     shared.concurrent_scenes = k;  // the default lanes count all k scenes' particles, as a study's
-    add(time_scenes("base case", base, bed, backend, shared, k, a.steps, a.repeats));
+    add(time_scenes("base case" + order, base, bed, backend, shared, k, a.steps, a.repeats));
   }
   print(figures, a, backend);
   if (cuda && !a.json) {
@@ -309,6 +316,9 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_flag("--pooled", args->pooled,
                 "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
                 "(graph and plain paths, 1 or 4 threads per particle, default budget)");
+  cmd->add_flag("--shuffled", args->shuffled,
+                  "time every bed with its particles in a random order (the memory layout of a "
+                  "bed that has mixed), not the settled lattice's nearly spatial one");
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")

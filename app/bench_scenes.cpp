@@ -1,5 +1,9 @@
 #include "app/bench_scenes.hpp"
 
+#include <algorithm>
+#include <numeric>
+#include <random>
+
 namespace app {
 
 engine::Scene eighth_scene(const engine::Scene& base) {
@@ -39,6 +43,21 @@ BedState tile_along_axis(const engine::Snapshot& bed, int copies, double length)
     }
   }
   return out;
+}
+
+void shuffle_particles(BedState& bed, unsigned seed) {
+  std::vector<std::size_t> order(bed.position.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::mt19937 rng(seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  BedState out;
+  for (const std::size_t k : order) {
+    out.position.push_back(bed.position[k]);
+    out.velocity.push_back(bed.velocity[k]);
+    out.angular_velocity.push_back(bed.angular_velocity[k]);
+    out.radius.push_back(bed.radius[k]);
+  }
+  bed = std::move(out);
 }
 
 }  // namespace app

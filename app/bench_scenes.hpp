@@ -3,6 +3,8 @@
 #include "engine/scene.hpp"
 #include "engine/simulation.hpp"
 
+#include <vector>
+
 namespace app {
 
 // The base drum halved in radius and length, same fill and grains (1,754 particles).
@@ -21,5 +23,12 @@ struct BedState {
   std::vector<double> radius;
 };
 BedState tile_along_axis(const engine::Snapshot& bed, int copies, double length);
+
+// The bed's particles in a random order (seeded; each particle's state moves as one): the
+// memory layout of a bed that has mixed for a while, where a particle's neighbours sit
+// anywhere in the arrays, instead of the settled lattice's nearly spatial order (bench
+// --shuffled). The CUDA backend never reorders its particles, so this is what a long
+// mixing run's gathers see; the CPU backend's too.
+void shuffle_particles(BedState& bed, unsigned seed);
 
 }  // namespace app

@@ -3,7 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
-#   mpi_multi_gpu ncu_lines
+#   mpi_multi_gpu ncu_lines shuffled
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -130,6 +130,14 @@ for s in $stages; do
          for p in "" --pooled; do
            [ "${POOLED_1E6:-1}" = 0 ] && break
            step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
+         done ;;
+    # The settled lattice's nearly spatial particle order against a random one (bench
+    # --shuffled: the layout after mixing; the device never reorders): the base case, 16
+    # concurrent base cases and 1e6 particles, each both ways.
+    shuffled) for o in "" --shuffled; do
+           step order_base${o:+_shuffled} "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 $o
+           step order_16${o:+_shuffled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 $o
+           step order_1e6${o:+_shuffled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $o
          done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;

@@ -520,4 +520,39 @@ TEST(CliBench, ShortJsonBenchmark) {
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 
+// bench --shuffled times the same beds with their particles in a random order: the states
+// move together, so everything that does not depend on the order is unchanged (the
+// particle counts, the longest neighbour row, the contacts per particle up to a contact
+// that the permuted sums' last bits could flip in 20 steps) and the cases say so.
+TEST(CliBench, ShuffledBedsKeepEveryOrderFreeFigure) {
+  TempDir cwd;
+  const std::string scene = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/sanitizer_tiny.json";
+  std::vector<json> runs;
+  for (const bool shuffled : {false, true}) {
+    std::vector<std::string> args = {"bench", "--base-case", scene, "--backend", "cpu", "--threads", "1",
+                                     "--steps", "20", "--repeats", "1", "--json", "--settle-time", "0.1",
+                                     "--skip-base", "--concurrent", "1", "2"};
+    if (shuffled) args.push_back("--shuffled");
+    const Outcome o = tumbler(args, cwd.path());
+    ASSERT_EQ(o.code, 0) << o;
+    json j;
+    ASSERT_NO_THROW(j = json::parse(o.out)) << o;
+    ASSERT_EQ(j.at("cases").size(), 2u) << o;  // one scene, then two at once
+    runs.push_back(j);
+  }
+  for (std::size_t c = 0; c < 2; ++c) {
+    const json& a = runs[0]["cases"][c];
+    const json& b = runs[1]["cases"][c];
+    EXPECT_FALSE(contains(a.at("name").get<std::string>(), "shuffled"));
+    EXPECT_TRUE(contains(b.at("name").get<std::string>(), "shuffled")) << b;
+    const long long n = a.at("particles").get<long long>();
+    EXPECT_EQ(n, b.at("particles").get<long long>());
+    EXPECT_EQ(a.at("max_neighbours").get<int>(), b.at("max_neighbours").get<int>());
+    EXPECT_GT(a.at("contacts_per_particle").get<double>(), 0.0) << "the bed should have settled into contact";
+    EXPECT_NEAR(a.at("contacts_per_particle").get<double>(), b.at("contacts_per_particle").get<double>(),
+                1.5 / static_cast<double>(n));
+  }
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
 }  // namespace
