@@ -27,8 +27,10 @@ BedState tile_along_axis(const engine::Snapshot& bed, int copies, double length)
 // The bed's particles in a random order (seeded; each particle's state moves as one): the
 // memory layout of a bed that has mixed for a while, where a particle's neighbours sit
 // anywhere in the arrays, instead of the settled lattice's nearly spatial order (bench
-// --shuffled). The CUDA backend never reorders its particles, so this is what a long
-// mixing run's gathers see; the CPU backend's too.
+// --shuffled). The CUDA backend never reorders its particles, so this is what its gathers
+// see in a long mixing run (scripts/particle_order.py). The CPU backend sorts its
+// particles by cell at its first rebuild and every neighbours.reorder_every after, so
+// there the shuffle lasts only until the first rebuild.
 void shuffle_particles(BedState& bed, unsigned seed);
 
 }  // namespace app
