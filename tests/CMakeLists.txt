@@ -70,6 +70,12 @@ add_test(NAME Scripts.TableCompareAndGpuRate
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_table_scripts.sh)
 set_tests_properties(Scripts.TableCompareAndGpuRate PROPERTIES LABELS cli TIMEOUT 60)
 
+# The particle-order diagnostic (scripts/particle_order.py; issue 3) on a made-up snapshot
+# file whose close pairs and id gaps are known.
+add_test(NAME Scripts.ParticleOrder
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_particle_order.sh)
+set_tests_properties(Scripts.ParticleOrder PROPERTIES LABELS cli TIMEOUT 60)
+
 # mpirun of the tiny studies. The launcher is the one CMake's FindMPI found; Open MPI's
 # needs --allow-run-as-root (CI runs as root) and --oversubscribe (3 ranks on 2 cores).
 # Built without MPI, the tests that need it skip and the refusal of a launch is tested.
