@@ -260,13 +260,15 @@ int bench(const BenchArgs& a) {
     const BedState tiled = prepared(tile_along_axis(base_bed, copies, base.drum.length));
     // Fewer steps for the big drums: each step is long enough to time on its own.
     const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
-    std::vector<engine::CudaExecution> runs =
-        cuda && a.lanes == 0 ? std::vector<engine::CudaExecution>{{1, automatic.path, a.blocks_per_sm, a.pooled},
-                                                                   {4, automatic.path, a.blocks_per_sm, a.pooled}}
-             : std::vector<engine::CudaExecution>{automatic};
-    // 2 lanes (the default between 3e4 and 5e5 particles) where a kernel exists for them.
-    if (cuda && a.lanes == 0 && !a.pooled && a.blocks_per_sm != 6 && a.blocks_per_sm != 8) {
-      runs.insert(runs.begin() + 1, engine::CudaExecution{2, automatic.path, a.blocks_per_sm, false});
+    // Without --lanes, every lane count a default can take (2 where a kernel exists for it).
+    std::vector<engine::CudaExecution> runs{automatic};
+    if (cuda && a.lanes == 0) {
+      runs.clear();
+      for (const int lanes : {1, 2, 4}) {
+        engine::CudaExecution e = automatic;
+        e.threads_per_particle = lanes;
+        if (lanes != 2 || engine::two_lanes_compiled(e)) runs.push_back(e);
+      }
     }
     for (const engine::CudaExecution& e : runs) {
       add(time_scenes("long drum x" + std::to_string(copies) + order, s, tiled, backend, e, 1, steps,

@@ -55,25 +55,29 @@ inline void check_cuda_execution(const CudaExecution& e) {
   if (e.pooled && e.path == StepPath::Persistent) refuse("--pooled: runs on the graph and plain paths");
 }
 
+// Whether a step kernel with 2 threads per particle exists for e's other choices: the
+// pooled kernel and the 6 and 8 blocks/SM budgets are compiled for 1 and 4 lanes only.
+inline bool two_lanes_compiled(const CudaExecution& e) {
+  return !e.pooled && e.blocks_per_sm != 6 && e.blocks_per_sm != 8;
+}
+
 // Threads per particle when CudaExecution::threads_per_particle is 0, from the particles
 // on the card (a scene's particles times concurrent_scenes). Few particles leave the card
 // latency-bound and want several threads per particle; many fill it, and one thread per
-// particle does the least work per particle-step. Measured on an H200 in session 20
-// (bench/RESULTS.md): one base case (14,030 particles) 15.7 µs per step with 4 lanes,
+// particle does the least work per particle-step. Measured on an H200 on 2026-12-16
+// (session 20, bench/RESULTS.md): one base case (14,030 particles) 15.7 µs per step with 4 lanes,
 // 19.8 with 2; 4, 16 and 32 concurrent base cases fastest with 2 lanes (29.3, 111.5,
 // 217.6 µs per step of all, against 32.8, 132.8, 264.0 with 4 and 36.0, 114.3, 232.4
 // with 1); 98,210 particles 55.2 µs (1 lane), 55.9 (2), 65.8 (4); 996,130 particles
 // 381 (1), 470 (2). The 3e4 boundary lies between the one- and four-scene measurements
 // (nothing measured closer), 5e5 between 32 base cases (4.5e5, 2 best) and 1e6 (1 best);
 // at 98,210 particles 1 and 2 lanes are within 1.2 %.
-// The pooled kernel and the other register budgets exist for 1 and 4 lanes: they take 1
-// where the rule says 2.
+// Where no 2-lane kernel exists (two_lanes_compiled), 1 is taken where the rule says 2.
 inline int threads_per_particle(const CudaExecution& e, long long particles) {
   if (e.threads_per_particle > 0) return e.threads_per_particle;
   const double on_card = static_cast<double>(particles) * (e.concurrent_scenes > 1 ? e.concurrent_scenes : 1);
   const int lanes = on_card <= 3e4 ? 4 : on_card <= 5e5 ? 2 : 1;
-  const bool one_or_four = e.pooled || e.blocks_per_sm == 6 || e.blocks_per_sm == 8;
-  return one_or_four && lanes == 2 ? 1 : lanes;
+  return lanes == 2 && !two_lanes_compiled(e) ? 1 : lanes;
 }
 
 inline const char* to_string(StepPath p) {

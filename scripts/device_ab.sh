@@ -7,7 +7,8 @@
 # difference between the rounds rather than between A and B. Logs: $OUT/ab.tgz.
 #   AB_CASES (default "base c16 1e6"): base = the base case with --phases, c16 = 16
 #   concurrent base cases (c16l1: with 1 thread per particle), 1e6 = 996,130 particles with
-#   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--staging 3").
+#   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--pooled");
+#   AB_TAG: a suffix for the log names and the archive (ab$AB_TAG.tgz), to run it twice.
 set -u -o pipefail
 [ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
 if [ ! -d .devpack_prev ]; then
