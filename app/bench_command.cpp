@@ -41,6 +41,7 @@ struct BenchArgs {
   bool variants = false;
   bool skip_base = false;
   int check_interval = 0;  // 0: the scene's
+  int reorder_every = -1;  // < 0: the scene's neighbours.reorder_every
   std::string path = "graph";
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
@@ -62,6 +63,7 @@ struct Figure {
   double us_per_step_max = 0.0;
   double particle_steps_per_second = 0.0;  // all scenes together
   double rebuilds_per_1000_steps = 0.0;  // during the timed repeats
+  long long sorts = 0;  // sorts of the particles by cell during the timed repeats
   int max_neighbours = 0;
   double contacts_per_particle = 0.0;
   double device_bytes_per_particle = 0.0;
@@ -115,7 +117,7 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
     for (auto& t : pool) t.join();
   };
   advance_all(std::max(100LL, steps / 10));  // warm-up (graphs built, caches warm)
-  const long long rebuilds_before = sims[0]->diagnostics().rebuilds;
+  const engine::Diagnostics before = sims[0]->diagnostics();
   std::vector<double> us;
   engine::cuda_profiler_range(true);  // ncu --profile-from-start off: the timed steps only
   for (int r = 0; r < repeats; ++r) {
@@ -138,8 +140,9 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
   f.particle_steps_per_second =
       static_cast<double>(f.particles) * scenes / (f.us_per_step * 1e-6);
   const engine::Diagnostics d = sims[0]->diagnostics();
-  f.rebuilds_per_1000_steps = 1000.0 * static_cast<double>(d.rebuilds - rebuilds_before) /
+  f.rebuilds_per_1000_steps = 1000.0 * static_cast<double>(d.rebuilds - before.rebuilds) /
                               static_cast<double>(steps * repeats);
+  f.sorts = d.reorders - before.reorders;
   f.max_neighbours = d.max_neighbours;
   f.contacts_per_particle = static_cast<double>(d.contacts) / static_cast<double>(f.particles);
   f.device_bytes_per_particle =
@@ -176,6 +179,7 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
                             {"us_per_step_max", f.us_per_step_max},
                             {"particle_steps_per_second", f.particle_steps_per_second},
                             {"rebuilds_per_1000_steps", f.rebuilds_per_1000_steps},
+                            {"sorts_by_cell", f.sorts},
                             {"max_neighbours", f.max_neighbours},
                             {"contacts_per_particle", f.contacts_per_particle},
                             {"device_bytes_per_particle", f.device_bytes_per_particle}});
@@ -188,15 +192,15 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
   }
   std::printf("backend %s, %lld steps x %d repeats (median; min, max)\n", engine::to_string(backend),
               a.steps, a.repeats);
-  std::printf("%-30s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s\n", "case", "execution",
+  std::printf("%-30s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s %6s\n", "case", "execution",
               "particles", "scenes", "us/step", "min", "max", "particle-steps/s", "contacts/p",
-              "max nbr", "dev B/p", "rebuilds/1k");
+              "max nbr", "dev B/p", "rebuilds/1k", "sorts");
   for (const Figure& f : figures) {
-    std::printf("%-30s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f\n",
+    std::printf("%-30s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f %6lld\n",
                 f.name.c_str(), f.execution.c_str(), f.particles, f.scenes, f.us_per_step,
                 f.us_per_step_min, f.us_per_step_max, f.particle_steps_per_second,
                 f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle,
-                f.rebuilds_per_1000_steps);
+                f.rebuilds_per_1000_steps, f.sorts);
     std::fflush(stdout);
   }
   for (const Figure& f : figures) {
@@ -216,6 +220,7 @@ int bench(const BenchArgs& a) {
   engine::Scene base = a.fidelity.empty() ? engine::read_scene_file(a.base_case)
                                           : scene_at_fidelity(a.base_case, a.fidelity);
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
+  if (a.reorder_every >= 0) base.neighbours.reorder_every = a.reorder_every;
   const engine::Scene eighth = eighth_scene(base);
   const engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                         a.pooled};
@@ -321,6 +326,10 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_flag("--shuffled", args->shuffled,
                   "time every bed with its particles in a random order (the memory layout of a "
                   "bed that has mixed), not the settled lattice's nearly spatial one");
+  cmd->add_option("--reorder-every", args->reorder_every,
+                  "sort the particles by cell every N neighbour rebuilds (0: never; default: the "
+                  "scene's neighbours.reorder_every)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")

@@ -86,7 +86,12 @@ struct MixingSpec {
 struct NeighbourSpec {
   double skin = 0.0006;  // Verlet skin [m] (default 0.2 d)
   int rebuild_every = 0; // 0: rebuild on displacement > skin/2; k > 0: every k steps too
-  int reorder_every = 50;  // spatially reorder particles every k rebuilds (0 = never)
+  // Sort the particles by cell every k rebuilds (0 = never), so that neighbours sit close
+  // in memory; no result changes (rows are summed in partner-id order). CPU: at the first
+  // rebuild and every k-th after. CUDA: before the first step of a state, then at the first
+  // 100-step chunk after the host's checks (diagnostics.check_interval) have seen k more
+  // rebuilds.
+  int reorder_every = 50;
 };
 
 struct DiagnosticsSpec {

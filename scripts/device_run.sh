@@ -134,10 +134,13 @@ for s in $stages; do
     # The settled lattice's nearly spatial particle order against a random one (bench
     # --shuffled: the layout after mixing; the device never reorders): the base case, 16
     # concurrent base cases and 1e6 particles, each both ways.
-    shuffled) for o in "" --shuffled; do
-           step order_base${o:+_shuffled} "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 $o
-           step order_16${o:+_shuffled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 $o
-           step order_1e6${o:+_shuffled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $o
+    # The settled order, a random one sorted by cell before the first step (the default,
+    # neighbours.reorder_every 50), and a random one never sorted (--reorder-every 0).
+    shuffled) for o in settled shuffled unsorted; do
+           case $o in settled) opt= ;; shuffled) opt=--shuffled ;; unsorted) opt="--shuffled --reorder-every 0" ;; esac
+           step order_base_$o "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 $opt
+           step order_16_$o "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 $opt
+           step order_1e6_$o "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $opt
          done ;;
     bench) step bench_cuda "$B/tumbler" bench --backend cuda --steps 2000 --repeats 7 --variants ;;
     sizes) step bench_sizes "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --sizes 1e5 1e6 1e7 ;;

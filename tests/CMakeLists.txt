@@ -40,6 +40,7 @@ tumbler_test(unit_tests unit
   test_farm_drivers.cpp
   test_paper_studies.cpp
   test_pool_entry.cpp
+  test_cell_order.cpp
   test_checkpoint.cpp
   test_cuda_execution.cpp
 )

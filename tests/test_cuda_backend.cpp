@@ -2,9 +2,12 @@
 // same steps from the same settled start, the validation cases, and the angle of repose.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numeric>
+#include <random>
 #include <vector>
 
 #include "engine/backends.hpp"
@@ -232,6 +235,78 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   on_device->restore(cpu_saved);
   on_device->advance(1050);
   EXPECT_LE(max_relative_difference(cpu->snapshot(false), on_device->snapshot(false)), 1e-9);
+}
+
+// The sort by cell (engine/cuda/reorder_kernels.cuh) moves every per-particle array, the
+// contact histories and the ids, and translates the rows' partner indices; the rows stay
+// in partner-id order, so no result changes. Here neighbours.reorder_every is 1 and the
+// skin d/30 (a rebuild every few hundred steps), so the device sorts at the start and
+// after each rebuild its checks see, and the CPU at each of its rebuilds; the bed is the
+// settled one with its particles in a random order, so the first sort moves nearly every
+// particle. Device and CPU agree bit for bit through the sorts; the snapshots come back
+// in id order with each particle's species; a state saved after sorts continues, on the
+// device and on the CPU, as the uninterrupted run. Written in session 21 (2026-12-16).
+TEST(CudaBackend, SortingByCellChangesNoResult) {
+  REQUIRE_DEVICE();
+  Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  s.settling.max_time = 0.2;
+  s.neighbours.skin = s.particles.diameter / 30.0;
+  s.neighbours.reorder_every = 1;
+  const Snapshot settled = settled_on_device(s);
+  Snapshot bed = settled;
+  std::vector<std::size_t> order(settled.position.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::shuffle(order.begin(), order.end(), std::mt19937(11));
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    bed.position[i] = settled.position[order[i]];
+    bed.velocity[i] = settled.velocity[order[i]];
+    bed.angular_velocity[i] = settled.angular_velocity[order[i]];
+    bed.radius[i] = settled.radius[order[i]];
+  }
+  const long long steps = 2000;
+  auto cpu = started_from(s, Backend::Cpu, bed);
+  cpu->advance(steps);
+  const Snapshot a = cpu->snapshot(false);
+  const Diagnostics cpu_diag = cpu->diagnostics();
+  ASSERT_GE(cpu_diag.reorders, 3) << "the CPU should sort at several rebuilds";
+  std::map<std::uint32_t, int> cpu_species;
+  for (std::size_t i = 0; i < a.id.size(); ++i) cpu_species[a.id[i]] = a.species[i];
+  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
+                                CudaExecution{1, StepPath::Plain}, CudaExecution{2, StepPath::Graph}}) {
+    auto gpu = started_from(s, Backend::Cuda, bed, e);
+    gpu->advance(steps);
+    const Snapshot b = gpu->snapshot(false);
+    const Diagnostics d = gpu->diagnostics();
+    std::printf("sorted by cell every rebuild, %s, %d threads/particle: %lld sorts (CPU %lld), max "
+                "relative difference %.3e\n",
+                to_string(e.path), e.threads_per_particle, d.reorders, cpu_diag.reorders,
+                max_relative_difference(a, b));
+    EXPECT_GE(d.reorders, 3);
+    EXPECT_EQ(max_relative_difference(a, b), 0.0) << to_string(e.path) << ", " << e.threads_per_particle;
+    EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
+    EXPECT_EQ(cpu_diag.contacts, d.contacts);
+    EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
+    for (std::size_t i = 0; i < b.id.size(); ++i) {
+      ASSERT_EQ(b.id[i], i) << "a snapshot in persistent id order";
+      ASSERT_EQ(b.species[i], cpu_species.at(b.id[i])) << "the species of particle " << i;
+    }
+  }
+  auto straight = started_from(s, Backend::Cuda, bed);
+  auto first = started_from(s, Backend::Cuda, bed);
+  straight->advance(1000);
+  first->advance(1000);
+  ASSERT_GE(first->diagnostics().reorders, 2);
+  const EngineState saved = first->state();
+  EXPECT_FALSE(saved.pairs.empty());
+  straight->advance(1050);
+  auto resumed = make_simulation(s, Backend::Cuda);
+  resumed->restore(saved);
+  resumed->advance(1050);
+  EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);
+  auto on_cpu = make_simulation(s, Backend::Cpu);
+  on_cpu->restore(saved);
+  on_cpu->advance(1050);
+  EXPECT_LE(max_relative_difference(straight->snapshot(false), on_cpu->snapshot(false)), 1e-9);
 }
 
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {

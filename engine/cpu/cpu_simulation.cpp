@@ -240,6 +240,7 @@ void CpuSimulation::reorder() {
   }
   wall_history_ = std::move(wh);
   nlist_.permute_rows(perm);
+  ++reorders_;
 }
 
 // After a new state the previous step's contact counts do not exist: count the contacts
@@ -407,6 +408,7 @@ Diagnostics CpuSimulation::diagnostics() {
   d.max_overlap_ratio = max_overlap_ratio_;
   d.contacts = last_contacts_;
   d.rebuilds = rebuilds_;
+  d.reorders = reorders_;
   d.escaped = escaped;
   d.max_neighbours = nlist_.max_count();
   d.stability_number = max_stability_number_;

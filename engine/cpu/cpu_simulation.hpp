@@ -70,6 +70,7 @@ class CpuSimulation final : public Simulation {
 
   bool need_rebuild_ = true;
   long long rebuilds_ = 0;
+  long long reorders_ = 0;  // sorts by cell (reorder) since construction
   long long steps_since_build_ = 0;
   double max_overlap_ratio_ = 0.0;  // running max since the last stability check
   double max_stability_number_ = 0.0;  // running max since the last stability check

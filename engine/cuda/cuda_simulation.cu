@@ -21,11 +21,17 @@
 // walls), device code is built with --fmad=false, the plates' directions come from a
 // table the host fills with the same cos/sin calls and the same accumulated drum angle as
 // the CPU backend, and a rebuild happens at exactly the steps where the CPU backend
-// rebuilds. The device never reorders particles, so a particle's array index is its
-// persistent id.
+// rebuilds.
+//
+// Particles are sorted by cell from time to time (reorder_kernels.cuh), at the first chunk
+// of steps after a new state and then whenever the host has seen neighbours.reorder_every
+// more rebuilds at its checks than at the last sort: a particle's array index is then not
+// its persistent id (DeviceView::id). Snapshots and saved states are put back in id order
+// on the host; the rows stay sorted by partner id, so the sums do not change.
 #include <cuda_runtime.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -40,6 +46,7 @@
 #include "engine/cuda/device_view.cuh"
 #include "engine/cuda/neighbour_kernels.cuh"
 #include "engine/cuda/persistent_kernel.cuh"
+#include "engine/cuda/reorder_kernels.cuh"
 #include "engine/cuda/step_kernels.cuh"
 #include "engine/errors.hpp"
 #include "engine/packing.hpp"
@@ -273,6 +280,12 @@ class CudaSimulation final : public Simulation {
     v_[0].upload(velocity, stream_);
     w_[0].upload(angular_velocity, stream_);
     radius_.upload(radius, stream_);
+    std::vector<unsigned> ids(n);
+    std::iota(ids.begin(), ids.end(), 0u);
+    id_.upload(ids, stream_);  // uploaded before the first build, which sorts rows by id
+    identity_order_ = true;
+    rebuilds_seen_ = 0;
+    next_reorder_at_ = 0;  // sorted by cell before the first step, as the CPU backend
     inv_mass_.upload(inv_mass, stream_);
     inv_inertia_.upload(inv_inertia, stream_);
     nbr_count_.zero(stream_);
@@ -294,8 +307,8 @@ class CudaSimulation final : public Simulation {
     reset_energy_budget();
   }
 
-  // The engine's half of a checkpoint (engine::EngineState). The array index is the
-  // persistent id here (the device never reorders). Written for the device test
+  // The engine's half of a checkpoint (engine::EngineState), in persistent id order
+  // (by_id). Written for the device test
   // CudaBackend.ContinuingFromASavedStateIsTheUninterruptedRun.
   bool can_save_state() const override { return true; }
   EngineState state() const override {
@@ -306,12 +319,13 @@ class CudaSimulation final : public Simulation {
     s.drum_angle = theta_;
     s.omega = omega_;
     s.rebuilds = flags_.download(stream_)[2];
-    s.position = x_[cur_].download(stream_);
-    s.velocity = v_[cur_].download(stream_);
-    s.angular_velocity = w_[cur_].download(stream_);
-    s.radius = radius_.download(stream_);
+    const std::vector<unsigned> id = id_.download(stream_);
+    s.position = by_id(x_[cur_].download(stream_), id);
+    s.velocity = by_id(v_[cur_].download(stream_), id);
+    s.angular_velocity = by_id(w_[cur_].download(stream_), id);
+    s.radius = by_id(radius_.download(stream_), id);
     s.species = species_;
-    s.contacts = contacts_[cur_].download(stream_);
+    s.contacts = by_id(contacts_[cur_].download(stream_), id);
     const std::vector<int> count = nbr_count_.download(stream_);
     const std::vector<unsigned> idx = nbr_idx_.download(stream_);
     const std::vector<Vec3> hist = hist_.download(stream_), wall_hist = wall_hist_.download(stream_);
@@ -321,11 +335,11 @@ class CudaSimulation final : public Simulation {
     for (std::size_t i = 0; i < n; ++i) {
       for (int k = 0; k < count[i]; ++k) {
         const Vec3& h = hist[k * n + i];
-        if (nonzero(h)) s.pairs.push_back({static_cast<std::uint32_t>(i), idx[k * n + i], h});
+        if (nonzero(h)) s.pairs.push_back({id[i], id[idx[k * n + i]], h});
       }
       for (int w = 0; w < nw; ++w) {
         const Vec3& h = wall_hist[w * n + i];
-        if (nonzero(h)) s.walls.push_back({static_cast<std::uint32_t>(i), w, h});
+        if (nonzero(h)) s.walls.push_back({id[i], w, h});
       }
     }
     return s;
@@ -380,6 +394,8 @@ class CudaSimulation final : public Simulation {
     const std::vector<int> flags = {1, 0, static_cast<int>(s.rebuilds) - 1};
     TUMBLER_CUDA_CHECK(cudaMemcpyAsync(flags_.get(), flags.data(), 3 * sizeof(int), cudaMemcpyHostToDevice,
                                        stream_));
+    rebuilds_seen_ = flags[2];
+    next_reorder_at_ = rebuilds_seen_;  // sorted by cell before the first step, as after set_state
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
   }
 
@@ -388,14 +404,16 @@ class CudaSimulation final : public Simulation {
     s.step = steps_;
     s.time = time_;
     s.drum_angle = theta_;
-    s.position = x_[cur_].download(stream_);
-    s.radius = radius_.download(stream_);
+    // In persistent id order, as species_ (set by the index of such a snapshot) is.
+    const std::vector<unsigned> id = identity_order_ ? std::vector<unsigned>{} : id_.download(stream_);
+    s.position = by_id(x_[cur_].download(stream_), id);
+    s.radius = by_id(radius_.download(stream_), id);
     s.species = species_;
     s.id.resize(n_);
     std::iota(s.id.begin(), s.id.end(), 0u);
     if (with_velocities) {
-      s.velocity = v_[cur_].download(stream_);
-      s.angular_velocity = w_[cur_].download(stream_);
+      s.velocity = by_id(v_[cur_].download(stream_), id);
+      s.angular_velocity = by_id(w_[cur_].download(stream_), id);
     }
     return s;
   }
@@ -434,6 +452,8 @@ class CudaSimulation final : public Simulation {
     d.max_speed = std::sqrt(d.max_speed);
     d.contacts = pairs / 2 + walls;
     d.rebuilds = flags[2];
+    d.reorders = reorders_;
+    rebuilds_seen_ = flags[2];  // when the next sort by cell is due (reorder_if_due)
     return d;
   }
 
@@ -447,6 +467,7 @@ class CudaSimulation final : public Simulation {
     // 1. The configured path as advance() drives it (without the checks): device time
     //    from the first to the last step, and wall time with the host's enqueueing.
     const int built0 = rebuilds_done();
+    const long long sorts_at_start = reorders_;
     Events span(2);
     const auto t0 = Clock::now();
     span.record(0, stream_);
@@ -502,6 +523,23 @@ class CudaSimulation final : public Simulation {
     for (int r = 0; r < kForced; ++r) rebuild[r] = forced.microseconds(2 * r, 2 * r + 1);
     out.push_back({"neighbour rebuild (forced, 8 kernels), median", median(rebuild), "us"});
 
+    // 3b. Sorts by cell (reorder_kernels.cuh), forced likewise: they change no result.
+    const long long sorts_before = reorders_;
+    Events sort_marks(2 * kForced);
+    for (int r = 0; r < kForced; ++r) {
+      sort_marks.record(2 * r, stream_);
+      reorder();
+      sort_marks.record(2 * r + 1, stream_);
+    }
+    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+    std::vector<double> sort_us(kForced);
+    for (int r = 0; r < kForced; ++r) sort_us[r] = sort_marks.microseconds(2 * r, 2 * r + 1);
+    out.push_back({"sort by cell (forced: counting sort, places, " +
+                       std::to_string(permute_passes(reorder_columns(), scratch_arrays().data(), 1).size()) +
+                       " passes of moves), median",
+                   median(sort_us), "us"});
+    out.push_back({"sorts by cell in the timed steps", static_cast<double>(sorts_before - sorts_at_start), ""});
+
     // 4. The instability check's device work and read-back, as the host waits for it.
     std::vector<double> diag(kForced);
     for (double& t : diag) {
@@ -548,6 +586,7 @@ class CudaSimulation final : public Simulation {
   void step_n(long long n) override {
     while (n > 0) {
       const int chunk = static_cast<int>(std::min<long long>(n, kGraphSteps));
+      reorder_if_due();
       fill_plate_table(chunk);
       if (path_ == StepPath::Persistent) {
         run_persistent(chunk);
@@ -574,6 +613,9 @@ class CudaSimulation final : public Simulation {
       w_[b] = DeviceArray<Vec3>(n);
     }
     x_build_ = DeviceArray<Vec3>(n);
+    id_ = DeviceArray<unsigned>(n);
+    open_gate_ = DeviceArray<int>(3);
+    open_gate_.upload({1, 0, 0});  // "a rebuild is due", for the reorder's counting sort
     radius_ = DeviceArray<double>(n);
     inv_mass_ = DeviceArray<double>(n);
     inv_inertia_ = DeviceArray<double>(n);
@@ -619,7 +661,7 @@ class CudaSimulation final : public Simulation {
     rebuild_kernels_ = make_rebuild_kernels();
     device_bytes_ = 0;
     for (int b = 0; b < 2; ++b) device_bytes_ += x_[b].bytes() + v_[b].bytes() + w_[b].bytes();
-    device_bytes_ += x_build_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
+    device_bytes_ += x_build_.bytes() + id_.bytes() + open_gate_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
                      nbr_count_.bytes() + nbr_idx_.bytes() + hist_.bytes() + wall_hist_.bytes() + touched_.bytes() +
                      overlap_max_.bytes() + stability_max_.bytes() + pair_contacts_.bytes() + wall_contacts_.bytes() +
                      contacts_[0].bytes() + contacts_[1].bytes() + cell_start_.bytes() +
@@ -644,6 +686,7 @@ class CudaSimulation final : public Simulation {
       d.w[b] = w_[b].get();
     }
     d.x_build = x_build_.get();
+    d.id = id_.get();
     d.nbr_count = nbr_count_.get();
     d.nbr_idx = nbr_idx_.get();
     d.hist = hist_.get();
@@ -742,10 +785,14 @@ class CudaSimulation final : public Simulation {
 
   // The rebuild kernels (each returns at once unless flags[0] says a rebuild is due).
   void enqueue_rebuild(const DeviceView& view, bool finish = true) {
+    enqueue_rebuild_kernels(view, rebuild_kernels_.size() - (finish ? 0 : 1));
+  }
+  // The first `kernels` of them (kCellSortKernels: the counting sort by cell alone).
+  static constexpr std::size_t kCellSortKernels = 6;
+  void enqueue_rebuild_kernels(const DeviceView& view, std::size_t kernels) {
     DeviceView d = view;
     int cur = cur_;
     void* args[] = {&d, &cur};
-    const std::size_t kernels = rebuild_kernels_.size() - (finish ? 0 : 1);
     for (std::size_t i = 0; i < kernels; ++i) {
       const RebuildKernel& k = rebuild_kernels_[i];
       TUMBLER_CUDA_CHECK(cudaLaunchKernel(k.func, dim3(k.blocks), dim3(k.threads), args, 0, stream_));
@@ -773,6 +820,74 @@ class CudaSimulation final : public Simulation {
   }
 
   int rebuilds_done() const { return flags_.download(stream_)[2]; }
+
+  // Sorts the particles by cell (reorder_kernels.cuh) when neighbours.reorder_every
+  // rebuilds have been seen since the last sort, and before the first step of a state.
+  void reorder_if_due() {
+    const int every = scene_.neighbours.reorder_every;
+    if (every <= 0 || rebuilds_seen_ < next_reorder_at_) return;
+    reorder();
+    next_reorder_at_ = rebuilds_seen_ + every;
+  }
+
+  // Every per-particle array the next step reads, in the order of passes below (the
+  // scratch, x / v / w [1 - cur], is what the next step writes).
+  std::vector<PermuteColumn> reorder_columns() const {
+    const std::size_t n = static_cast<std::size_t>(n_);
+    std::vector<PermuteColumn> c;
+    auto add = [&c](void* p, int bytes, bool translate = false) {
+      c.push_back(PermuteColumn{p, nullptr, bytes, translate ? 1 : 0});
+    };
+    add(x_[cur_].get(), sizeof(Vec3));
+    add(v_[cur_].get(), sizeof(Vec3));
+    add(w_[cur_].get(), sizeof(Vec3));
+    add(x_build_.get(), sizeof(Vec3));
+    for (int k = 0; k < k_max_; ++k) {
+      add(hist_.get() + k * n, sizeof(Vec3));
+      add(nbr_idx_.get() + k * n, sizeof(unsigned), true);
+    }
+    for (int w = 0; w < walls_.count(); ++w) add(wall_hist_.get() + w * n, sizeof(Vec3));
+    for (double* p : {radius_.get(), inv_mass_.get(), inv_inertia_.get(), overlap_max_.get(), stability_max_.get()}) {
+      add(p, sizeof(double));
+    }
+    add(touched_.get(), sizeof(unsigned long long));
+    add(id_.get(), sizeof(unsigned));
+    for (int* p : {nbr_count_.get(), contacts_[cur_].get(), pair_contacts_.get(), wall_contacts_.get()}) {
+      add(p, sizeof(int));
+    }
+    return c;
+  }
+
+  void reorder() {
+    static_assert(sizeof(Vec3) == kScratchBytes, "a scratch array is one state buffer");
+    const DeviceView d = view();
+    DeviceView gated = d;
+    gated.flags = open_gate_.get();
+    enqueue_rebuild_kernels(gated, kCellSortKernels);
+    place_by_cell<<<blocks_for(n_), kBlock, 0, stream_>>>(d);
+    for (const PermutePass& pass :
+         permute_passes(reorder_columns(), scratch_arrays().data(), static_cast<std::size_t>(n_))) {
+      permute_to_scratch<<<blocks_for(n_), kBlock, 0, stream_>>>(pass, d.particle_rank, n_);
+      copy_from_scratch<<<blocks_for(n_), kBlock, 0, stream_>>>(pass, n_);
+    }
+    TUMBLER_CUDA_LAUNCHED("the reorder kernels");
+    identity_order_ = false;
+    ++reorders_;
+  }
+
+  // What the next step writes (x, v, w [1 - cur]): the sort's scratch.
+  std::array<void*, kScratchArrays> scratch_arrays() const {
+    return {x_[1 - cur_].get(), v_[1 - cur_].get(), w_[1 - cur_].get()};
+  }
+
+  // a[i] of the particle at index i, put at its persistent id (no ids: a is in id order).
+  template <class T>
+  static std::vector<T> by_id(const std::vector<T>& a, const std::vector<unsigned>& id) {
+    if (id.empty()) return a;
+    std::vector<T> out(a.size());
+    for (std::size_t i = 0; i < a.size(); ++i) out[id[i]] = a[i];
+    return out;
+  }
 
   static double median(std::vector<double> v) {
     if (v.empty()) return 0.0;
@@ -878,14 +993,19 @@ class CudaSimulation final : public Simulation {
   WallSet walls_;
   GridSpec grid_{};
   std::vector<double2> table_;
-  std::vector<std::uint8_t> species_;
+  std::vector<std::uint8_t> species_;  // by persistent id
   std::size_t device_bytes_ = 0;
+  // The sort by cell (reorder_if_due): whether the arrays are still in id order, the
+  // rebuild count the host last read, the count at which the next sort is due, and the
+  // sorts done (reported by phase_times).
+  bool identity_order_ = true;
+  long long rebuilds_seen_ = 0, next_reorder_at_ = 0, reorders_ = 0;
   DeviceArray<Vec3> x_[2], v_[2], w_[2], x_build_, hist_, wall_hist_;
   DeviceArray<double> radius_, inv_mass_, inv_inertia_, overlap_max_, stability_max_;
-  DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, flags_;
+  DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, flags_, open_gate_;
   DeviceArray<int> cell_start_, particle_cell_, particle_rank_, scan_sums_;
   DeviceArray<int> contacts_[2];
-  DeviceArray<unsigned> nbr_idx_, sorted_;
+  DeviceArray<unsigned> nbr_idx_, sorted_, id_;
   DeviceArray<unsigned long long> touched_;
   DeviceArray<Partial> partials_;
   DeviceArray<double2> plate_table_;

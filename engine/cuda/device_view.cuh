@@ -40,8 +40,11 @@ struct DeviceView {
   double uniform_radius, uniform_inv_inertia;
   Vec3 *x[2], *v[2], *w[2];  // ping-pong: a step reads [cur] and writes [1 - cur]
   Vec3* x_build;             // positions at the last rebuild
+  // [n]: the persistent id of the particle at array index i. The arrays start in id order
+  // and are sorted by cell from time to time (reorder_kernels.cuh); ids travel with them.
+  unsigned* id;
   int* nbr_count;
-  unsigned* nbr_idx;  // [slot * n + i], sorted by partner index (= persistent id)
+  unsigned* nbr_idx;  // [slot * n + i]: the partner's array index, rows sorted by partner id
   Vec3* hist;         // [slot * n + i]: i's copy of the tangential history
   Vec3* wall_hist;    // [wall * n + i]
   unsigned long long* touched;  // see kWallBit

@@ -1,7 +1,7 @@
 #pragma once
 // The device neighbour list: a counting sort of the particles by cell, then one row per
-// particle (candidates within R_i + R_j + skin, sorted by partner index) with the
-// tangential history of every persisting contact carried over by partner index.
+// particle (candidates within R_i + R_j + skin, sorted by partner id) with the
+// tangential history of every persisting contact carried over by partner id.
 //
 // Why a counting sort (and not linked lists per cell, the previous version): the 27 cells
 // around a particle are 9 runs of 3 cells that are contiguous in the sorted order, so a
@@ -18,7 +18,7 @@
 //            sorted[cell_start[c] .. cell_start[c + 1])
 //   scatter  sorted[cell_start[cell of i] + particle_rank[i]] = i
 //   rows     build_row
-// The order inside a cell depends on the atomics, but a row is sorted by partner index,
+// The order inside a cell depends on the atomics, but a row is sorted by partner id,
 // so the rows (and the results) are deterministic.
 // Every kernel returns at once unless flags[0] says a rebuild is due, so the plain launch
 // path can enqueue them every step; the graph path runs them only when due (a
@@ -134,15 +134,19 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
   }
   // Only a touching contact carries history (a slot whose touched bit is clear has zero
   // history: the step zeroes a contact's history when it ends), so only those are read.
+  // Rows hold array indices but are sorted by the partners' persistent ids (d.id), so the
+  // force sums keep the CPU reference's order whatever the arrays' order; the old row is
+  // sorted the same way (a reorder translates its indices and keeps its order).
   const unsigned long long old_touched = d.touched[i];
   const int old_count = d.nbr_count[i];
-  unsigned old_idx[K];
+  unsigned old_idx[K], old_key[K];
   Vec3 old_hist[K];
   for (int k = 0; k < old_count; ++k) {
     old_idx[k] = d.nbr_idx[k * n + i];
     old_hist[k] = (old_touched >> k) & 1ull ? d.hist[k * n + i] : Vec3{};
   }
-  unsigned cand[K];
+  for (int k = 0; k < old_count; ++k) old_key[k] = d.id[old_idx[k]];
+  unsigned cand[K], key[K];
   int count = 0;
 #pragma unroll
   for (int q = 0; q < 9; ++q) {
@@ -156,19 +160,22 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
         atomicOr(&d.flags[1], 1);
         continue;
       }
-      int p = count++;  // insertion sort by partner index
-      while (p > 0 && cand[p - 1] > uj) {
+      const unsigned kj = d.id[j];
+      int p = count++;  // insertion sort by partner id
+      while (p > 0 && key[p - 1] > kj) {
         cand[p] = cand[p - 1];
+        key[p] = key[p - 1];
         --p;
       }
       cand[p] = uj;
+      key[p] = kj;
     }
   }
   unsigned long long touched = old_touched & ~((1ull << kWallBit) - 1ull);  // the walls' bits
   int o = 0;
   for (int k = 0; k < count; ++k) {
-    while (o < old_count && old_idx[o] < cand[k]) ++o;
-    const bool kept = o < old_count && old_idx[o] == cand[k];
+    while (o < old_count && old_key[o] < key[k]) ++o;
+    const bool kept = o < old_count && old_key[o] == key[k];
     d.nbr_idx[k * n + i] = cand[k];
     d.hist[k * n + i] = kept ? old_hist[o] : Vec3{};
     if (kept && ((old_touched >> o) & 1ull)) touched |= 1ull << k;
