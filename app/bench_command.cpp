@@ -42,7 +42,7 @@ struct BenchArgs {
   bool skip_base = false;
   int check_interval = 0;  // 0: the scene's
   int reorder_every = -1;  // < 0: the scene's neighbours.reorder_every
-  std::string path = "graph";
+  std::string path = "auto";
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
   bool pooled = false;    // CudaExecution::pooled
@@ -70,15 +70,17 @@ struct Figure {
   std::vector<engine::PhaseTime> phases;  // --phases, one scene only
 };
 
-std::string describe(engine::Backend backend, const engine::CudaExecution& e) {
+// The path and threads per particle the CUDA backend takes for this scene ("(auto)" where
+// the defaults chose them: engine/cuda_execution.hpp).
+std::string describe(engine::Backend backend, const engine::CudaExecution& e, const engine::Scene& scene,
+                     long long particles) {
   if (backend == engine::Backend::Cpu) return "cpu, " + std::to_string(omp_get_max_threads()) + " threads";
   std::ostringstream s;
-  s << engine::to_string(e.path) << ", ";
-  if (e.threads_per_particle == 0) {
-    s << "auto threads/particle";
-  } else {
-    s << e.threads_per_particle << " threads/particle";
-  }
+  const bool float_forces = scene.numerics.force_precision == engine::ForcePrecision::Float;
+  s << engine::to_string(engine::resolved_step_path(e, particles, float_forces))
+    << (e.path == engine::StepPath::Auto ? " (auto)" : "") << ", "
+    << engine::threads_per_particle(e, particles) << " threads/particle"
+    << (e.threads_per_particle == 0 ? " (auto)" : "");
   if (e.blocks_per_sm > 0) s << ", " << e.blocks_per_sm << " blocks/SM";
   if (e.pooled) s << ", pooled";
   return s.str();
@@ -131,7 +133,7 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
   std::sort(us.begin(), us.end());
   Figure f;
   f.name = name;
-  f.execution = describe(backend, execution);
+  f.execution = describe(backend, execution, scene, sims[0]->particle_count());
   f.particles = sims[0]->particle_count();
   f.scenes = scenes;
   f.us_per_step = us[us.size() / 2];
@@ -192,11 +194,11 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
   }
   std::printf("backend %s, %lld steps x %d repeats (median; min, max)\n", engine::to_string(backend),
               a.steps, a.repeats);
-  std::printf("%-30s %-28s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s %6s\n", "case", "execution",
+  std::printf("%-30s %-46s %10s %6s %10s %10s %10s %16s %9s %8s %8s %10s %6s\n", "case", "execution",
               "particles", "scenes", "us/step", "min", "max", "particle-steps/s", "contacts/p",
               "max nbr", "dev B/p", "rebuilds/1k", "sorts");
   for (const Figure& f : figures) {
-    std::printf("%-30s %-28s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f %6lld\n",
+    std::printf("%-30s %-46s %10lld %6d %10.2f %10.2f %10.2f %16.3e %9.2f %8d %8.0f %10.2f %6lld\n",
                 f.name.c_str(), f.execution.c_str(), f.particles, f.scenes, f.us_per_step,
                 f.us_per_step_min, f.us_per_step_max, f.particle_steps_per_second,
                 f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle,
@@ -309,8 +311,10 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--check-interval", args->check_interval,
                   "steps between instability checks (default: the scene's)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--path", args->path, "CUDA step path: graph, persistent or plain")
-      ->check(CLI::IsMember({"graph", "persistent", "plain"}));
+  cmd->add_option("--path", args->path,
+                  "CUDA step path: graph, persistent, plain, or auto (persistent for one scene of at "
+                  "most 2e5 particles, else graph)")
+      ->check(CLI::IsMember({"auto", "graph", "persistent", "plain"}));
   cmd->add_option("--lanes", args->lanes, "CUDA threads per particle (1, 2, 4, 8; default: by the particles on the card)")
       ->check(CLI::IsMember({0, 1, 2, 4, 8}));
   cmd->add_flag("--phases", args->phases,

@@ -7,6 +7,7 @@
 namespace engine {
 
 enum class StepPath {
+  Auto,        // persistent or graph by the scene and the card's load (resolved_step_path)
   Graph,       // 100 steps per CUDA graph, the rebuild of each step a conditional node
   Plain,       // every kernel launched every step (the rebuild kernels return unless due)
   Persistent,  // one cooperative kernel per 100 steps, grid-wide barriers between phases
@@ -16,7 +17,7 @@ struct CudaExecution {
   // Threads that share one particle's contacts: 1, 2, 4 or 8; 0 = chosen from the
   // particle count (several for small, latency-bound scenes, one for large ones).
   int threads_per_particle = 0;
-  StepPath path = StepPath::Graph;
+  StepPath path = StepPath::Auto;
   // Resident blocks per SM the step kernel's registers are budgeted for: 4 (0 = default,
   // no spills), or 6 / 8 (graph and plain paths, 1 or 4 threads per particle): more warps
   // to hide memory latency, some registers spilled. Measured in bench/RESULTS.md.
@@ -80,12 +81,33 @@ inline int threads_per_particle(const CudaExecution& e, long long particles) {
   return lanes == 2 && !two_lanes_compiled(e) ? 1 : lanes;
 }
 
-inline const char* to_string(StepPath p) {
-  return p == StepPath::Graph ? "graph" : p == StepPath::Plain ? "plain" : "persistent";
+// The step path when CudaExecution::path is Auto: the persistent kernel for a scene alone
+// on the card (concurrent_scenes 1) of at most 2e5 particles where one is compiled
+// (double forces, not pooled, the default register budget), else the graph. Why, measured
+// (bench/RESULTS.md): one base case 16.4 µs per step persistent against 19.1 graph (H100,
+// 2026-12-14), 12.84 against 15.70 (H200, 2026-12-16); 98,210 particles 81.6 against
+// 85.8, but 996,130 particles 655 against 614 (H100, 2026-12-14); and cooperative launches
+// of concurrent scenes serialise (4 base cases 65.5 µs per step of all against 42.2).
+inline StepPath resolved_step_path(const CudaExecution& e, long long particles, bool float_forces) {
+  if (e.path != StepPath::Auto) return e.path;
+  const bool persistent_kernel = !float_forces && !e.pooled && (e.blocks_per_sm == 0 || e.blocks_per_sm == 4);
+  const bool alone = e.concurrent_scenes <= 1 && particles <= 200000;
+  return persistent_kernel && alone ? StepPath::Persistent : StepPath::Graph;
 }
 
-// "graph", "plain", "persistent"; throws std::invalid_argument otherwise.
+inline const char* to_string(StepPath p) {
+  switch (p) {
+    case StepPath::Auto: return "auto";
+    case StepPath::Graph: return "graph";
+    case StepPath::Plain: return "plain";
+    case StepPath::Persistent: return "persistent";
+  }
+  return "?";
+}
+
+// "auto", "graph", "plain", "persistent"; throws std::invalid_argument otherwise.
 inline StepPath step_path_from_name(const std::string& name) {
+  if (name == "auto") return StepPath::Auto;
   if (name == "graph") return StepPath::Graph;
   if (name == "plain") return StepPath::Plain;
   if (name == "persistent") return StepPath::Persistent;

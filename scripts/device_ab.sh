@@ -9,6 +9,7 @@
 #   concurrent base cases (c16l1: with 1 thread per particle), 1e6 = 996,130 particles with
 #   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--pooled");
 #   AB_TAG: a suffix for the log names and the archive (ab$AB_TAG.tgz), to run it twice.
+# The us/step column: 8th from the end, 9th since the sorts column (session 21) ends a row.
 set -u -o pipefail
 [ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
 if [ ! -d .devpack_prev ]; then
@@ -30,7 +31,7 @@ for round in 1 2; do
     for side in A B; do
       pack=.devpack; extra=${AB_ARGS:-}; [ $side = A ] && pack=.devpack_prev extra=
       bench $pack $args $extra > "$D/${c}_${side}${AB_TAG:-}_$round.log" 2>&1
-      echo "$c $side${AB_TAG:-} ${extra} round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}${AB_TAG:-}_$round.log" | awk '{printf "%s us/step; ", $(NF-7)}')"
+      echo "$c $side${AB_TAG:-} ${extra} round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}${AB_TAG:-}_$round.log" | awk '{k = ($NF ~ /\./) ? NF-7 : NF-8; printf "%s us/step; ", $k}')"
     done
   done
 done

@@ -207,25 +207,30 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   s.settling.max_time = 0.2;
   s.neighbours.skin = s.particles.diameter / 30.0;
   const Snapshot settled = settled_on_device(s);
-  auto straight = started_from(s, Backend::Cuda, settled);
-  auto first = started_from(s, Backend::Cuda, settled);
-  straight->advance(1000);
-  first->advance(1000);
-  const EngineState saved = first->state();
-  EXPECT_FALSE(saved.pairs.empty());
-  straight->advance(1050);
-  auto resumed = make_simulation(s, Backend::Cuda);
-  resumed->restore(saved);
-  // The restore's own build (on the first step) is counted in advance: after it, the
-  // count is the saved one.
-  resumed->advance(1);
-  EXPECT_EQ(resumed->diagnostics().rebuilds, saved.rebuilds);
-  resumed->advance(1049);
-  EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);
-  EXPECT_EQ(straight->snapshot(false).drum_angle, resumed->snapshot(false).drum_angle);
-  // Rebuilds happened in the continuation (they need not fall on the uninterrupted run's
-  // steps: the restore's build moves the displacement reference).
-  EXPECT_GT(resumed->diagnostics().rebuilds - saved.rebuilds, 2);
+  // The graph path (the default) and the persistent one (session 21): each saves and
+  // continues; odd advances (1, then 1049) leave whole chunks of 100 steps.
+  for (const CudaExecution e : {CudaExecution{0, StepPath::Graph}, CudaExecution{4, StepPath::Persistent}}) {
+    auto straight = started_from(s, Backend::Cuda, settled, e);
+    auto first = started_from(s, Backend::Cuda, settled, e);
+    straight->advance(1000);
+    first->advance(1000);
+    const EngineState saved = first->state();
+    EXPECT_FALSE(saved.pairs.empty());
+    straight->advance(1050);
+    auto resumed = make_simulation(s, Backend::Cuda, e);
+    resumed->restore(saved);
+    // The restore's own build (on the first step) is counted in advance: after it, the
+    // count is the saved one.
+    resumed->advance(1);
+    EXPECT_EQ(resumed->diagnostics().rebuilds, saved.rebuilds);
+    resumed->advance(1049);
+    EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0)
+        << to_string(e.path);
+    EXPECT_EQ(straight->snapshot(false).drum_angle, resumed->snapshot(false).drum_angle);
+    // Rebuilds happened in the continuation (they need not fall on the uninterrupted run's
+    // steps: the restore's build moves the displacement reference).
+    EXPECT_GT(resumed->diagnostics().rebuilds - saved.rebuilds, 2);
+  }
 
   auto cpu = started_from(s, Backend::Cpu, settled);
   cpu->advance(1000);
@@ -235,6 +240,34 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   on_device->restore(cpu_saved);
   on_device->advance(1050);
   EXPECT_LE(max_relative_difference(cpu->snapshot(false), on_device->snapshot(false)), 1e-9);
+}
+
+// A run as a study samples it: advances of a sampling interval's steps (here 137, not a
+// whole number of 100-step chunks), a snapshot after each. Every path agrees with the CPU
+// bit for bit at every snapshot, so the persistent path's partial chunks (one cooperative
+// launch of 37 steps, odd: the buffers swap) and the graph path's plain remainders keep
+// the cadence of a whole run. Written in session 21 (2026-12-16).
+TEST(CudaBackend, SamplingCadenceMatchesCpu) {
+  REQUIRE_DEVICE();
+  const Scene s = base_case_for_comparison();
+  const Snapshot settled = settled_on_device(s);
+  auto cpu = started_from(s, Backend::Cpu, settled);
+  std::vector<std::unique_ptr<Simulation>> gpus;
+  for (const CudaExecution e : {CudaExecution{0, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
+                                CudaExecution{1, StepPath::Persistent}}) {
+    gpus.push_back(started_from(s, Backend::Cuda, settled, e));
+  }
+  for (int sample = 0; sample < 8; ++sample) {
+    cpu->advance(137);
+    const Snapshot a = cpu->snapshot(false);
+    for (std::size_t g = 0; g < gpus.size(); ++g) {
+      gpus[g]->advance(137);
+      const Snapshot b = gpus[g]->snapshot(false);
+      EXPECT_EQ(max_relative_difference(a, b), 0.0) << "run " << g << ", sample " << sample;
+      EXPECT_EQ(a.step, b.step);
+      EXPECT_EQ(a.drum_angle, b.drum_angle);
+    }
+  }
 }
 
 // The sort by cell (engine/cuda/reorder_kernels.cuh) moves every per-particle array, the

@@ -7,6 +7,8 @@
 
 using engine::CudaExecution;
 using engine::StepPath;
+using engine::resolved_step_path;
+using engine::step_path_from_name;
 
 TEST(CudaExecution, ThreadsPerParticleFollowTheParticlesOnTheCard) {
   CudaExecution one;
@@ -50,4 +52,38 @@ TEST(CudaExecution, AnExplicitChoiceIsKeptAndEveryDefaultIsCompiled) {
       }
     }
   }
+}
+
+// The default step path: the persistent kernel for a scene alone on the card up to 2e5
+// particles, the graph for concurrent scenes (cooperative launches serialise), large
+// scenes, and where no persistent kernel is compiled (float forces, pooled, 6 or 8
+// blocks/SM); an explicit path is kept. Every default is a combination that exists.
+TEST(CudaExecution, TheDefaultPathIsPersistentOnlyForOneSmallSceneWithAKernel) {
+  CudaExecution e;
+  EXPECT_EQ(e.path, StepPath::Auto);
+  EXPECT_EQ(resolved_step_path(e, 14030, false), StepPath::Persistent);
+  EXPECT_EQ(resolved_step_path(e, 200000, false), StepPath::Persistent);
+  EXPECT_EQ(resolved_step_path(e, 200001, false), StepPath::Graph);
+  EXPECT_EQ(resolved_step_path(e, 14030, true), StepPath::Graph);  // float forces
+  CudaExecution shared = e;
+  shared.concurrent_scenes = 2;
+  EXPECT_EQ(resolved_step_path(shared, 14030, false), StepPath::Graph);
+  CudaExecution pooled = e;
+  pooled.pooled = true;
+  EXPECT_EQ(resolved_step_path(pooled, 14030, false), StepPath::Graph);
+  for (const int b : {0, 4, 6, 8}) {
+    CudaExecution budget = e;
+    budget.blocks_per_sm = b;
+    const StepPath p = resolved_step_path(budget, 14030, false);
+    EXPECT_EQ(p, b == 6 || b == 8 ? StepPath::Graph : StepPath::Persistent) << b;
+    budget.path = p;
+    EXPECT_NO_THROW(check_cuda_execution(budget)) << b;
+  }
+  for (const StepPath explicit_path : {StepPath::Graph, StepPath::Plain, StepPath::Persistent}) {
+    CudaExecution chosen = shared;
+    chosen.path = explicit_path;
+    EXPECT_EQ(resolved_step_path(chosen, 996130, false), explicit_path);
+  }
+  EXPECT_EQ(step_path_from_name("auto"), StepPath::Auto);
+  EXPECT_STREQ(engine::to_string(StepPath::Auto), "auto");
 }

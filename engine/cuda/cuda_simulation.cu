@@ -174,7 +174,7 @@ void* persistent_function(int lanes) {
 class CudaSimulation final : public Simulation {
  public:
   CudaSimulation(const Scene& scene, const CudaExecution& execution)
-      : Simulation(scene), path_(execution.path) {
+      : Simulation(scene) {
     if (scene.neighbours.rebuild_every != 0) {
       throw std::invalid_argument(
           "the CUDA backend rebuilds on displacement only: neighbours.rebuild_every must be 0");
@@ -186,7 +186,7 @@ class CudaSimulation final : public Simulation {
                        "float forces run with the default register budget and without --pooled; use "
                        "\"double\" or leave out --pooled and --blocks-per-sm 6|8");
     }
-    if (float_forces_ && path_ == StepPath::Persistent) {
+    if (float_forces_ && execution.path == StepPath::Persistent) {
       throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
                        "float forces run on the graph and plain CUDA step paths, not on the "
                        "persistent one; use \"double\" or another path");
@@ -195,6 +195,7 @@ class CudaSimulation final : public Simulation {
     InitialPacking packing = initial_packing(scene);
     const std::size_t n = packing.position.size();
     lanes_ = threads_per_particle(execution, n);
+    path_ = resolved_step_path(execution, static_cast<long long>(n), float_forces_);
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
