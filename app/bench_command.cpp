@@ -329,7 +329,8 @@ Command add_bench_command(CLI::App& root) {
                 "(graph and plain paths, 1 or 4 threads per particle, default budget)");
   cmd->add_flag("--shuffled", args->shuffled,
                   "time every bed with its particles in a random order (the memory layout of a "
-                  "bed that has mixed), not the settled lattice's nearly spatial one");
+                  "bed that has mixed), not the settled lattice's nearly spatial one; both backends "
+                  "sort it by cell before timing unless --reorder-every 0");
   cmd->add_option("--reorder-every", args->reorder_every,
                   "sort the particles by cell every N neighbour rebuilds (0: never; default: the "
                   "scene's neighbours.reorder_every)")

@@ -27,10 +27,11 @@ BedState tile_along_axis(const engine::Snapshot& bed, int copies, double length)
 // The bed's particles in a random order (seeded; each particle's state moves as one): the
 // memory layout of a bed that has mixed for a while, where a particle's neighbours sit
 // anywhere in the arrays, instead of the settled lattice's nearly spatial order (bench
-// --shuffled). The CUDA backend never reorders its particles, so this is what its gathers
-// see in a long mixing run (scripts/particle_order.py). The CPU backend sorts its
-// particles by cell at its first rebuild and every neighbours.reorder_every after, so
-// there the shuffle lasts only until the first rebuild.
+// --shuffled), as a long mixing run leaves it without sorts (scripts/particle_order.py).
+// Both backends sort their particles by cell (neighbours.reorder_every; the CPU at its
+// first rebuild, the CUDA backend before its first step, both every reorder_every
+// rebuilds after), so the shuffle lasts only until then; `bench --shuffled
+// --reorder-every 0` keeps it.
 void shuffle_particles(BedState& bed, unsigned seed);
 
 }  // namespace app

@@ -41,7 +41,8 @@ struct StudyArgs {
   std::string shard;  // "I/N", or from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT
   bool quiet = false;
   bool no_plots = false;
-  engine::CudaExecution cuda;  // --lanes, --blocks-per-sm
+  engine::CudaExecution cuda;  // --lanes, --blocks-per-sm, --pooled
+  std::string path = "auto";   // --path: CudaExecution::path
   double stop_after = -1.0;    // --stop-after [s]; negative: never
   double checkpoint_every = 300.0;  // --checkpoint-every [s]; 0: no checkpoints
 };
@@ -55,11 +56,18 @@ const Clock::time_point kCommandStart = Clock::now();
 // execution, --checkpoint-every and --stop-after (no point is started later than that many
 // seconds after the command began; 1e9 s (32 years) or more, inf included, means never:
 // the clock's nanoseconds would overflow).
+// The CUDA execution of the command line (--lanes, --blocks-per-sm, --pooled, --path),
+// with --concurrent: the default lanes and path count every point on the card.
+engine::CudaExecution cuda_execution(const StudyArgs& a) {
+  engine::CudaExecution cuda = a.cuda;
+  cuda.path = engine::step_path_from_name(a.path);
+  cuda.concurrent_scenes = a.concurrent;
+  return cuda;
+}
+
 void configure_evaluator(const StudyArgs& a, study::Evaluator& ev) {
   ev.set_quiet(a.quiet);
-  engine::CudaExecution cuda = a.cuda;
-  cuda.concurrent_scenes = a.concurrent;  // the default lanes count every point on the card
-  ev.set_cuda_execution(cuda);
+  ev.set_cuda_execution(cuda_execution(a));
   ev.set_checkpoint_interval(a.checkpoint_every);
   if (a.stop_after < 0.0 || !(a.stop_after < 1e9)) return;
   ev.set_stop_time(kCommandStart +
@@ -225,7 +233,7 @@ struct StudySetup {
 };
 
 StudySetup setup_study(const StudyArgs& a, study::Driver expected, const char* verb) {
-  check_cuda_options(a.cuda);
+  check_cuda_options(cuda_execution(a));
   StudySetup st;
   st.study = load(a);
   const study::Study& s = st.study;
@@ -472,7 +480,7 @@ int run_confirm(const ConfirmArgs& c) {
   if (!a.shard.empty()) {
     throw engine::InputError("command line", "--shard", "confirm evaluates its designs in one process; it has no shards");
   }
-  check_cuda_options(a.cuda);
+  check_cuda_options(cuda_execution(a));
   const study::Study s = load(a);
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);
@@ -538,6 +546,10 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "CUDA step kernel's register budget in resident blocks per SM (4, 6, 8; "
                   "default 4; 6 and 8 with 1 or 4 lanes)")
       ->check(CLI::IsMember({0, 4, 6, 8}));
+  cmd->add_option("--path", a.path,
+                  "CUDA step path: auto (default: persistent for one point at a time of at most 2e5 "
+                  "particles, else graph), graph, persistent or plain; the same results")
+      ->check(CLI::IsMember({"auto", "graph", "persistent", "plain"}));
   cmd->add_flag("--pooled", a.cuda.pooled,
                 "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
                 "(1 or 4 lanes, default budget; bench --pooled)");

@@ -35,7 +35,9 @@ struct Diagnostics {
   double max_speed = 0.0;          // [m/s]
   long long contacts = 0;          // touching pairs + wall contacts, at the last step
   long long rebuilds = 0;          // neighbour-list rebuilds so far
-  long long reorders = 0;          // sorts of the particles by cell so far (neighbours.reorder_every)
+  // Sorts of the particles by cell since construction (neighbours.reorder_every; on the
+  // CUDA backend with phase_times' forced ones).
+  long long reorders = 0;
   long long escaped = 0;           // particles outside the drum by more than a diameter
   int max_neighbours = 0;          // longest neighbour list at the last rebuild
   // Largest leap-frog stability number over the grains (engine/physics/stability.hpp) of

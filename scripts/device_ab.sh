@@ -9,6 +9,8 @@
 #   concurrent base cases (c16l1: with 1 thread per particle), 1e6 = 996,130 particles with
 #   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--pooled");
 #   AB_TAG: a suffix for the log names and the archive (ab$AB_TAG.tgz), to run it twice.
+#   AB_PATH (default graph): the step path of both sides, so that a pack whose default
+#   path differs (auto since session 21) compares the same path.
 # The us/step column: 8th from the end, 9th since the sorts column (session 21) ends a row.
 set -u -o pipefail
 [ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
@@ -21,6 +23,7 @@ D=$OUT/ab; mkdir -p "$D"
 bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
 for round in 1 2; do
   for c in ${AB_CASES:-base c16 1e6}; do
+    # (the case's options, then the same --path for A and B)
     case $c in
       base) args="--steps 1000 --repeats 3 --phases" ;;
       c16) args="--skip-base --steps 1000 --repeats 3 --concurrent 16" ;;
@@ -28,6 +31,7 @@ for round in 1 2; do
       c16l1) args="--skip-base --steps 1000 --repeats 3 --concurrent 16 --lanes 1" ;;
       *) echo "unknown case $c"; continue ;;
     esac
+    args="$args --path ${AB_PATH:-graph}"
     for side in A B; do
       pack=.devpack; extra=${AB_ARGS:-}; [ $side = A ] && pack=.devpack_prev extra=
       bench $pack $args $extra > "$D/${c}_${side}${AB_TAG:-}_$round.log" 2>&1

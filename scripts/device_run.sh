@@ -111,7 +111,7 @@ for s in $stages; do
          esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
            for l in 1 4; do
-             step occupancy_base_${l}_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes $l --blocks-per-sm $b --concurrent 1 16 --skip-base
+             step occupancy_base_${l}_$b "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --lanes $l --blocks-per-sm $b --concurrent 1 16 --skip-base --path graph
            done
            for l in ${LANES_1E6:-1 2}; do
              # 6 and 8 blocks/SM are compiled for 1 and 4 lanes only
@@ -124,20 +124,20 @@ for s in $stages; do
     # POOLED_LANES (default 4 1) and POOLED_1E6 (default 1; 0 leaves the 1e6 pair out).
     pooled) for l in ${POOLED_LANES:-4 1}; do
            for p in "" --pooled; do
-             step pooled_base_${l}${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --lanes $l --concurrent 1 16 $p
+             step pooled_base_${l}${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --lanes $l --concurrent 1 16 --path graph $p
            done
          done
          for p in "" --pooled; do
            [ "${POOLED_1E6:-1}" = 0 ] && break
            step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
          done ;;
-    # The settled lattice's nearly spatial particle order against a random one (bench
-    # --shuffled: the layout after mixing; the device never reorders): the base case, 16
-    # concurrent base cases and 1e6 particles, each both ways.
-    # The settled order, a random one sorted by cell before the first step (the default,
-    # neighbours.reorder_every 50), and a random one never sorted (--reorder-every 0).
+    # Particle order and the sort by cell: the settled lattice's nearly spatial order never
+    # sorted (--reorder-every 0, the benchmark's layout before session 21), a random order
+    # (bench --shuffled: the layout after mixing) sorted by cell before the first step (the
+    # default, neighbours.reorder_every 50), and a random order never sorted; the base
+    # case, 16 concurrent base cases and 1e6 particles.
     shuffled) for o in settled shuffled unsorted; do
-           case $o in settled) opt= ;; shuffled) opt=--shuffled ;; unsorted) opt="--shuffled --reorder-every 0" ;; esac
+           case $o in settled) opt="--reorder-every 0" ;; shuffled) opt=--shuffled ;; unsorted) opt="--shuffled --reorder-every 0" ;; esac
            step order_base_$o "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 $opt
            step order_16_$o "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 $opt
            step order_1e6_$o "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $opt
@@ -189,7 +189,7 @@ for s in $stages; do
     sanitizers)
       step memcheck compute-sanitizer --tool memcheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/memcheck_out" --quiet
       step racecheck compute-sanitizer --tool racecheck --error-exitcode 9 "$B/tumbler" run tests/scenes/sanitizer_tiny.json --backend cuda --out "$L/racecheck_out" --quiet
-      # synccheck on the graph path (tumbler run's default) reports 128 "divergent thread(s)
+      # synccheck on the graph path (tumbler run's default before session 21) reports 128 "divergent thread(s)
       # in warp" barrier errors in CUB's BlockReduce of sum_chunks, a rebuild kernel inside
       # a conditional node's body, and aborts it; the same kernels launched plainly are clean
       # (H100, 2026-12-15; README, issue 3). Both are run: the plain path must stay clean,

@@ -207,7 +207,7 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   s.settling.max_time = 0.2;
   s.neighbours.skin = s.particles.diameter / 30.0;
   const Snapshot settled = settled_on_device(s);
-  // The graph path (the default) and the persistent one (session 21): each saves and
+  // The graph path and the persistent one (the default here since session 21): each saves and
   // continues; odd advances (1, then 1049) leave whole chunks of 100 steps.
   for (const CudaExecution e : {CudaExecution{0, StepPath::Graph}, CudaExecution{4, StepPath::Persistent}}) {
     auto straight = started_from(s, Backend::Cuda, settled, e);

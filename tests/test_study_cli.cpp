@@ -412,10 +412,11 @@ TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
 TEST(StudyCli, CudaExecutionOptionsAreChecked) {
   TempDir tmp;
   const std::string study = std::string(TUMBLER_SOURCE_DIR) + "/studies/paper/baffle_count.json";
-  // The last three parse but are combinations no step kernel is compiled for: refused
+  // Most parse but are combinations no step kernel is compiled for: refused
   // before anything runs, on any machine, rather than stored as failed points.
   for (const char* bad : {"--lanes 3", "--blocks-per-sm 5", "--pooled --lanes 2", "--pooled --blocks-per-sm 8",
-                          "--blocks-per-sm 6 --lanes 8"}) {
+                          "--blocks-per-sm 6 --lanes 8", "--path fastest", "--pooled --path persistent",
+                          "--blocks-per-sm 8 --lanes 1 --path persistent"}) {
     const Outcome o = run(std::string("sweep '") + study + "' --cache cache --out out " + bad, tmp.path);
     EXPECT_EQ(o.code, 2) << bad << ": " << o.err;
     const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));

@@ -196,6 +196,9 @@ class CudaSimulation final : public Simulation {
     const std::size_t n = packing.position.size();
     lanes_ = threads_per_particle(execution, n);
     path_ = resolved_step_path(execution, static_cast<long long>(n), float_forces_);
+    if (path_ == StepPath::Persistent && execution.path == StepPath::Auto && !cooperative_launch()) {
+      path_ = StepPath::Graph;  // the default falls back; an explicit persistent path is refused below
+    }
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
@@ -211,6 +214,13 @@ class CudaSimulation final : public Simulation {
   }
 
  private:
+  static bool cooperative_launch() {
+    int dev = 0, cooperative = 0;
+    TUMBLER_CUDA_CHECK(cudaGetDevice(&dev));
+    TUMBLER_CUDA_CHECK(cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, dev));
+    return cooperative != 0;
+  }
+
   // The rest of the constructor: device memory, the persistent grid, the first state.
   void construct_on_device(const InitialPacking& packing) {
     const std::size_t n = packing.position.size();
@@ -219,10 +229,9 @@ class CudaSimulation final : public Simulation {
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(cudaStreamLegacy));
     if (path_ == StepPath::Persistent) {
       // A cooperative launch must fit the card at once: at most the resident blocks.
-      int dev = 0, sms = 0, per_sm = 0, cooperative = 0;
+      int dev = 0, sms = 0, per_sm = 0;
       TUMBLER_CUDA_CHECK(cudaGetDevice(&dev));
-      TUMBLER_CUDA_CHECK(cudaDeviceGetAttribute(&cooperative, cudaDevAttrCooperativeLaunch, dev));
-      if (!cooperative) throw std::runtime_error("CUDA backend: this device has no cooperative launch");
+      if (!cooperative_launch()) throw std::runtime_error("CUDA backend: this device has no cooperative launch");
       TUMBLER_CUDA_CHECK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, dev));
       TUMBLER_CUDA_CHECK(cudaOccupancyMaxActiveBlocksPerMultiprocessor(
           &per_sm, persistent_function(lanes_), kBlock, 0));
@@ -616,7 +625,7 @@ class CudaSimulation final : public Simulation {
     x_build_ = DeviceArray<Vec3>(n);
     id_ = DeviceArray<unsigned>(n);
     open_gate_ = DeviceArray<int>(3);
-    open_gate_.upload({1, 0, 0});  // "a rebuild is due", for the reorder's counting sort
+    open_gate_.upload({1, 0, 0}, stream_);  // "a rebuild is due", for the reorder's counting sort
     radius_ = DeviceArray<double>(n);
     inv_mass_ = DeviceArray<double>(n);
     inv_inertia_ = DeviceArray<double>(n);
@@ -660,6 +669,9 @@ class CudaSimulation final : public Simulation {
     sorted_ = DeviceArray<unsigned>(n);
     scan_sums_ = DeviceArray<int>(scan_chunks(grid_));
     rebuild_kernels_ = make_rebuild_kernels();
+    if (rebuild_kernels_[kCellSortKernels - 1].func != reinterpret_cast<void*>(&scatter_particles)) {
+      throw std::logic_error("CUDA backend: the counting sort is not the rebuild's first kCellSortKernels kernels");
+    }
     device_bytes_ = 0;
     for (int b = 0; b < 2; ++b) device_bytes_ += x_[b].bytes() + v_[b].bytes() + w_[b].bytes();
     device_bytes_ += x_build_.bytes() + id_.bytes() + open_gate_.bytes() + radius_.bytes() + inv_mass_.bytes() + inv_inertia_.bytes() +
