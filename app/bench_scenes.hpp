@@ -28,10 +28,10 @@ BedState tile_along_axis(const engine::Snapshot& bed, int copies, double length)
 // memory layout of a bed that has mixed for a while, where a particle's neighbours sit
 // anywhere in the arrays, instead of the settled lattice's nearly spatial order (bench
 // --shuffled), as a long mixing run leaves it without sorts (scripts/particle_order.py).
-// Both backends sort their particles by cell (neighbours.reorder_every; the CPU at its
-// first rebuild, the CUDA backend before its first step, both every reorder_every
-// rebuilds after), so the shuffle lasts only until then; `bench --shuffled
-// --reorder-every 0` keeps it.
+// The CPU backend sorts its particles by cell at its first rebuild and every
+// neighbours.reorder_every after, and so does the CUDA backend with --sort-by-cell
+// (before its first step), so the shuffle lasts only until then; `--reorder-every 0`
+// keeps it.
 void shuffle_particles(BedState& bed, unsigned seed);
 
 }  // namespace app

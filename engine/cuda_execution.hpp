@@ -32,6 +32,12 @@ struct CudaExecution {
   // default threads per particle is chosen from the particles of all of them together,
   // the card's load, not from one scene's (threads_per_particle below).
   int concurrent_scenes = 1;
+  // Sort the particles by cell every neighbours.reorder_every rebuilds, as the CPU backend
+  // does (engine/cuda/reorder_kernels.cuh; no result changes). Off by default until its
+  // device test (CudaBackend.SortingByCellChangesNoResult) has passed on the GPU test
+  // machine: written in session 21, when no device could be started. bench and the study
+  // commands: --sort-by-cell.
+  bool sort_by_cell = false;
 };
 
 // The combinations the CUDA step kernels are compiled for (step_function in

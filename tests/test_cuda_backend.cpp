@@ -304,8 +304,9 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   ASSERT_GE(cpu_diag.reorders, 3) << "the CPU should sort at several rebuilds";
   std::map<std::uint32_t, int> cpu_species;
   for (std::size_t i = 0; i < a.id.size(); ++i) cpu_species[a.id[i]] = a.species[i];
-  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
-                                CudaExecution{1, StepPath::Plain}, CudaExecution{2, StepPath::Graph}}) {
+  for (CudaExecution e : {CudaExecution{4, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
+                          CudaExecution{1, StepPath::Plain}, CudaExecution{2, StepPath::Graph}}) {
+    e.sort_by_cell = true;
     auto gpu = started_from(s, Backend::Cuda, bed, e);
     gpu->advance(steps);
     const Snapshot b = gpu->snapshot(false);
@@ -324,15 +325,17 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
       ASSERT_EQ(b.species[i], cpu_species.at(b.id[i])) << "the species of particle " << i;
     }
   }
-  auto straight = started_from(s, Backend::Cuda, bed);
-  auto first = started_from(s, Backend::Cuda, bed);
+  CudaExecution sorting;
+  sorting.sort_by_cell = true;
+  auto straight = started_from(s, Backend::Cuda, bed, sorting);
+  auto first = started_from(s, Backend::Cuda, bed, sorting);
   straight->advance(1000);
   first->advance(1000);
   ASSERT_GE(first->diagnostics().reorders, 2);
   const EngineState saved = first->state();
   EXPECT_FALSE(saved.pairs.empty());
   straight->advance(1050);
-  auto resumed = make_simulation(s, Backend::Cuda);
+  auto resumed = make_simulation(s, Backend::Cuda, sorting);
   resumed->restore(saved);
   resumed->advance(1050);
   EXPECT_EQ(max_relative_difference(straight->snapshot(false), resumed->snapshot(false)), 0.0);

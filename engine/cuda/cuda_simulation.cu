@@ -23,7 +23,8 @@
 // the CPU backend, and a rebuild happens at exactly the steps where the CPU backend
 // rebuilds.
 //
-// Particles are sorted by cell from time to time (reorder_kernels.cuh), at the first chunk
+// With CudaExecution::sort_by_cell, particles are sorted by cell from time to time
+// (reorder_kernels.cuh), at the first chunk
 // of steps after a new state and then whenever the host has seen neighbours.reorder_every
 // more rebuilds at its checks than at the last sort: a particle's array index is then not
 // its persistent id (DeviceView::id). Snapshots and saved states are put back in id order
@@ -201,6 +202,7 @@ class CudaSimulation final : public Simulation {
     }
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
+    sort_by_cell_ = execution.sort_by_cell;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
     // Everything that may refuse the scene has run: from here the stream is owned, and a
     // later failure destroys it before the exception leaves (no destructor runs then).
@@ -837,7 +839,7 @@ class CudaSimulation final : public Simulation {
   // Sorts the particles by cell (reorder_kernels.cuh) when neighbours.reorder_every
   // rebuilds have been seen since the last sort, and before the first step of a state.
   void reorder_if_due() {
-    const int every = scene_.neighbours.reorder_every;
+    const int every = sort_by_cell_ ? scene_.neighbours.reorder_every : 0;
     if (every <= 0 || rebuilds_seen_ < next_reorder_at_) return;
     reorder();
     next_reorder_at_ = rebuilds_seen_ + every;
@@ -1000,6 +1002,7 @@ class CudaSimulation final : public Simulation {
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   bool pooled_ = false;
+  bool sort_by_cell_ = false;  // CudaExecution::sort_by_cell
   double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;
