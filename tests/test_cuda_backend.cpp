@@ -343,6 +343,20 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   on_cpu->restore(saved);
   on_cpu->advance(1050);
   EXPECT_LE(max_relative_difference(straight->snapshot(false), on_cpu->snapshot(false)), 1e-9);
+
+  // Polydisperse grains (diameter_spread 0.2): 44-slot rows, and each partner's own radius
+  // and inertia gathered, moved by the sort with the rest.
+  Scene poly = s;
+  poly.particles.diameter_spread = 0.2;
+  const Snapshot poly_bed = settled_on_device(poly);
+  auto poly_cpu = started_from(poly, Backend::Cpu, poly_bed);
+  poly_cpu->advance(1000);
+  CudaExecution poly_sorting{4, StepPath::Graph};
+  poly_sorting.sort_by_cell = true;
+  auto poly_gpu = started_from(poly, Backend::Cuda, poly_bed, poly_sorting);
+  poly_gpu->advance(1000);
+  EXPECT_GE(poly_gpu->diagnostics().reorders, 1);
+  EXPECT_EQ(max_relative_difference(poly_cpu->snapshot(false), poly_gpu->snapshot(false)), 0.0);
 }
 
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {
