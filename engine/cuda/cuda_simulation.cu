@@ -331,7 +331,7 @@ class CudaSimulation final : public Simulation {
     s.drum_angle = theta_;
     s.omega = omega_;
     s.rebuilds = flags_.download(stream_)[2];
-    const std::vector<unsigned> id = id_.download(stream_);
+    const std::vector<unsigned> id = ids_if_sorted();
     s.position = by_id(x_[cur_].download(stream_), id);
     s.velocity = by_id(v_[cur_].download(stream_), id);
     s.angular_velocity = by_id(w_[cur_].download(stream_), id);
@@ -347,11 +347,11 @@ class CudaSimulation final : public Simulation {
     for (std::size_t i = 0; i < n; ++i) {
       for (int k = 0; k < count[i]; ++k) {
         const Vec3& h = hist[k * n + i];
-        if (nonzero(h)) s.pairs.push_back({id[i], id[idx[k * n + i]], h});
+        if (nonzero(h)) s.pairs.push_back({id_of(id, i), id_of(id, idx[k * n + i]), h});
       }
       for (int w = 0; w < nw; ++w) {
         const Vec3& h = wall_hist[w * n + i];
-        if (nonzero(h)) s.walls.push_back({id[i], w, h});
+        if (nonzero(h)) s.walls.push_back({id_of(id, i), w, h});
       }
     }
     return s;
@@ -417,7 +417,7 @@ class CudaSimulation final : public Simulation {
     s.time = time_;
     s.drum_angle = theta_;
     // In persistent id order, as species_ (set by the index of such a snapshot) is.
-    const std::vector<unsigned> id = identity_order_ ? std::vector<unsigned>{} : id_.download(stream_);
+    const std::vector<unsigned> id = ids_if_sorted();
     s.position = by_id(x_[cur_].download(stream_), id);
     s.radius = by_id(radius_.download(stream_), id);
     s.species = species_;
@@ -535,22 +535,25 @@ class CudaSimulation final : public Simulation {
     for (int r = 0; r < kForced; ++r) rebuild[r] = forced.microseconds(2 * r, 2 * r + 1);
     out.push_back({"neighbour rebuild (forced, 8 kernels), median", median(rebuild), "us"});
 
-    // 3b. Sorts by cell (reorder_kernels.cuh), forced likewise: they change no result.
-    const long long sorts_before = reorders_;
-    Events sort_marks(2 * kForced);
-    for (int r = 0; r < kForced; ++r) {
-      sort_marks.record(2 * r, stream_);
-      reorder();
-      sort_marks.record(2 * r + 1, stream_);
+    // 3b. Sorts by cell (reorder_kernels.cuh), forced likewise (they change no result);
+    // only with --sort-by-cell, which stays opt-in until the sort's device test has passed.
+    if (sort_by_cell_) {
+      const long long sorts_before = reorders_;
+      Events sort_marks(2 * kForced);
+      for (int r = 0; r < kForced; ++r) {
+        sort_marks.record(2 * r, stream_);
+        reorder();
+        sort_marks.record(2 * r + 1, stream_);
+      }
+      TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
+      std::vector<double> sort_us(kForced);
+      for (int r = 0; r < kForced; ++r) sort_us[r] = sort_marks.microseconds(2 * r, 2 * r + 1);
+      out.push_back({"sort by cell (forced: counting sort, places, " +
+                         std::to_string(permute_passes(reorder_columns(), scratch_arrays().data(), 1).size()) +
+                         " passes of moves), median",
+                     median(sort_us), "us"});
+      out.push_back({"sorts by cell in the timed steps", static_cast<double>(sorts_before - sorts_at_start), ""});
     }
-    TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
-    std::vector<double> sort_us(kForced);
-    for (int r = 0; r < kForced; ++r) sort_us[r] = sort_marks.microseconds(2 * r, 2 * r + 1);
-    out.push_back({"sort by cell (forced: counting sort, places, " +
-                       std::to_string(permute_passes(reorder_columns(), scratch_arrays().data(), 1).size()) +
-                       " passes of moves), median",
-                   median(sort_us), "us"});
-    out.push_back({"sorts by cell in the timed steps", static_cast<double>(sorts_before - sorts_at_start), ""});
 
     // 4. The instability check's device work and read-back, as the host waits for it.
     std::vector<double> diag(kForced);
@@ -893,6 +896,14 @@ class CudaSimulation final : public Simulation {
   // What the next step writes (x, v, w [1 - cur]): the sort's scratch.
   std::array<void*, kScratchArrays> scratch_arrays() const {
     return {x_[1 - cur_].get(), v_[1 - cur_].get(), w_[1 - cur_].get()};
+  }
+
+  // The persistent id of each index once sorted; empty while the arrays are in id order.
+  std::vector<unsigned> ids_if_sorted() const {
+    return identity_order_ ? std::vector<unsigned>{} : id_.download(stream_);
+  }
+  static std::uint32_t id_of(const std::vector<unsigned>& id, std::size_t i) {
+    return id.empty() ? static_cast<std::uint32_t>(i) : id[i];
   }
 
   // a[i] of the particle at index i, put at its persistent id (no ids: a is in id order).
