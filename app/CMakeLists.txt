@@ -6,6 +6,7 @@ add_executable(tumbler
   bench_scenes.cpp
   progress_printer.cpp
   backend_option.cpp
+  output_directory.cpp
   study_commands.cpp
   mpi_launch_check.cpp
 )

@@ -1,5 +1,7 @@
 #include "app/backend_option.hpp"
 
+#include <cmath>
+
 #include <omp.h>
 
 #include <stdexcept>
@@ -13,6 +15,17 @@ void add_backend_option(CLI::App& cmd, std::string& value) {
   cmd.add_option("--backend", value, "cpu, cuda, or auto (CUDA where a device is present)")
       ->check(CLI::IsMember({"cpu", "cuda", "auto"}))
       ->capture_default_str();
+}
+
+CLI::Validator finite_non_negative() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0.0;
+        if (!CLI::detail::lexical_cast(text, v)) return "expected a number, found " + text;
+        if (!std::isfinite(v) || v < 0.0) return "expected a finite number >= 0, found " + text;
+        return {};
+      },
+      "FINITE >= 0");
 }
 
 void add_threads_option(CLI::App& cmd, int& value) {

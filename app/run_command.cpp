@@ -1,4 +1,6 @@
 // tumbler run SCENE.json: one point, with progress, result.h5, summary.json, snapshots.
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -7,6 +9,7 @@
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
+#include "app/output_directory.hpp"
 #include "app/progress_printer.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
@@ -26,13 +29,26 @@ struct RunArgs {
   int threads = 0;
   bool dry_run = false;
   bool quiet = false;
-  double snapshot_interval = -1.0;
+  double snapshot_interval = 0.0;
+  const CLI::Option* snapshot_option = nullptr;  // given: overrides the scene's
 };
+
+// Where a run's snapshot series is written until the run has finished: a run that fails
+// or goes unstable must leave the directory's earlier output as it was (its result.h5 and
+// summary.json stay until a new run succeeds, so must the snapshots beside them). The
+// .xdmf names the .h5 relative to itself, so the pair moves up unchanged.
+std::filesystem::path staging_dir(const std::filesystem::path& out) {
+  return out / (".run-partial-" + std::to_string(::getpid()));
+}
 
 int run(const RunArgs& a) {
   apply_threads(a.threads);
   engine::Scene scene = engine::read_scene_file(a.scene);
-  if (a.snapshot_interval >= 0.0) {
+  if (a.snapshot_option && a.snapshot_option->count() > 0) {
+    if (!(a.snapshot_interval >= 0.0) || !std::isfinite(a.snapshot_interval))
+      throw engine::InputError("command line", "--snapshot-interval",
+                               "expected a number of seconds >= 0 (0: no snapshots), found " +
+                                   std::to_string(a.snapshot_interval));
     const double steps = a.snapshot_interval / scene.time.dt;
     if (a.snapshot_interval > 0.0 && std::abs(steps - std::round(steps)) > 1e-6 * steps) {
       throw engine::InputError("command line", "--snapshot-interval",
@@ -49,9 +65,18 @@ int run(const RunArgs& a) {
   const std::filesystem::path out =
       a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
   // The directory is made only for what is written; a run that does not finish leaves
-  // none behind (discard_partial_output below).
+  // none behind, nor changes what an earlier run left there (discard_partial_output).
+  // The default directory comes from the scene's name, so an error there is the scene's.
+  const std::string out_source = a.out.empty() ? a.scene : "command line";
+  const std::string out_field = a.out.empty() ? "/name" : "--out";
+  check_output_directory(out.string(), out_source, out_field);
   const bool out_existed = std::filesystem::exists(out);
-  std::filesystem::create_directories(out);
+  const std::filesystem::path staging = staging_dir(out);
+  try {
+    std::filesystem::create_directories(staging);
+  } catch (const std::filesystem::filesystem_error& e) {
+    throw engine::InputError(out_source, out_field, "cannot make the output directory: " + std::string(e.what()));
+  }
 
   std::unique_ptr<study::SnapshotWriter> snapshots;
   study::RunOptions options;
@@ -59,7 +84,7 @@ int run(const RunArgs& a) {
   ProgressPrinter progress(a.quiet);
   options.on_progress = [&](const study::RunProgress& p) { progress(p); };
   if (scene.output.snapshot_interval > 0.0) {
-    snapshots = std::make_unique<study::SnapshotWriter>(out.string(), "snapshots");
+    snapshots = std::make_unique<study::SnapshotWriter>(staging.string(), "snapshots");
     options.on_snapshot = [&](const engine::Snapshot& s) { snapshots->write(s); };
   }
   if (!a.quiet) {
@@ -67,16 +92,13 @@ int run(const RunArgs& a) {
               << scene.time.dt << " s, backend " << engine::to_string(backend) << ") -> "
               << out.string() << "\n";
   }
-  // A run that does not finish leaves nothing half-written: its snapshots (a partial
-  // series of a run that has no result) go, and so does the directory if this run made it.
+  // A run that does not finish leaves nothing half-written: its staged snapshots (a
+  // partial series of a run that has no result) go, and so does the directory if this run
+  // made it; an earlier run's files there are not touched.
   auto discard_partial_output = [&] {
     std::error_code ec;
-    if (snapshots) {
-      const std::string h5 = snapshots->h5_path(), xdmf = snapshots->xdmf_path();
-      snapshots.reset();
-      std::filesystem::remove(xdmf, ec);
-      std::filesystem::remove(h5, ec);
-    }
+    snapshots.reset();
+    std::filesystem::remove_all(staging, ec);
     if (!out_existed && std::filesystem::is_empty(out, ec)) std::filesystem::remove(out, ec);
   };
   study::RunResult r;
@@ -93,9 +115,23 @@ int run(const RunArgs& a) {
     discard_partial_output();
     return kExitUnstable;
   }
+  // Finished: this run's files replace the directory's earlier ones, each by a rename
+  // (the result and summary are written atomically too). A run without snapshots removes
+  // an earlier run's series, so that none is left beside a result it does not belong to.
   study::write_result((out / "result.h5").string(), r);
   const std::string summary = study::summary_json(r).dump(2) + "\n";
   study::write_text_atomically(out / "summary.json", summary);
+  for (const char* name : {"snapshots.h5", "snapshots.xdmf"}) {
+    std::error_code ec;
+    if (snapshots && std::filesystem::exists(staging / name)) {
+      std::filesystem::rename(staging / name, out / name);
+    } else {
+      std::filesystem::remove(out / name, ec);
+    }
+  }
+  snapshots.reset();
+  std::error_code ec;
+  std::filesystem::remove_all(staging, ec);
   std::cout << summary;
   return kExitOk;
 }
@@ -110,8 +146,9 @@ Command add_run_command(CLI::App& root) {
   cmd->add_option("--out", args->out, "output directory (default results/<scene name>)");
   cmd->add_flag("--dry-run", args->dry_run, "print the resolved scene as JSON and exit");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
-  cmd->add_option("--snapshot-interval", args->snapshot_interval,
-                  "seconds between particle snapshots (HDF5 + XDMF); overrides the scene");
+  args->snapshot_option =
+      cmd->add_option("--snapshot-interval", args->snapshot_interval,
+                      "seconds between particle snapshots (HDF5 + XDMF; 0: none); overrides the scene");
   add_backend_option(*cmd, args->backend);
   add_threads_option(*cmd, args->threads);
   return [args] { return run(*args); };

@@ -16,6 +16,7 @@
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
+#include "app/output_directory.hpp"
 #include "app/progress_printer.hpp"
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
@@ -140,6 +141,11 @@ study::Study load(const StudyArgs& a) {
   study::Study s = study::read_study_file(a.study);
   if (!a.backend.empty()) s.backend = a.backend;
   if (!a.cache.empty()) s.cache_dir = a.cache;
+  // Before anything runs: a cache or report directory that cannot be made is bad input.
+  check_output_directory(s.cache_dir, a.cache.empty() ? s.file : "command line",
+                         a.cache.empty() ? "/cache_dir" : "--cache");
+  check_output_directory(a.out.empty() ? (std::filesystem::path("results") / s.name).string() : a.out,
+                         a.out.empty() ? s.file : "command line", a.out.empty() ? "/name" : "--out");
   return s;
 }
 
@@ -567,11 +573,11 @@ void add_stop_after(CLI::App* cmd, StudyArgs& a) {
                   "checkpoint a point being simulated every SECONDS of wall time (default 300; 0: "
                   "never): a run stopped or killed continues from it when evaluated again "
                   "(CPU and CUDA backends; DIR/checkpoints/ beside the cache)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finite_non_negative());
   cmd->add_option("--stop-after", a.stop_after,
                   "start no new point after SECONDS of wall time (points running then finish and "
                   "are cached); exit 4 if any point was left, run the same command again to continue")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finite_non_negative());
 }
 
 Command add_driver(CLI::App& root, const char* verb, const char* help, study::Driver driver) {

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <vector>
@@ -80,6 +81,11 @@ class DuplicateKeyCheck {
 }  // namespace
 
 json read_json_file(const std::string& path, const std::string& what) {
+  // A directory opens as a stream on Linux and fails only at the first read, with the
+  // standard library's message; say what was expected instead.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path, "", "expected the " + what + " (a JSON file), found a directory");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "cannot open the " + what + ": " + std::strerror(errno));
   try {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace engine {
 
@@ -33,7 +34,11 @@ std::int64_t particle_count_from_fill(double fill, double radius, double length,
                                       double packing_fraction, double diameter) {
   const double bed_solid = fill * kPi * radius * radius * length * packing_fraction;
   const double sphere = kPi * diameter * diameter * diameter / 6.0;
-  return static_cast<std::int64_t>(std::llround(bed_solid / sphere));
+  const double n = bed_solid / sphere;
+  // Saturates rather than overflowing llround (an absurd drum): callers compare against
+  // kMaxParticleCount.
+  if (!(n < 9e18)) return std::numeric_limits<std::int64_t>::max();
+  return static_cast<std::int64_t>(std::llround(n));
 }
 
 std::vector<Plate> resolve_plates(const BaffleSpec& b, const DrumSpec& drum) {

@@ -47,6 +47,12 @@ struct ContactSpec {
   double damping = 1e-5;         // gamma_n [s]
 };
 
+// The most particles a scene may have. Both backends index a particle's neighbour slots
+// and wall histories as slot * N + i in 32-bit ints (44 slots on the device, so N below
+// 4.8e7), and 1e7 particles already take 8.8 GB of device memory (bench/RESULTS.md); a
+// scene file asking for more is refused before anything is allocated.
+inline constexpr std::int64_t kMaxParticleCount = 40'000'000;
+
 struct ParticleSpec {
   double diameter = 0.003;       // mean d [m]
   double diameter_spread = 0.0;  // uniform in d*(1 -+ spread); 0 = monodisperse

@@ -241,7 +241,7 @@ void read_particles(const Block& root, Scene& s) {
 
   const double r = s.drum.radius, l = s.drum.length, d = p.diameter;
   if (b.has("count")) {
-    p.count = b.integer("count", 0, 1, std::numeric_limits<std::int64_t>::max());
+    p.count = b.integer("count", 0, 1, kMaxParticleCount);
     if (b.has("fill")) {
       p.fill = b.number("fill", 0.0, kOpenUnit);
       const auto n = particle_count_from_fill(p.fill, r, l, p.packing_fraction, d);
@@ -262,6 +262,10 @@ void read_particles(const Block& root, Scene& s) {
     p.count = particle_count_from_fill(p.fill, r, l, p.packing_fraction, d);
     if (p.count < 1) b.fail("fill", "fill " + fmt(p.fill) + " gives no particles");
   }
+  if (p.count > kMaxParticleCount)
+    b.fail(b.has("count") ? "count" : "fill",
+           "this drum and fill give " + std::to_string(p.count) + " particles; at most " +
+               std::to_string(kMaxParticleCount) + " can be simulated (engine/scene.hpp)");
 
   // Walls default to the particles' material.
   const Block w = root.child("walls", {"youngs_modulus", "poisson_ratio"});
@@ -317,6 +321,10 @@ void read_baffles(const Block& root, Scene& s) {
   const bool derived =
       bs.arrangement == Arrangement::Alternate || bs.arrangement == Arrangement::Traditional;
   bs.count = static_cast<int>(b.integer("count", bs.count, derived ? 1 : 0));
+  // Checked before the plates are made: a count of 1e9 would allocate them all first.
+  if (derived && bs.count > kMaxPlates)
+    b.fail("count", "at most " + std::to_string(kMaxPlates) +
+                        " baffle plates can be simulated, found a count of " + std::to_string(bs.count));
   if (bs.arrangement == Arrangement::Traditional) {
     if (b.has("length_ratio") && bs.length_ratio != 1.0)
       b.fail("length_ratio",
@@ -482,6 +490,10 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
        "settling", "mixing", "neighbours", "diagnostics", "output", "numerics", "fidelity",
        "derived"});
   s.name = root.string("name", s.name);
+  // The name is the default output directory, results/<name> (tumbler run): one plain
+  // path component, so that a scene cannot write outside results/ or into it directly.
+  if (!usable_as_directory_name(s.name))
+    root.fail("name", std::string(kDirectoryNameRule) + ", found \"" + s.name + "\"");
   s.fidelity = root.string("fidelity", s.fidelity);
   s.seed = root.unsigned_integer("seed", s.seed);
   read_drum(root.child("drum", {"radius", "length", "rpm", "omega"}), s.drum);
@@ -494,11 +506,18 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
   read_settling(root, s);
   read_mixing(root, s);
   read_rest(root, s);
+  // Informational (scene_to_json writes it so that a dump reads back): recomputed, never
+  // read, so a dump whose fill was edited is not contradicted by its stale count.
   root.child("derived", {"particle_count", "dt_rayleigh", "dt_hertz", "dt_limit"});
   // Last: the lattice depends on the drum, the grains and the plates together.
   const std::string shortfall = lattice_shortfall(s);
   if (!shortfall.empty()) throw InputError(source_name, "/particles", shortfall);
   return s;
+}
+
+bool usable_as_directory_name(const std::string& name) {
+  return !name.empty() && name != "." && name != ".." &&
+         name.find_first_of(std::string("/\\\0", 3)) == std::string::npos;
 }
 
 Scene read_scene_file(const std::string& path) {

@@ -42,6 +42,13 @@ namespace engine {
 // message) on the first defect found.
 Scene scene_from_json(const nlohmann::json& j, const std::string& source_name);
 
+// Scene and study names are their default output directories (results/<name>): one plain
+// path component, so that a file cannot make a command write outside results/ or into it
+// directly.
+inline constexpr const char* kDirectoryNameRule =
+    "expected a name usable as a directory name (not empty, \".\" or \"..\", without '/' or '\\')";
+bool usable_as_directory_name(const std::string& name);
+
 // Reads, parses and resolves a scene file. Unreadable files and JSON syntax errors are
 // InputErrors too (path "", the message carries the parse error's line and column).
 Scene read_scene_file(const std::string& path);

@@ -78,7 +78,9 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   }
   // Even under --quiet: a file moved out of the cache is something the user must hear of.
   if (found.kind == CacheLookup::Kind::Corrupt) {
-    std::fprintf(stderr, "cache: %s (evaluating again)\n", found.message.c_str());
+    std::fprintf(stderr, "cache: %s (%s)\n", found.message.c_str(),
+                 cache_only_ ? "not evaluated: the point is missing until a study evaluates it"
+                             : "evaluating again");
   }
   const std::filesystem::path checkpoint =
       std::filesystem::path(study_.cache_dir) / "checkpoints" / (e.cache_key + ".h5");

@@ -145,15 +145,6 @@ std::string quarantine_file(const std::string& dir, const std::string& key, cons
   return move_aside(dir, "quarantine", key, path);
 }
 
-std::uint64_t fnv1a_64(std::string_view bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (const char c : bytes) {
-    h ^= static_cast<unsigned char>(c);
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
-
 // The scene's name and fidelity level are labels, not physics: leaving them out lets the
 // same design point, reached from two studies whose base scenes are named differently (or
 // that reach the same dt/Y/precision by a level or by hand), share one entry.
@@ -169,7 +160,9 @@ std::string cache_key(const engine::Scene& scene) {
   return key_of_canonical(canonical_scene_json(scene));
 }
 
-PointCache::PointCache(std::string dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
+// The directory is made by the first store, not here: a command that only reads the
+// cache (report, confirm's look at the screening) leaves no empty directory behind.
+PointCache::PointCache(std::string dir) : dir_(std::move(dir)) {}
 
 std::string PointCache::path_for(const engine::Scene& scene) const {
   return (fs::path(dir_) / (cache_key(scene) + ".h5")).string();
@@ -204,7 +197,7 @@ CacheLookup PointCache::lookup(const engine::Scene& scene) const {
     CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
     try {
       const std::string dest = move_aside(dir_, "quarantine", key, path);
-      out.message = why + "; moved to '" + dest + "'; the point will be evaluated again";
+      out.message = why + "; moved to '" + dest + "'";
     } catch (const std::exception& e) {
       // Evaluating now would store over the file: stop instead, leaving it as it is.
       throw engine::InputError(path, "",
@@ -249,6 +242,7 @@ void PointCache::store(const engine::Scene& scene, RunResult r) const {
     throw std::invalid_argument("PointCache::store: the result has physics_version " +
                                 std::to_string(r.provenance.physics_version) + ", expected " +
                                 std::to_string(engine::kPhysicsVersion));
+  fs::create_directories(dir_);
   write_result((fs::path(dir_) / (key_of_canonical(canonical) + ".h5")).string(), r);
 }
 
@@ -260,6 +254,8 @@ std::vector<RunResult> PointCache::all(
   // Temporaries end in ".tmp.<pid>.<hex>" and the quarantine is a directory, so only
   // regular *.h5 files are entries.
   std::vector<fs::path> files;
+  std::error_code missing;
+  if (!fs::exists(dir_, missing)) return {};  // nothing stored yet
   for (const auto& e : fs::directory_iterator(dir_)) {
     std::error_code ec;
     if (e.path().extension() == ".h5" && !e.is_directory(ec)) files.push_back(e.path());

@@ -35,15 +35,12 @@
 #include <vector>
 
 #include "engine/scene.hpp"
+#include "study/fnv1a.hpp"
 #include "study/run_result.hpp"
 
 namespace study {
 
-// FNV-1a, 64-bit: offset basis 0xcbf29ce484222325, prime 0x100000001b3, one byte at a time
-// (http://www.isthe.com/chongo/tech/comp/fnv/). Chosen because it is tiny, specified and
-// stable across platforms and library versions; it is not cryptographic, hence the
-// scene_json comparison on every hit.
-std::uint64_t fnv1a_64(std::string_view bytes);
+// The key's hash is fnv1a_64 (study/fnv1a.hpp).
 
 // engine::scene_to_json(scene) without its informational "derived" block (recomputed from
 // the rest, so it adds nothing but would tie keys to the formulas) and without its "name"
@@ -67,7 +64,8 @@ struct CacheLookup {
 
 class PointCache {
  public:
-  // Creates the directory (and its parents) if needed.
+  // The directory (and its parents) is made by the first store(); until then lookups miss
+  // and all() is empty.
   explicit PointCache(std::string dir);
 
   // dir/<cache_key(scene)>.h5

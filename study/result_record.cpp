@@ -1,10 +1,13 @@
 #include "study/result_record.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <string_view>
 
+#include "study/fnv1a.hpp"
 #include "study/hdf5_file.hpp"
 
 namespace study {
@@ -71,7 +74,8 @@ constexpr ProvenanceString kProvenanceStrings[] = {
     {"finished_utc", &Provenance::finished_utc},
 };
 
-void write_mixing(h5::Group g, const MixingTime& m) {
+template <class Sink>
+void write_mixing(Sink g, const MixingTime& m) {
   for (const auto& f : kMixingDoubles) g.write_double_attribute(f.name, m.*f.member);
   for (const auto& f : kMixingBools) g.write_int64_attribute(f.name, m.*f.member ? 1 : 0);
 }
@@ -106,7 +110,8 @@ void check_axial(const AxialDiagnostics& a) {
                                     std::to_string(m));
 }
 
-void write_axial(h5::Group g, const AxialDiagnostics& a) {
+template <class Sink>
+void write_axial(Sink g, const AxialDiagnostics& a) {
   const auto& s = a.series;
   g.write_double_attribute("drum_length", s.drum_length);
   g.write_double_attribute("convective_share", a.convective_share);
@@ -184,7 +189,10 @@ void check_curve(const objectives::MixingCurve& c) {
                                 std::to_string(c.axial_index.size()));
 }
 
-void write_all(h5::File& f, const RunResult& r) {
+// Sink: an h5::File (writing the record) or a DigestSink (taking its digest): the one list
+// of what a record holds serves both, so the digest cannot leave a field out.
+template <class Sink>
+void write_all(Sink& f, const RunResult& r) {
   f.write_string_attribute("schema", kResultSchema);
   f.write_int64_attribute("schema_version", kResultSchemaVersion);
   f.write_string_attribute("scene_json", r.scene_json);
@@ -196,22 +204,77 @@ void write_all(h5::File& f, const RunResult& r) {
   for (const auto& p : kProvenanceStrings) f.write_string_attribute(p.name, r.provenance.*p.member);
   f.write_int64_attribute("physics_version", r.provenance.physics_version);
 
-  h5::Group curve = f.create_group("curve");
+  auto curve = f.create_group("curve");
   curve.write_double_attribute("cell_size", r.curve.cell_size);
   curve.write_int64_attribute("axial_slices", r.curve.axial_slices);
   curve.write_doubles("time", r.curve.time);
   curve.write_doubles("index", r.curve.index);
   curve.write_doubles("axial_index", r.curve.axial_index);
 
-  h5::Group obj = f.create_group("objectives");
+  auto obj = f.create_group("objectives");
   write_mixing(obj.create_group("target"), r.mixing);
   write_mixing(obj.create_group("t95"), r.mixing95);
 
-  h5::Group t = f.create_group("timings");
+  auto t = f.create_group("timings");
   for (const auto& d : kTimingDoubles) t.write_double_attribute(d.name, r.timings.*d.member);
   for (const auto& c : kTimingCounts) t.write_int64_attribute(c.name, r.timings.*c.member);
 
   if (r.axial.present) write_axial(f.create_group("axial"), r.axial);
+}
+
+// The record's digest: write_all's calls, each hashed in order as its kind, its group
+// path and name, and its value's bytes (native byte order; every platform tumbler builds
+// on is little-endian), each length-prefixed so that no two different records give the
+// same byte stream. Written as the root attribute "digest" (16 hex digits) beside the
+// values; a reader recomputes it from the values it read, so a value damaged after it
+// was written (a flipped bit, an edited number) makes the file corrupt instead of trusted.
+class DigestSink {
+ public:
+  DigestSink(std::uint64_t* h, std::string path) : h_(h), path_(std::move(path)) {}
+  DigestSink create_group(const std::string& name) { return DigestSink(h_, path_ + name + "/"); }
+  void write_string_attribute(const std::string& name, const std::string& v) { item('s', name, v); }
+  void write_double_attribute(const std::string& name, double v) { item('d', name, bytes_of(&v, 1)); }
+  void write_int64_attribute(const std::string& name, std::int64_t v) { item('i', name, bytes_of(&v, 1)); }
+  void write_doubles(const std::string& name, const std::vector<double>& v) {
+    item('D', name, bytes_of(v.data(), v.size()));
+  }
+  void write_int64s(const std::string& name, const std::vector<std::int64_t>& v) {
+    item('I', name, bytes_of(v.data(), v.size()));
+  }
+
+ private:
+  template <class T>
+  static std::string_view bytes_of(const T* p, std::size_t n) {
+    return {reinterpret_cast<const char*>(p), n * sizeof(T)};
+  }
+  void piece(std::string_view b) {
+    const std::uint64_t size = b.size();
+    *h_ = fnv1a_64(bytes_of(&size, 1), *h_);
+    *h_ = fnv1a_64(b, *h_);
+  }
+  void item(char kind, const std::string& name, std::string_view value) {
+    piece(std::string_view(&kind, 1));
+    piece(path_ + name);
+    piece(value);
+  }
+  std::uint64_t* h_;
+  std::string path_;
+};
+
+std::string record_digest(const RunResult& r) {
+  std::uint64_t h = kFnv1aBasis;
+  DigestSink sink(&h, "/");
+  write_all(sink, r);
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int i = 0; i < 16; ++i) out[static_cast<std::size_t>(i)] = kHex[(h >> (4 * (15 - i))) & 0xf];
+  return out;
+}
+
+// Every record writer goes through this: the values, then their digest.
+void write_all_with_digest(h5::File& f, const RunResult& r) {
+  write_all(f, r);
+  f.write_string_attribute("digest", record_digest(r));
 }
 
 RunResult read_all(const h5::File& f, const std::string& path) {
@@ -277,6 +340,16 @@ RunResult read_all(const h5::File& f, const std::string& path) {
   } else {
     r.axial = absent_axial();
   }
+  // Records written before the digest existed have none and are trusted as before (the
+  // cache keeps them). A digest is recomputed by this version's writer, so it is checked
+  // only on records of this schema version (bump the version when write_all changes).
+  if (version == kResultSchemaVersion && f.has_attribute("digest")) {
+    const std::string stored = f.read_string_attribute("digest");
+    if (stored != record_digest(r))
+      throw corrupt("its values do not match the digest written with them (digest " + stored +
+                    ", the values give " + record_digest(r) +
+                    "): the file was changed or damaged after it was written");
+  }
   return r;
 }
 
@@ -304,7 +377,7 @@ RunStatus run_status_from_string(const std::string& s) {
 void write_result_into(h5::File& f, const RunResult& r) {
   check_curve(r.curve);
   check_axial(r.axial);
-  write_all(f, r);
+  write_all_with_digest(f, r);
 }
 
 RunResult read_result_from(const h5::File& f, const std::string& path) {
@@ -325,7 +398,7 @@ void write_result(const std::string& path, const RunResult& r) {
   try {
     {
       h5::File f = h5::File::create(tmp);
-      write_all(f, r);
+      write_all_with_digest(f, r);
       f.flush();
       f.close();
     }

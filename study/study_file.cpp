@@ -550,6 +550,8 @@ Study read_study_file(const std::string& path) {
                   "replicates", "base_seed", "cache_dir", "driver", "optimise", "sweep", "sample",
                   "fidelity"});
   s.name = root.string("name", fs::path(path).stem().string());
+  if (!engine::usable_as_directory_name(s.name))
+    root.fail("name", std::string(engine::kDirectoryNameRule) + ", found \"" + s.name + "\"");
   s.objective =
       root.choice("objective", s.objective, {"t90_fit", "t90_raw", "t95_fit", "t95_raw", "k"});
   s.backend = root.choice("backend", s.backend, {"cpu", "cuda", "auto"});

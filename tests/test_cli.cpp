@@ -133,6 +133,12 @@ std::vector<std::string> dir_listing(const fs::path& p) {
   return names;
 }
 
+std::vector<std::string> sorted_listing(const fs::path& p) {
+  std::vector<std::string> names = dir_listing(p);
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
 std::vector<fs::path> bad_scene_files() {
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(kBadScenes))
@@ -384,6 +390,37 @@ TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
   }
 }
 
+// A run into a directory that holds an earlier run's output, which then goes unstable,
+// leaves that output exactly as it was: its snapshots are staged beside it and only
+// replace the earlier ones once the run has finished.
+TEST(CliInstability, UnstableRunLeavesAnEarlierRunsOutputAsItWas) {
+  TempDir tmp;
+  const double dt_hertz = tiny_dt_hertz(tmp);
+  const fs::path stable = tmp / "stable.json", unstable = tmp / "unstable.json";
+  write_text(stable, tiny_scene_with_dt(dt_hertz / 10.0, false).dump(2));
+  write_text(unstable, tiny_scene_with_dt(10.0 * dt_hertz, true).dump(2));
+  const fs::path out = tmp / "out";
+  const Outcome first =
+      tumbler({"run", stable.string(), "--out", out.string(), "--quiet", "--threads", "2"}, tmp.path());
+  ASSERT_EQ(first.code, 0) << first;
+  const std::vector<std::string> files = {"result.h5", "snapshots.h5", "snapshots.xdmf", "summary.json"};
+  ASSERT_EQ(sorted_listing(out), files);
+  std::vector<std::string> before;
+  for (const std::string& f : files) before.push_back(slurp(out / f));
+  const Outcome second =
+      tumbler({"run", unstable.string(), "--out", out.string(), "--quiet", "--threads", "2"}, tmp.path());
+  EXPECT_EQ(second.code, 3) << second;
+  EXPECT_EQ(sorted_listing(out), files) << second;  // no staging directory left either
+  for (std::size_t k = 0; k < files.size(); ++k) EXPECT_EQ(slurp(out / files[k]), before[k]) << files[k];
+  // A finished run without snapshots replaces the result and removes the earlier series,
+  // which would otherwise sit beside a result it does not belong to.
+  const Outcome third = tumbler({"run", stable.string(), "--out", out.string(), "--quiet", "--threads", "2",
+                                 "--snapshot-interval", "0"},
+                                tmp.path());
+  EXPECT_EQ(third.code, 0) << third;
+  EXPECT_EQ(sorted_listing(out), (std::vector<std::string>{"result.h5", "summary.json"})) << third;
+}
+
 TEST(CliInstability, TenthOfHertzStepRuns) {
   TempDir tmp;
   const double dt_hertz = tiny_dt_hertz(tmp);
@@ -478,6 +515,30 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
     EXPECT_FALSE(o.err.empty()) << o;
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+// Output options are checked before anything runs: a file where the directory should be
+// (or on its path) and a negative or NaN snapshot interval are bad input naming the
+// option, exit 2, and nothing is written.
+TEST(CliCommandLine, RunOutputOptionsAreChecked) {
+  TempDir cwd;
+  const fs::path scene = cwd / "tiny.json";
+  write_text(scene, tiny_scene().dump(2));
+  write_text(cwd / "a_file", "x");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{"--out", (cwd / "a_file").string()}, "command line: --out: expected an output directory"},
+      {{"--out", (cwd / "a_file" / "sub").string()}, "command line: --out: expected an output directory"},
+      {{"--snapshot-interval", "-1"}, "command line: --snapshot-interval: expected a number of seconds >= 0"},
+      {{"--snapshot-interval", "nan"}, "command line: --snapshot-interval: expected a number of seconds >= 0"},
+  };
+  for (const auto& [extra, message] : bad) {
+    std::vector<std::string> args = {"run", scene.string(), "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const Outcome o = tumbler(args, cwd.path());
+    EXPECT_EQ(o.code, 2) << o;
+    EXPECT_TRUE(contains(o.err, message)) << o;
+    EXPECT_EQ(sorted_listing(cwd.path()), (std::vector<std::string>{"a_file", "tiny.json"})) << o;
+  }
 }
 
 TEST(CliCommandLine, MissingSceneFileExitsTwo) {

@@ -128,10 +128,12 @@ TEST(PointCache, KeyIsTheDocumentedHashOfTheCanonicalScene) {
 
 TEST(PointCache, MissThenStoreThenHit) {
   TempDir tmp;
-  const PointCache cache(tmp.file("cache/nested"));  // created on construction
-  ASSERT_TRUE(fs::is_directory(cache.dir()));
+  const PointCache cache(tmp.file("cache/nested"));  // made by the first store, not here
+  EXPECT_FALSE(fs::exists(cache.dir()));
   const engine::Scene s = scene();
   EXPECT_EQ(cache.lookup(s).kind, Kind::Miss);
+  EXPECT_TRUE(cache.all().empty());
+  EXPECT_FALSE(fs::exists(cache.dir()));  // reading creates nothing
 
   RunResult r = result();
   cache.store(s, r);

@@ -253,6 +253,57 @@ TEST(ResultRecord, Version1RecordWithoutAxialStillReads) {
   EXPECT_TRUE(j.at("axial").is_null());
 }
 
+// A value changed after the record was written (here: the objective a study ranks by,
+// edited to 0.001, as by hand or a flipped bit) no longer matches the digest written with
+// the values: the record is corrupt, never trusted.
+TEST(ResultRecord, ChangedValueDoesNotMatchTheDigest) {
+  TempDir dir;
+  const std::string path = dir.file("edited.h5");
+  study::write_result(path, filled());
+  {
+    auto held = study::h5::lock();
+    study::h5::File f = study::h5::File::open_read_write(path);
+    f.open_group("objectives").open_group("target").write_double_attribute("t_fit", 0.001);
+    f.close();
+  }
+  expect_corrupt(path, "digest");
+}
+
+TEST(ResultRecord, FlippedBitInADatasetDoesNotMatchTheDigest) {
+  TempDir dir;
+  const std::string path = dir.file("flipped.h5");
+  const RunResult r = filled();
+  study::write_result(path, r);
+  // The bytes of one curve value, found in the file and one bit of its mantissa flipped.
+  const double v = r.curve.index[37];
+  std::vector<char> bytes = bytes_of(path);
+  const char* pattern = reinterpret_cast<const char*>(&v);
+  const auto at = std::search(bytes.begin(), bytes.end(), pattern, pattern + sizeof v);
+  ASSERT_NE(at, bytes.end());
+  ASSERT_EQ(std::search(at + 1, bytes.end(), pattern, pattern + sizeof v), bytes.end());
+  *at ^= 0x01;
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  expect_corrupt(path, "digest");
+}
+
+// Records cached before the digest existed have none: they read as before (nothing in
+// the cache is lost by the change), with every value intact.
+TEST(ResultRecord, RecordWithoutDigestStillReads) {
+  TempDir dir;
+  const std::string path = dir.file("before_digest.h5");
+  const RunResult r = filled();
+  study::write_result(path, r);
+  {
+    auto held = study::h5::lock();
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    EXPECT_GT(H5Aexists(f, "digest"), 0);
+    EXPECT_GE(H5Adelete(f, "digest"), 0);
+    H5Fclose(f);
+  }
+  expect_same(study::read_result(path), r);
+}
+
 TEST(ResultRecord, RoundTripsAnEmptyFailedRun) {
   TempDir dir;
   RunResult r;

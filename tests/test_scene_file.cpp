@@ -6,6 +6,7 @@
 
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -355,6 +356,19 @@ TEST(SceneFile, UnreadableFileNamesTheFile) {
   } catch (const engine::InputError& e) {
     EXPECT_EQ(e.file(), "/nonexistent/scene.json");
     EXPECT_NE(std::string(e.what()).find("/nonexistent/scene.json"), std::string::npos);
+  }
+}
+
+// A directory opens as a stream on Linux and fails only at the first read, with the
+// standard library's wording ("basic_filebuf::underflow"): the reader says what it is.
+TEST(SceneFile, DirectoryGivenAsTheFileIsNamedAsSuch) {
+  const TempDir dir;
+  try {
+    engine::read_scene_file(dir.path.string());
+    FAIL() << "no error";
+  } catch (const engine::InputError& e) {
+    EXPECT_EQ(e.file(), dir.path.string());
+    EXPECT_NE(e.message().find("found a directory"), std::string::npos) << e.what();
   }
 }
 

@@ -263,6 +263,38 @@ TEST(StudyCli, StopAfterStartsNoPointLaterAndExitsFour) {
   const Outcome negative =
       run("sweep '" + kStudy + "' --cache cache --out report --no-plots --stop-after -1", tmp.path);
   EXPECT_EQ(negative.code, 2) << negative.err;
+  // NaN passes a "not below 0" check and would silently mean "never".
+  for (const char* option : {"--stop-after", "--checkpoint-every"}) {
+    fs::remove_all(tmp.path / "fresh");
+    const Outcome nan = run("sweep '" + kStudy + "' --cache fresh --out report --no-plots " + option + " nan", tmp.path);
+    EXPECT_EQ(nan.code, 2) << option << ": " << nan.err;
+    EXPECT_NE(nan.err.find(option), std::string::npos) << nan.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "fresh")) << option;
+  }
+}
+
+// A cache or report directory that cannot be made (a file in its place or on its path)
+// is bad input naming the option, before anything runs; a command that only reads the
+// cache (report, confirm) makes no directory for it.
+TEST(StudyCli, OutputDirectoriesAreCheckedAndReadersMakeNone) {
+  TempDir tmp;
+  { std::ofstream(tmp.path / "a_file") << "x"; }
+  for (const std::string& bad : {std::string("--cache a_file"), std::string("--cache a_file/sub"),
+                                 std::string("--out a_file"), std::string("--out a_file/sub")}) {
+    const Outcome o = run("sweep '" + kStudy + "' --no-plots --threads 1 " +
+                              (bad.rfind("--cache", 0) == 0 ? "--out report " : "--cache cache ") + bad,
+                          tmp.path);
+    EXPECT_EQ(o.code, 2) << bad << ": " << o.err;
+    EXPECT_NE(o.err.find("command line: " + bad.substr(0, bad.find(' ')) + ": expected an output directory"),
+              std::string::npos)
+        << o.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "cache")) << bad;
+    EXPECT_FALSE(fs::exists(tmp.path / "report")) << bad;
+  }
+  const Outcome confirm = run("confirm '" + kStudy + "' --cache empty_cache --out confirmed", tmp.path);
+  EXPECT_EQ(confirm.code, 2) << confirm.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "empty_cache"));
+  EXPECT_FALSE(fs::exists(tmp.path / "confirmed"));
 }
 
 TEST(StudyCli, BadStudyFilesExitTwoAndWriteNothing) {

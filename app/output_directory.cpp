@@ -1,0 +1,37 @@
+#include "app/output_directory.hpp"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <system_error>
+
+#include "engine/errors.hpp"
+
+namespace app {
+
+void check_output_directory(const std::string& dir, const std::string& source,
+                            const std::string& field) {
+  namespace fs = std::filesystem;
+  auto fail = [&](const std::string& why) {
+    throw engine::InputError(source, field, "expected an output directory (existing or to be made), " + why);
+  };
+  if (dir.empty()) fail("found an empty path");
+  std::error_code ec;
+  fs::path p = fs::absolute(fs::path(dir), ec);
+  if (ec) fail("cannot resolve '" + dir + "': " + ec.message());
+  // The path itself, or its nearest existing ancestor, decides.
+  for (fs::path at = p;; at = at.parent_path()) {
+    const fs::file_status st = fs::status(at, ec);
+    if (fs::exists(st)) {
+      if (!fs::is_directory(st))
+        fail(at == p ? "found a file: '" + dir + "'"
+                     : "but '" + at.string() + "' on its path is a file");
+      if (::access(at.c_str(), W_OK | X_OK) != 0)
+        fail("but '" + at.string() + "' is not writable by this user");
+      return;
+    }
+    if (at == at.parent_path()) fail("found no existing directory on the path '" + dir + "'");
+  }
+}
+
+}  // namespace app
