@@ -1,6 +1,8 @@
 // tumbler run SCENE.json: one point, with progress, result.h5, summary.json, snapshots.
+#include <signal.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -33,13 +35,95 @@ struct RunArgs {
   const CLI::Option* snapshot_option = nullptr;  // given: overrides the scene's
 };
 
-// Where a run's snapshot series is written until the run has finished: a run that fails
-// or goes unstable must leave the directory's earlier output as it was (its result.h5 and
-// summary.json stay until a new run succeeds, so must the snapshots beside them). The
-// .xdmf names the .h5 relative to itself, so the pair moves up unchanged.
-std::filesystem::path staging_dir(const std::filesystem::path& out) {
-  return out / (".run-partial-" + std::to_string(::getpid()));
+// The files a finished run leaves in its directory.
+constexpr const char* kRunFiles[] = {"result.h5", "summary.json", "snapshots.h5", "snapshots.xdmf"};
+constexpr const char* kStagingPrefix = ".run-partial-";
+
+std::string host_name() {
+  char buf[256] = {};
+  return ::gethostname(buf, sizeof buf - 1) == 0 ? std::string(buf) : std::string("host");
 }
+
+// A run's output directory, changed only once the run has finished. Until then its
+// snapshots go to DIR/.run-partial-<host>-<pid>/ (the .xdmf names the .h5 relative to
+// itself, so the pair moves up unchanged), so that a run that fails, goes unstable or is
+// killed leaves an earlier run's files in DIR as they were. The destructor removes the
+// staging, and DIR if this run made it and left it empty, on every way out (exceptions
+// included). A run killed by a signal leaves its staging; the next run into DIR on the
+// same host removes those of processes that are gone (a run has no signal handlers: Ctrl-C
+// ends it at once, where a study's points stop at their next sample).
+class RunOutput {
+ public:
+  RunOutput(std::filesystem::path dir, const std::string& source, const std::string& field) : dir_(std::move(dir)) {
+    namespace fs = std::filesystem;
+    check_output_directory(dir_.string(), source, field);
+    for (const char* name : kRunFiles) {
+      std::error_code ec;
+      const fs::path p = dir_ / name;
+      if (fs::exists(fs::symlink_status(p, ec)) && !fs::is_regular_file(p, ec))
+        throw engine::InputError(source, field, "'" + p.string() + "' is in the way: expected a file there or none");
+    }
+    made_ = !fs::exists(dir_);
+    try {
+      fs::create_directories(dir_);
+    } catch (const fs::filesystem_error& e) {
+      throw engine::InputError(source, field, "cannot make the output directory: " + std::string(e.what()));
+    }
+    remove_stale_staging();
+    staging_ = dir_ / (kStagingPrefix + host_name() + "-" + std::to_string(::getpid()));
+  }
+  ~RunOutput() {
+    std::error_code ec;
+    std::filesystem::remove_all(staging_, ec);
+    if (!committed_ && made_ && std::filesystem::is_empty(dir_, ec)) std::filesystem::remove(dir_, ec);
+  }
+  RunOutput(const RunOutput&) = delete;
+  RunOutput& operator=(const RunOutput&) = delete;
+
+  // Where the snapshot series is written while the run goes on (made here).
+  std::string staging() {
+    std::filesystem::create_directories(staging_);
+    return staging_.string();
+  }
+
+  // The run finished: its files replace the directory's earlier ones, each by a rename
+  // (the result and the summary are written atomically too). A run without snapshots
+  // removes an earlier series, which would otherwise sit beside a result it does not
+  // belong to. Call after the snapshot writer is closed.
+  void commit(const study::RunResult& r, const std::string& summary, bool with_snapshots) {
+    namespace fs = std::filesystem;
+    study::write_result((dir_ / "result.h5").string(), r);
+    study::write_text_atomically(dir_ / "summary.json", summary);
+    for (const char* name : {"snapshots.h5", "snapshots.xdmf"}) {
+      std::error_code ec;
+      if (with_snapshots && fs::exists(staging_ / name)) {
+        fs::rename(staging_ / name, dir_ / name);
+      } else {
+        fs::remove(dir_ / name, ec);
+      }
+    }
+    committed_ = true;
+  }
+
+ private:
+  void remove_stale_staging() const {
+    namespace fs = std::filesystem;
+    const std::string mine = kStagingPrefix + host_name() + "-";
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir_, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name.rfind(mine, 0) != 0) continue;
+      const std::string digits = name.substr(mine.size());
+      if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+      const long pid = std::stol(digits);
+      if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
+    }
+  }
+
+  std::filesystem::path dir_, staging_;
+  bool made_ = false;
+  bool committed_ = false;
+};
 
 int run(const RunArgs& a) {
   apply_threads(a.threads);
@@ -64,27 +148,16 @@ int run(const RunArgs& a) {
   const engine::Backend backend = resolve_backend(a.backend);
   const std::filesystem::path out =
       a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
-  // The directory is made only for what is written; a run that does not finish leaves
-  // none behind, nor changes what an earlier run left there (discard_partial_output).
   // The default directory comes from the scene's name, so an error there is the scene's.
-  const std::string out_source = a.out.empty() ? a.scene : "command line";
-  const std::string out_field = a.out.empty() ? "/name" : "--out";
-  check_output_directory(out.string(), out_source, out_field);
-  const bool out_existed = std::filesystem::exists(out);
-  const std::filesystem::path staging = staging_dir(out);
-  try {
-    std::filesystem::create_directories(staging);
-  } catch (const std::filesystem::filesystem_error& e) {
-    throw engine::InputError(out_source, out_field, "cannot make the output directory: " + std::string(e.what()));
-  }
+  RunOutput output(out, a.out.empty() ? a.scene : "command line", a.out.empty() ? "/name" : "--out");
 
-  std::unique_ptr<study::SnapshotWriter> snapshots;
+  std::unique_ptr<study::SnapshotWriter> snapshots;  // closed before `output` commits or cleans up
   study::RunOptions options;
   options.backend = backend;
   ProgressPrinter progress(a.quiet);
   options.on_progress = [&](const study::RunProgress& p) { progress(p); };
   if (scene.output.snapshot_interval > 0.0) {
-    snapshots = std::make_unique<study::SnapshotWriter>(staging.string(), "snapshots");
+    snapshots = std::make_unique<study::SnapshotWriter>(output.staging(), "snapshots");
     options.on_snapshot = [&](const engine::Snapshot& s) { snapshots->write(s); };
   }
   if (!a.quiet) {
@@ -92,46 +165,22 @@ int run(const RunArgs& a) {
               << scene.time.dt << " s, backend " << engine::to_string(backend) << ") -> "
               << out.string() << "\n";
   }
-  // A run that does not finish leaves nothing half-written: its staged snapshots (a
-  // partial series of a run that has no result) go, and so does the directory if this run
-  // made it; an earlier run's files there are not touched.
-  auto discard_partial_output = [&] {
-    std::error_code ec;
-    snapshots.reset();
-    std::filesystem::remove_all(staging, ec);
-    if (!out_existed && std::filesystem::is_empty(out, ec)) std::filesystem::remove(out, ec);
-  };
   study::RunResult r;
   try {
     r = study::run_scene(scene, options);
   } catch (...) {
     progress.finish();
-    discard_partial_output();
     throw;
   }
   progress.finish();
   if (r.status == study::RunStatus::Unstable) {
     std::cerr << "tumbler: " << r.message << "\n";
-    discard_partial_output();
     return kExitUnstable;
   }
-  // Finished: this run's files replace the directory's earlier ones, each by a rename
-  // (the result and summary are written atomically too). A run without snapshots removes
-  // an earlier run's series, so that none is left beside a result it does not belong to.
-  study::write_result((out / "result.h5").string(), r);
-  const std::string summary = study::summary_json(r).dump(2) + "\n";
-  study::write_text_atomically(out / "summary.json", summary);
-  for (const char* name : {"snapshots.h5", "snapshots.xdmf"}) {
-    std::error_code ec;
-    if (snapshots && std::filesystem::exists(staging / name)) {
-      std::filesystem::rename(staging / name, out / name);
-    } else {
-      std::filesystem::remove(out / name, ec);
-    }
-  }
+  const bool with_snapshots = snapshots != nullptr;
   snapshots.reset();
-  std::error_code ec;
-  std::filesystem::remove_all(staging, ec);
+  const std::string summary = study::summary_json(r).dump(2) + "\n";
+  output.commit(r, summary, with_snapshots);
   std::cout << summary;
   return kExitOk;
 }

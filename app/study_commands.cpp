@@ -136,15 +136,28 @@ class StudyProgress {
   int misses_ = 0;
 };
 
-study::Study load(const StudyArgs& a) {
+// What a command does with the cache: report only reads it (a read-only or shared cache
+// can be reported), the others store points in it.
+enum class CacheUse { Read, Store };
+
+// Reads the study and checks, before anything runs, that the directories the command will
+// write can be made (bad input otherwise). The report directory defaults to
+// results/<name><out_suffix> (confirm writes results/<name>_confirm).
+study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out_suffix = "") {
   apply_threads(a.threads);
   study::Study s = study::read_study_file(a.study);
   if (!a.backend.empty()) s.backend = a.backend;
   if (!a.cache.empty()) s.cache_dir = a.cache;
-  // Before anything runs: a cache or report directory that cannot be made is bad input.
-  check_output_directory(s.cache_dir, a.cache.empty() ? s.file : "command line",
-                         a.cache.empty() ? "/cache_dir" : "--cache");
-  check_output_directory(a.out.empty() ? (std::filesystem::path("results") / s.name).string() : a.out,
+  const bool default_cache = a.cache.empty() && s.cache_dir == study::Study{}.cache_dir;
+  const std::string cache_source = a.cache.empty() ? s.file : "command line";
+  const std::string cache_field =
+      !a.cache.empty() ? "--cache" : default_cache ? "/cache_dir (not set: the default)" : "/cache_dir";
+  if (cache_use == CacheUse::Store) {
+    check_output_directory(s.cache_dir, cache_source, cache_field);
+  } else if (std::filesystem::exists(s.cache_dir) && !std::filesystem::is_directory(s.cache_dir)) {
+    throw engine::InputError(cache_source, cache_field, "expected the cache directory, found a file: '" + s.cache_dir + "'");
+  }
+  check_output_directory(a.out.empty() ? (std::filesystem::path("results") / (s.name + out_suffix)).string() : a.out,
                          a.out.empty() ? s.file : "command line", a.out.empty() ? "/name" : "--out");
   return s;
 }
@@ -241,7 +254,7 @@ struct StudySetup {
 StudySetup setup_study(const StudyArgs& a, study::Driver expected, const char* verb) {
   check_cuda_options(cuda_execution(a));
   StudySetup st;
-  st.study = load(a);
+  st.study = load(a, CacheUse::Store);
   const study::Study& s = st.study;
   if (s.driver != expected) {
     throw engine::InputError(a.study, "/driver",
@@ -448,7 +461,7 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
 }
 
 int run_report(const StudyArgs& a) {
-  const study::Study s = load(a);
+  const study::Study s = load(a, CacheUse::Read);
   study::Evaluator ev(s);
   ev.set_cache_only(true);
   ev.set_quiet(a.quiet);
@@ -487,7 +500,7 @@ int run_confirm(const ConfirmArgs& c) {
     throw engine::InputError("command line", "--shard", "confirm evaluates its designs in one process; it has no shards");
   }
   check_cuda_options(cuda_execution(a));
-  const study::Study s = load(a);
+  const study::Study s = load(a, CacheUse::Store, "_confirm");
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);
   study::Evaluator reader(s);

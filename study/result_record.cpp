@@ -331,12 +331,19 @@ RunResult read_all(const h5::File& f, const std::string& path) {
   // Version 1 predates the axial diagnostics; from version 2 on /axial is optional only
   // for results that have none (a hand-made RunResult), so a missing group is not corrupt.
   if (version >= 2 && f.exists("axial")) {
-    r.axial = read_axial(f.open_group("axial"));
+    const h5::Group axial = f.open_group("axial");
+    r.axial = read_axial(axial);
     try {
       check_axial(r.axial);
     } catch (const std::invalid_argument& e) {
       throw corrupt(e.what());
     }
+    // The totals are written for other readers and not read back into the RunResult, so
+    // the digest (recomputed from what was read) does not see them: checked here instead.
+    const auto& series = r.axial.series;
+    if (axial.read_int64s("crossings_up") != sum(series.up[0], series.up[1]) ||
+        axial.read_int64s("crossings_down") != sum(series.down[0], series.down[1]))
+      throw corrupt("/axial/crossings_up or crossings_down is not the sum of the species' crossings");
   } else {
     r.axial = absent_axial();
   }

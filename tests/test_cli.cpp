@@ -419,6 +419,29 @@ TEST(CliInstability, UnstableRunLeavesAnEarlierRunsOutputAsItWas) {
                                 tmp.path());
   EXPECT_EQ(third.code, 0) << third;
   EXPECT_EQ(sorted_listing(out), (std::vector<std::string>{"result.h5", "summary.json"})) << third;
+
+  // A run killed by a signal leaves its staging directory; the next run into the
+  // directory on this host removes those of processes that are gone, and no other.
+  char host[256] = {};
+  ASSERT_EQ(gethostname(host, sizeof host - 1), 0);
+  const pid_t gone = fork();
+  if (gone == 0) _exit(0);
+  ASSERT_GT(gone, 0);
+  ASSERT_EQ(waitpid(gone, nullptr, 0), gone);
+  const std::string stale = ".run-partial-" + std::string(host) + "-" + std::to_string(gone);
+  const std::string alive = ".run-partial-" + std::string(host) + "-" + std::to_string(getpid());
+  const std::string elsewhere = ".run-partial-another-host-" + std::to_string(gone);
+  for (const std::string& d : {stale, alive, elsewhere}) {
+    fs::create_directories(out / d);
+    write_text(out / d / "snapshots.h5", "left by a killed run");
+  }
+  const Outcome fourth = tumbler({"run", stable.string(), "--out", out.string(), "--quiet", "--threads", "2",
+                                  "--snapshot-interval", "0"},
+                                 tmp.path());
+  EXPECT_EQ(fourth.code, 0) << fourth;
+  std::vector<std::string> expected = {alive, elsewhere, "result.h5", "summary.json"};
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(sorted_listing(out), expected) << fourth;
 }
 
 TEST(CliInstability, TenthOfHertzStepRuns) {
@@ -539,6 +562,14 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
     EXPECT_TRUE(contains(o.err, message)) << o;
     EXPECT_EQ(sorted_listing(cwd.path()), (std::vector<std::string>{"a_file", "tiny.json"})) << o;
   }
+  // A directory where the run would put one of its files: refused before the run, not
+  // found after it (when the new result could no longer replace the old one whole).
+  fs::create_directories(cwd / "o" / "summary.json");
+  const Outcome blocked = tumbler({"run", scene.string(), "--quiet", "--out", (cwd / "o").string()}, cwd.path());
+  EXPECT_EQ(blocked.code, 2) << blocked;
+  EXPECT_TRUE(contains(blocked.err, "command line: --out: '" + (cwd / "o" / "summary.json").string() + "' is in the way"))
+      << blocked;
+  EXPECT_EQ(sorted_listing(cwd / "o"), (std::vector<std::string>{"summary.json"})) << blocked;
 }
 
 TEST(CliCommandLine, MissingSceneFileExitsTwo) {

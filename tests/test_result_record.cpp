@@ -288,6 +288,22 @@ TEST(ResultRecord, FlippedBitInADatasetDoesNotMatchTheDigest) {
 
 // Records cached before the digest existed have none: they read as before (nothing in
 // the cache is lost by the change), with every value intact.
+// The totals are stored for other readers and not read back, so the digest does not see
+// them; a reader checks them against the species' crossings instead.
+TEST(ResultRecord, ChangedCrossingTotalsAreCorrupt) {
+  TempDir dir;
+  const std::string path = dir.file("totals.h5");
+  study::write_result(path, filled());
+  const std::vector<std::int64_t> totals = {0, 7, 13, 19, 25, 31, 37};  // as checked above
+  std::vector<char> bytes = bytes_of(path);
+  const char* pattern = reinterpret_cast<const char*>(totals.data());
+  const auto at = std::search(bytes.begin(), bytes.end(), pattern, pattern + totals.size() * sizeof(std::int64_t));
+  ASSERT_NE(at, bytes.end());
+  *(at + 8) = static_cast<char>(107);  // 7 -> 107
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  expect_corrupt(path, "crossings");
+}
+
 TEST(ResultRecord, RecordWithoutDigestStillReads) {
   TempDir dir;
   const std::string path = dir.file("before_digest.h5");

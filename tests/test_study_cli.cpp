@@ -291,6 +291,15 @@ TEST(StudyCli, OutputDirectoriesAreCheckedAndReadersMakeNone) {
     EXPECT_FALSE(fs::exists(tmp.path / "cache")) << bad;
     EXPECT_FALSE(fs::exists(tmp.path / "report")) << bad;
   }
+  // report only reads the cache: a file in its place is refused, a missing one is not made.
+  const Outcome report_file = run("report '" + kStudy + "' --no-plots --cache a_file --out report", tmp.path);
+  EXPECT_EQ(report_file.code, 2) << report_file.err;
+  EXPECT_NE(report_file.err.find("command line: --cache: expected the cache directory, found a file"), std::string::npos)
+      << report_file.err;
+  const Outcome report_none = run("report '" + kStudy + "' --no-plots --cache no_cache --out report", tmp.path);
+  EXPECT_EQ(report_none.code, 0) << report_none.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "no_cache"));
+  fs::remove_all(tmp.path / "report");
   const Outcome confirm = run("confirm '" + kStudy + "' --cache empty_cache --out confirmed", tmp.path);
   EXPECT_EQ(confirm.code, 2) << confirm.err;
   EXPECT_FALSE(fs::exists(tmp.path / "empty_cache"));
