@@ -17,20 +17,28 @@ void add_backend_option(CLI::App& cmd, std::string& value) {
       ->capture_default_str();
 }
 
-CLI::Validator finite_non_negative() {
+namespace {
+
+CLI::Validator finite_at_least_zero(bool zero_allowed) {
+  const std::string want = zero_allowed ? "a finite number >= 0" : "a finite number > 0";
   return CLI::Validator(
-      [](std::string& text) -> std::string {
+      [zero_allowed, want](std::string& text) -> std::string {
         double v = 0.0;
-        if (!CLI::detail::lexical_cast(text, v)) return "expected a number, found " + text;
-        if (!std::isfinite(v) || v < 0.0) return "expected a finite number >= 0, found " + text;
+        if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || v < 0.0 || (v == 0.0 && !zero_allowed))
+          return "expected " + want + ", found " + text;
         return {};
       },
-      "FINITE >= 0");
+      zero_allowed ? "NUMBER >= 0" : "NUMBER > 0");
 }
+
+}  // namespace
+
+CLI::Validator finite_non_negative() { return finite_at_least_zero(true); }
+CLI::Validator finite_positive() { return finite_at_least_zero(false); }
 
 void add_threads_option(CLI::App& cmd, int& value) {
   cmd.add_option("--threads", value, "OpenMP threads for the CPU backend (0 = all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finite_non_negative());
 }
 
 engine::Backend resolve_backend(const std::string& value) {

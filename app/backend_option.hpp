@@ -11,9 +11,12 @@ namespace app {
 
 void add_backend_option(CLI::App& cmd, std::string& value);
 void add_threads_option(CLI::App& cmd, int& value);
-// A number of seconds or a count >= 0. CLI::NonNegativeNumber lets "nan" through (NaN < 0 is
-// false), and a NaN time would silently mean "never" (--stop-after, --checkpoint-every).
+// A number of seconds or a count >= 0 (> 0). In place of CLI::NonNegativeNumber and
+// CLI::PositiveNumber: those let "nan" through (NaN < 0 is false), and a NaN time would
+// silently mean "never" (--stop-after, --checkpoint-every); and their message prints the
+// range's upper end, the largest double, in 309 digits.
 CLI::Validator finite_non_negative();
+CLI::Validator finite_positive();
 engine::Backend resolve_backend(const std::string& value);
 void apply_threads(int threads);  // 0 = OpenMP's default
 // --lanes, --blocks-per-sm, --pooled together (engine::check_cuda_execution): a

@@ -303,16 +303,16 @@ Command add_bench_command(CLI::App& root) {
   auto args = std::make_shared<BenchArgs>();
   CLI::App* cmd = root.add_subcommand("bench", "Per-step latency and particle-steps per second");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
-  cmd->add_option("--steps", args->steps, "steps per timed repeat")->check(CLI::PositiveNumber);
+  cmd->add_option("--steps", args->steps, "steps per timed repeat")->check(finite_positive());
   cmd->add_option("--repeats", args->repeats, "timed repeats (the median is reported)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   cmd->add_option("--settle-time", args->settle_time, "settling before timing [s]");
   cmd->add_option("--base-case", args->base_case, "base case scene file")->check(CLI::ExistingFile);
   cmd->add_flag("--variants", args->variants,
                 "CUDA: the base case for every step path and threads per particle");
   cmd->add_option("--check-interval", args->check_interval,
                   "steps between instability checks (default: the scene's)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   cmd->add_option("--path", args->path,
                   "CUDA step path: graph, persistent, plain, or auto (persistent for one scene of at "
                   "most 2e5 particles, else graph)")
@@ -337,17 +337,17 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--reorder-every", args->reorder_every,
                   "sort the particles by cell every N neighbour rebuilds (0: never; default: the "
                   "scene's neighbours.reorder_every)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finite_non_negative());
   cmd->add_flag("--sort-by-cell", args->sort_by_cell,
                 "CUDA: sort the particles by cell every neighbours.reorder_every rebuilds, as the "
                 "CPU backend does (off by default until its device test has passed)");
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   cmd->add_option("--concurrent", args->concurrent,
                   "numbers of base-case scenes to advance at once (e.g. 1 4 16 32)")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   add_backend_option(*cmd, args->backend);
   add_threads_option(*cmd, args->threads);
   return [args] { return bench(*args); };

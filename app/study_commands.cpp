@@ -556,7 +556,7 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
                   "they share the GPU, each on its own stream); the search of each N_b is one "
                   "stream of points for optimise (whose searches still running take over the "
                   "--threads of those that ended); under mpirun, per worker rank")
-      ->check(CLI::PositiveNumber);
+      ->check(finite_positive());
   cmd->add_option("--lanes", a.cuda.threads_per_particle,
                   "CUDA threads per particle (1, 2, 4, 8; default: by the particles of all "
                   "--concurrent points together, engine/cuda_execution.hpp threads_per_particle)")
@@ -626,9 +626,9 @@ Command add_confirm_command(CLI::App& root) {
       "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
   add_common(cmd, args->study);
   add_stop_after(cmd, args->study);
-  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(CLI::PositiveNumber);
+  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(finite_positive());
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");
-  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(CLI::PositiveNumber);
+  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(finite_positive());
   return [args] {
     study::install_interrupt_handlers();
     return run_confirm(*args);
