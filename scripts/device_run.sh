@@ -88,6 +88,9 @@ sync_probe() {
 # The MPI stages' launcher (root on the device machine; more ranks than cores at times).
 mpi="mpirun --allow-run-as-root --oversubscribe -x LD_LIBRARY_PATH"
 stages=${*:-cuda_tests validate bench sizes concurrent ncu sanitizers cpu_tests bench_cpu}
+# Here a GPU test that finds no usable device fails instead of skipping
+# (tests/require_device.hpp): a broken driver must not pass the stage as a row of skips.
+export TUMBLER_REQUIRE_GPU=1
 for s in $stages; do
   case $s in
     # CUDA_FILTER: a gtest filter for the device tests (default: all); cuda_tests_new runs

@@ -176,8 +176,13 @@ TEST(Checkpoint, TheEvaluatorContinuesAPointFromItsCheckpointAndRemovesIt) {
 
   Evaluator ev(st);
   ev.set_quiet(true);
+  int mixing_samples = 0;
+  ev.set_run_progress([&](const RunProgress& p) { mixing_samples += p.phase == "mixing"; });
   const Evaluation e = ev.evaluate(point);
   EXPECT_FALSE(e.cache_hit);
+  // It went on from the third sample: only the rest was simulated (a fresh run, which
+  // gives the same result, would report every sample).
+  EXPECT_EQ(mixing_samples + 3 + 1, static_cast<int>(straight.curve.time.size()));
   expect_same_run(straight, e.result);
   EXPECT_FALSE(fs::exists(path)) << "the checkpoint outlived the stored result";
   EXPECT_TRUE(fs::exists(tmp.path / "cache" / (cache_key(s) + ".h5")));

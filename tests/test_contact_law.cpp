@@ -7,6 +7,7 @@
 
 #include "engine/physics/contact_kinematics.hpp"
 #include "engine/physics/contact_law.hpp"
+#include "engine/physics_setup.hpp"
 
 using namespace engine;
 
@@ -25,6 +26,38 @@ TEST(ContactLaw, HertzNormalForceFollowsThreeHalvesPower) {
   // Doubling the overlap multiplies the elastic force by 2^1.5.
   EXPECT_NEAR(normal_force(kBase, 2e-6, rbar, 0.0) / normal_force(kBase, 1e-6, rbar, 0.0),
               std::pow(2.0, 1.5), 1e-12);
+}
+
+// A grain on a wall of another material: Hertz's force for two elastic bodies,
+// F = (4/3) E* sqrt(R) delta^1.5 with 1/E* = (1 - nu_1^2)/Y_1 + (1 - nu_2^2)/Y_2 (Johnson,
+// Contact Mechanics, eq. 4.22; R_wall -> infinity), from the wall's parameters as the
+// scene builds them (engine::wall_contact_params), at rest so that no damping enters. A
+// particle-particle-only test cannot see the wall's modulus, which the law's E = Y/(1-nu^2)
+// hides when both materials are the same.
+TEST(ContactLaw, WallOfAnotherMaterialGivesHertzForTwoBodies) {
+  ContactSpec grain, wall;
+  grain.youngs_modulus = 5e6;
+  grain.poisson_ratio = 0.25;
+  wall.youngs_modulus = 2e9;
+  wall.poisson_ratio = 0.4;
+  wall.friction = 0.5;
+  const ContactParams p = wall_contact_params(grain, wall);
+  const double r = 1.5e-3, delta = 2e-6;
+  ContactKinematics k;
+  k.n = Vec3{0.0, 0.0, 1.0};
+  k.overlap = delta;
+  k.rbar = r;
+  k.arm = r;
+  k.inv_inertia_sum = 1.0;
+  Vec3 history{};
+  const ContactForce f = contact_force(p, k, 1e-6, history);
+  const double e_star = 1.0 / ((1.0 - 0.25 * 0.25) / 5e6 + (1.0 - 0.4 * 0.4) / 2e9);
+  const double hertz = 4.0 / 3.0 * e_star * std::sqrt(r) * std::pow(delta, 1.5);
+  EXPECT_NEAR(f.force.z, hertz, 1e-12 * hertz);
+  EXPECT_EQ(p.friction, 0.5);  // the wall's friction, not the grain's 0.3
+  // The same walls as the grains: E* = Y / (2 (1 - nu^2)), the particle-particle value.
+  const ContactParams same = wall_contact_params(grain, grain);
+  EXPECT_NEAR(same.e_modulus, 5e6 / (1.0 - 0.0625), 1e-9 * same.e_modulus);
 }
 
 TEST(ContactLaw, DampingResistsApproachAndSeparation) {

@@ -14,16 +14,13 @@
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/validation/validation_cases.hpp"
+#include "require_device.hpp"
 
 using namespace engine;
 
 namespace {
 
-#define REQUIRE_DEVICE()                                            \
-  do {                                                              \
-    std::string why;                                                \
-    if (!cuda_backend_available(&why)) GTEST_SKIP() << why;         \
-  } while (0)
+#define REQUIRE_DEVICE() TUMBLER_REQUIRE_DEVICE(cuda_backend_available)
 
 std::map<std::uint32_t, Vec3> by_id(const Snapshot& s) {
   std::map<std::uint32_t, Vec3> m;

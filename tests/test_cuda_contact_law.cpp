@@ -6,13 +6,13 @@
 #include <random>
 
 #include "engine/cuda/contact_law_device.hpp"
+#include "require_device.hpp"
 #include "engine/physics/contact_kinematics.hpp"
 
 using namespace engine;
 
 TEST(CudaContactLaw, DeviceEqualsHostBitForBit) {
-  std::string why;
-  if (!cuda::device_available(&why)) GTEST_SKIP() << "no CUDA device: " << why;
+  TUMBLER_REQUIRE_DEVICE(cuda::device_available);
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const ContactParams p = make_contact_params(2e7, 0.3, 0.3, 5e-5, 1e-5);

@@ -143,7 +143,10 @@ TEST(Optimise, ReplayOfAnUnfinishedSearchEndsAtTheNextDesign) {
   }
 }
 
-TEST(Optimise, PointsOutsideTheBoundsAreClampedAndFailuresRecorded) {
+// Every point evaluated lies within the bounds (NLopt's bound constraints; the driver's
+// clamp only guards against a step a rounding error outside, which SBPLX does not take
+// here, so this test does not exercise it), and failures are recorded.
+TEST(Optimise, PointsStayWithinTheBoundsAndFailuresAreRecorded) {
   TempDir tmp;
   const Study s = read_study_file(write_study(
       tmp.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_SBPLX", "maxeval": 15,
@@ -160,9 +163,11 @@ TEST(Optimise, PointsOutsideTheBoundsAreClampedAndFailuresRecorded) {
   run_optimise(s, ev, {});
   bool failed_seen = false;
   for (const Evaluation& e : ev.history()) {
-    const Parameter& l = s.parameters[0];
-    EXPECT_GE(e.request.values[0], l.min);
-    EXPECT_LE(e.request.values[0], l.max);
+    for (std::size_t k = 0; k < s.parameters.size(); ++k) {
+      if (!s.parameters[k].has_bounds) continue;  // a list of values (N_b), not a range
+      EXPECT_GE(e.request.values[k], s.parameters[k].min) << s.parameters[k].name;
+      EXPECT_LE(e.request.values[k], s.parameters[k].max) << s.parameters[k].name;
+    }
     if (e.result.status == RunStatus::Failed) {
       failed_seen = true;
       EXPECT_NE(e.result.message.find("synthetic failure"), std::string::npos);

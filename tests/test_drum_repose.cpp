@@ -1,6 +1,10 @@
 // A small drum without baffles, about 2,000 particles, one revolution on the CPU: its bed
 // surface must stand at a dynamic angle of repose between 15 and 45 degrees (the rolling
-// regime of glass beads at Froude ~ 0.05; literature values for such beads lie in 20-35).
+// regime of glass beads at Froude ~ 0.05; literature values for such beads lie in 20-35,
+// this scene's softened grains with mu_s = 0.3 and rolling friction measure 38.6). That
+// window is a sanity range only: a factor-2 error in either friction law stays inside it
+// (mu_s halved: 30.9 degrees, no rolling friction: 35.2, measured 2026-12-16), so the
+// second test asks for the angle's response to friction, which a broken law would not give.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -28,4 +32,14 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
   std::printf("dynamic angle of repose: %.1f deg\n", angle);
   EXPECT_GT(angle, 15.0);
   EXPECT_LT(angle, 45.0);
+
+  // Halving the sliding friction must lower the angle clearly: by at least 4 degrees
+  // (measured 38.6 -> 30.9 on this scene), where a friction coefficient the law ignored
+  // or mis-scaled by a constant factor would leave it unchanged or move it the other way.
+  Scene slippery = s;
+  slippery.particle_particle.friction *= 0.5;
+  slippery.particle_wall.friction *= 0.5;
+  const double lower = validation::revolution_angle_of_repose(slippery, Backend::Cpu).angle_degrees;
+  std::printf("with half the sliding friction: %.1f deg\n", lower);
+  EXPECT_LT(lower, angle - 4.0);
 }

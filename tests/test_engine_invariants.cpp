@@ -240,8 +240,15 @@ TEST(EngineInvariants, SettledBedIsAtRestInsideTheDrumAndSplitsAxially) {
   CpuSimulation sim(s);
   const SettleReport r = sim.settle();
   EXPECT_TRUE(r.reached_rest);
+  // At rest by the particles' own velocities, not the engine's figure (which is the
+  // settle loop's own stop condition): translational kinetic energy per particle from the
+  // snapshot, every grain of mass rho (4/3) pi R^3.
   const double m = 2500.0 * 4.0 / 3.0 * 3.141592653589793 * kR * kR * kR;
-  EXPECT_LT(r.kinetic_energy_per_particle, 0.5 * m * s.settling.velocity * s.settling.velocity);
+  const Snapshot rest = sim.snapshot(true);
+  ASSERT_EQ(rest.velocity.size(), rest.position.size());
+  double ke = 0.0;
+  for (const Vec3& v : rest.velocity) ke += 0.5 * m * (v.x * v.x + v.y * v.y + v.z * v.z);
+  EXPECT_LT(ke / static_cast<double>(rest.velocity.size()), 0.5 * m * s.settling.velocity * s.settling.velocity);
   const Diagnostics d = sim.check_stability();
   EXPECT_EQ(d.escaped, 0);
   sim.start_mixing();

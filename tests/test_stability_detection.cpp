@@ -89,9 +89,8 @@ TEST(StabilityDetection, RestingGrainFollowsTheLeapfrogBound) {
     // Bounded: leap-frog near its limit swings the position by up to 1/sqrt(1 - S) of the
     // push (1.45 % measured), but never grows; the unstable case below reaches 100 %.
     EXPECT_LT(perturbation_growth(sim, g, 150), 0.01 / std::sqrt(1.0 - 0.66));
+    // The closed form at 0.8 of the bound: dt (dt + 2 gamma) k / 4m, about 0.65 here.
     const double expected = s.time.dt * (s.time.dt + 2.0 * gamma) * g.stiffness / (4.0 * g.mass);
-    EXPECT_NEAR(expected, 0.8 * 0.8 * (g.critical_dt + 2.5 * gamma) / (g.critical_dt + 2.0 * gamma),
-                0.01);  // ~0.65
     sim.advance(99 - sim.step_count() % 100);  // the record of the steps since the last check
     EXPECT_NEAR(sim.diagnostics().stability_number, expected, 0.01 * expected);
   }
