@@ -114,7 +114,8 @@ class RunOutput {
       const std::string name = e.path().filename().string();
       if (name.rfind(mine, 0) != 0) continue;
       const std::string digits = name.substr(mine.size());
-      if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+      if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos)
+        continue;  // not a pid this code wrote
       const long pid = std::stol(digits);
       if (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), ec);
     }
