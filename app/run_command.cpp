@@ -129,11 +129,7 @@ class RunOutput {
 int run(const RunArgs& a) {
   apply_threads(a.threads);
   engine::Scene scene = engine::read_scene_file(a.scene);
-  if (a.snapshot_option && a.snapshot_option->count() > 0) {
-    if (!(a.snapshot_interval >= 0.0) || !std::isfinite(a.snapshot_interval))
-      throw engine::InputError("command line", "--snapshot-interval",
-                               "expected a number of seconds >= 0 (0: no snapshots), found " +
-                                   std::to_string(a.snapshot_interval));
+  if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
     const double steps = a.snapshot_interval / scene.time.dt;
     if (a.snapshot_interval > 0.0 && std::abs(steps - std::round(steps)) > 1e-6 * steps) {
       throw engine::InputError("command line", "--snapshot-interval",
@@ -198,7 +194,8 @@ Command add_run_command(CLI::App& root) {
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
   args->snapshot_option =
       cmd->add_option("--snapshot-interval", args->snapshot_interval,
-                      "seconds between particle snapshots (HDF5 + XDMF; 0: none); overrides the scene");
+                      "seconds between particle snapshots (HDF5 + XDMF; 0: none); overrides the scene")
+          ->check(finite_non_negative());
   add_backend_option(*cmd, args->backend);
   add_threads_option(*cmd, args->threads);
   return [args] { return run(*args); };

@@ -5,6 +5,7 @@
 // compares scene_json on every hit; a result's digest only detects damage, not forgery).
 // `h` continues an earlier hash, so a digest can be taken over pieces in order.
 #include <cstdint>
+#include <string>
 #include <string_view>
 
 namespace study {
@@ -17,6 +18,14 @@ inline std::uint64_t fnv1a_64(std::string_view bytes, std::uint64_t h = kFnv1aBa
     h *= 0x100000001b3ULL;
   }
   return h;
+}
+
+// h as 16 lower-case hex digits, most significant first (cache keys, record digests).
+inline std::string hex16(std::uint64_t h) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out(16, '0');
+  for (int i = 0; i < 16; ++i) out[static_cast<std::size_t>(i)] = kHex[(h >> (4 * (15 - i))) & 0xf];
+  return out;
 }
 
 }  // namespace study

@@ -27,12 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string key_of_canonical(const std::string& canonical) {
-  const std::uint64_t h =
-      fnv1a_64("tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical);
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string key(16, '0');
-  for (int i = 15; i >= 0; --i) key[static_cast<std::size_t>(15 - i)] = kHex[(h >> (4 * i)) & 0xf];
-  return key;
+  return hex16(fnv1a_64("tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical));
 }
 
 bool is_key_file_name(const std::string& name) {

@@ -265,10 +265,7 @@ std::string record_digest(const RunResult& r) {
   std::uint64_t h = kFnv1aBasis;
   DigestSink sink(&h, "/");
   write_all(sink, r);
-  static constexpr char kHex[] = "0123456789abcdef";
-  std::string out(16, '0');
-  for (int i = 0; i < 16; ++i) out[static_cast<std::size_t>(i)] = kHex[(h >> (4 * (15 - i))) & 0xf];
-  return out;
+  return hex16(h);
 }
 
 // Every record writer goes through this: the values, then their digest.
@@ -351,10 +348,10 @@ RunResult read_all(const h5::File& f, const std::string& path) {
   // cache keeps them). A digest is recomputed by this version's writer, so it is checked
   // only on records of this schema version (bump the version when write_all changes).
   if (version == kResultSchemaVersion && f.has_attribute("digest")) {
-    const std::string stored = f.read_string_attribute("digest");
-    if (stored != record_digest(r))
+    const std::string stored = f.read_string_attribute("digest"), actual = record_digest(r);
+    if (stored != actual)
       throw corrupt("its values do not match the digest written with them (digest " + stored +
-                    ", the values give " + record_digest(r) +
+                    ", the values give " + actual +
                     "): the file was changed or damaged after it was written");
   }
   return r;

@@ -551,8 +551,8 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
   const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
       {{"--out", (cwd / "a_file").string()}, "command line: --out: expected an output directory"},
       {{"--out", (cwd / "a_file" / "sub").string()}, "command line: --out: expected an output directory"},
-      {{"--snapshot-interval", "-1"}, "command line: --snapshot-interval: expected a number of seconds >= 0"},
-      {{"--snapshot-interval", "nan"}, "command line: --snapshot-interval: expected a number of seconds >= 0"},
+      {{"--snapshot-interval", "-1"}, "--snapshot-interval: expected a finite number >= 0, found -1"},
+      {{"--snapshot-interval", "nan"}, "--snapshot-interval: expected a finite number >= 0, found nan"},
   };
   for (const auto& [extra, message] : bad) {
     std::vector<std::string> args = {"run", scene.string(), "--quiet"};

@@ -3,7 +3,8 @@
 // regime of glass beads at Froude ~ 0.05; literature values for such beads lie in 20-35,
 // this scene's softened grains with mu_s = 0.3 and rolling friction measure 38.6). That
 // window is a sanity range only: a factor-2 error in either friction law stays inside it
-// (mu_s halved: 30.9 degrees, no rolling friction: 35.2, measured 2026-12-16), so the
+// (mu_s halved: 30.9 degrees, no rolling friction: 35.2; CPU backend on the 2-vCPU
+// development VM, 2026-12-16), so the
 // second test asks for the angle's response to friction, which a broken law would not give.
 #include <gtest/gtest.h>
 

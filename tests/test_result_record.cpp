@@ -206,6 +206,18 @@ std::vector<char> bytes_of(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+// XORs `mask` into byte `offset` of the one place in the file holding the n bytes at
+// `pattern`, as damage on disk would; false unless the pattern occurs exactly once.
+bool damage_in_file(const std::string& path, const void* pattern, std::size_t n, std::size_t offset, char mask) {
+  std::vector<char> bytes = bytes_of(path);
+  const char* p = static_cast<const char*>(pattern);
+  const auto at = std::search(bytes.begin(), bytes.end(), p, p + n);
+  if (at == bytes.end() || std::search(at + 1, bytes.end(), p, p + n) != bytes.end()) return false;
+  *(at + static_cast<std::ptrdiff_t>(offset)) ^= mask;
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  return true;
+}
+
 TEST(ResultRecord, RoundTripsEveryField) {
   TempDir dir;
   const RunResult r = filled();
@@ -276,18 +288,10 @@ TEST(ResultRecord, FlippedBitInADatasetDoesNotMatchTheDigest) {
   study::write_result(path, r);
   // The bytes of one curve value, found in the file and one bit of its mantissa flipped.
   const double v = r.curve.index[37];
-  std::vector<char> bytes = bytes_of(path);
-  const char* pattern = reinterpret_cast<const char*>(&v);
-  const auto at = std::search(bytes.begin(), bytes.end(), pattern, pattern + sizeof v);
-  ASSERT_NE(at, bytes.end());
-  ASSERT_EQ(std::search(at + 1, bytes.end(), pattern, pattern + sizeof v), bytes.end());
-  *at ^= 0x01;
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  ASSERT_TRUE(damage_in_file(path, &v, sizeof v, 0, 0x01));
   expect_corrupt(path, "digest");
 }
 
-// Records cached before the digest existed have none: they read as before (nothing in
-// the cache is lost by the change), with every value intact.
 // The totals are stored for other readers and not read back, so the digest does not see
 // them; a reader checks them against the species' crossings instead.
 TEST(ResultRecord, ChangedCrossingTotalsAreCorrupt) {
@@ -295,15 +299,13 @@ TEST(ResultRecord, ChangedCrossingTotalsAreCorrupt) {
   const std::string path = dir.file("totals.h5");
   study::write_result(path, filled());
   const std::vector<std::int64_t> totals = {0, 7, 13, 19, 25, 31, 37};  // as checked above
-  std::vector<char> bytes = bytes_of(path);
-  const char* pattern = reinterpret_cast<const char*>(totals.data());
-  const auto at = std::search(bytes.begin(), bytes.end(), pattern, pattern + totals.size() * sizeof(std::int64_t));
-  ASSERT_NE(at, bytes.end());
-  *(at + 8) = static_cast<char>(107);  // 7 -> 107
-  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  // The low byte of the second total: 7 -> 107 (7 ^ 108).
+  ASSERT_TRUE(damage_in_file(path, totals.data(), totals.size() * sizeof(std::int64_t), 8, 108));
   expect_corrupt(path, "crossings");
 }
 
+// Records cached before the digest existed have none: they read as before (nothing in
+// the cache is lost by the change), with every value intact.
 TEST(ResultRecord, RecordWithoutDigestStillReads) {
   TempDir dir;
   const std::string path = dir.file("before_digest.h5");
