@@ -5,6 +5,9 @@
 # kernel change is compared on the same card in the same call. Each case runs A, B, A, B
 # (separate processes, bench medians), so a drift of the card's clock shows up as a
 # difference between the rounds rather than between A and B. Logs: $OUT/ab.tgz.
+#   AB_A (default .devpack_prev): the A pack, carried as AB_A.tar.xz (holding .devpack/),
+#   e.g. .devpack_fmad (scripts/device_pack.sh --fmad: the same code with multiply-add
+#   contraction).
 #   AB_CASES (default "base c16 1e6"): base = the base case with --phases, c16 = 16
 #   concurrent base cases (c16l1: with 1 thread per particle), 1e6 = 996,130 particles with
 #   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--pooled");
@@ -14,10 +17,11 @@
 # The us/step column: 8th from the end, 9th since the sorts column (session 21) ends a row.
 set -u -o pipefail
 [ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
-if [ ! -d .devpack_prev ]; then
-  [ -f .devpack_prev.tar.xz ] || { echo "device_ab.sh: no .devpack_prev.tar.xz carried" >&2; exit 2; }
-  rm -rf .devpack_prev.x && mkdir .devpack_prev.x && tar -xJf .devpack_prev.tar.xz -C .devpack_prev.x &&
-    mv .devpack_prev.x/.devpack .devpack_prev && rm -rf .devpack_prev.x || exit 2
+A=${AB_A:-.devpack_prev}
+if [ ! -d "$A" ]; then
+  [ -f "$A.tar.xz" ] || { echo "device_ab.sh: no $A.tar.xz carried" >&2; exit 2; }
+  rm -rf "$A.x" && mkdir "$A.x" && tar -xJf "$A.tar.xz" -C "$A.x" &&
+    mv "$A.x/.devpack" "$A" && rm -rf "$A.x" || exit 2
 fi
 D=$OUT/ab; mkdir -p "$D"
 bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
@@ -33,7 +37,7 @@ for round in 1 2; do
     esac
     args="$args --path ${AB_PATH:-graph}"
     for side in A B; do
-      pack=.devpack; extra=${AB_ARGS:-}; [ $side = A ] && pack=.devpack_prev extra=
+      pack=.devpack; extra=${AB_ARGS:-}; [ $side = A ] && pack=$A extra=
       bench $pack $args $extra > "$D/${c}_${side}${AB_TAG:-}_$round.log" 2>&1
       echo "$c $side${AB_TAG:-} ${extra} round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}${AB_TAG:-}_$round.log" | awk '{k = ($NF ~ /\./) ? NF-7 : NF-8; printf "%s us/step; ", $k}')"
     done

@@ -7,23 +7,32 @@
 # (stage cpu_tests), which make the pack about 52 MB uncompressed (over the 64 MiB a call
 # may carry beside the tracked tree, 29 MB on 2026-12-15; compressed it should fit, not
 # tried). It prints what would travel and stops if that is over the limit.
-#   bash scripts/device_pack.sh [--cpu-tests]
+# --fmad: the same binaries with multiply-add contraction in device code (the experiment
+# TUMBLER_CUDA_FMAD, engine/cuda/CMakeLists.txt), built in build-fmad/ and packed as
+# .devpack_fmad.tar.xz (holding .devpack/, like the main pack), the A side of
+# `AB_A=.devpack_fmad scripts/device_ab.sh`; carry it beside .devpack.tar.xz.
+#   bash scripts/device_pack.sh [--cpu-tests | --fmad]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 devpack=../shared/device/devpack
 [ -x "$devpack" ] || { echo "device_pack.sh: $devpack not found (../shared/GPU.md)" >&2; exit 2; }
 export PATH=/usr/local/cuda/bin:$PATH
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DTUMBLER_CUDA=ON > /dev/null
+bdir=build fmad=OFF stage=. archive=.devpack.tar.xz
+if [ "${1:-}" = --fmad ]; then
+  bdir=build-fmad fmad=ON stage=build-fmad/stage archive=.devpack_fmad.tar.xz
+  mkdir -p "$stage"
+fi
+cmake -S . -B "$bdir" -DCMAKE_BUILD_TYPE=Release -DTUMBLER_CUDA=ON -DTUMBLER_CUDA_FMAD=$fmad > /dev/null
 bins="app/tumbler tests/cuda_tests tests/synccheck_conditional_probe"
 [ "${1:-}" = --cpu-tests ] && bins="$bins tests/unit_tests tests/physics_tests tests/cli_tests"
 targets=$(for b in $bins; do basename "$b"; done)
-cmake --build build -j"$(nproc)" --target $targets
-rm -rf .devpack
-"$devpack" .devpack $(for b in $bins; do echo "build/$b"; done)
-tar -cf - .devpack | xz -T0 -6 > .devpack.tar.xz.tmp && mv .devpack.tar.xz.tmp .devpack.tar.xz
-pack=$(stat -c %s .devpack.tar.xz)
+cmake --build "$bdir" -j"$(nproc)" --target $targets
+rm -rf "$stage/.devpack"
+"$devpack" "$stage/.devpack" $(for b in $bins; do echo "$bdir/$b"; done)
+tar -C "$stage" -cf - .devpack | xz -T0 -6 > "$archive.tmp" && mv "$archive.tmp" "$archive"
+pack=$(stat -c %s "$archive")
 tree=$(git ls-files -z | xargs -0 du -cb 2>/dev/null | tail -1 | cut -f1)
 untracked=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb 2>/dev/null | tail -1 | cut -f1)
 total=$(( pack + tree + ${untracked:-0} ))
-echo "travels (carrying .devpack.tar.xz; .devpack itself is $(du -sb .devpack | cut -f1)): $pack + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
+echo "travels (carrying $archive; its .devpack is $(du -sb "$stage/.devpack" | cut -f1)): $pack + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
 [ $total -le 67108864 ] || { echo "device_pack.sh: over the 64 MiB a call may carry" >&2; exit 1; }

@@ -3,6 +3,17 @@
 # device does the same double arithmetic as the host, operation for operation. -lineinfo
 # maps the profiler's per-instruction counters (ncu source page) to source lines; it does
 # not change the generated code.
+#
+# TUMBLER_CUDA_FMAD=ON (off by default) lets nvcc contract multiply-adds: an experiment only,
+# to measure what the bit-for-bit agreement with the CPU costs in speed (scripts/device_pack.sh
+# --fmad builds it in build-fmad/ for scripts/device_ab.sh). Its results differ from the CPU
+# reference at rounding level, so the device tests that assert 0.0 fail with it by design.
+option(TUMBLER_CUDA_FMAD "contract multiply-adds in device code (experiment; breaks bit-for-bit agreement)" OFF)
+if(TUMBLER_CUDA_FMAD)
+  set(tumbler_fmad --fmad=true)
+else()
+  set(tumbler_fmad --fmad=false)
+endif()
 find_package(CUDAToolkit REQUIRED)
 add_library(tumbler_cuda
   bandwidth_probe.cu
@@ -11,5 +22,5 @@ add_library(tumbler_cuda
 )
 target_link_libraries(tumbler_cuda PUBLIC tumbler_engine CUDA::cudart_static PRIVATE tumbler_warnings)
 target_compile_options(tumbler_cuda PRIVATE
-  $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -lineinfo -Xptxas=-v --expt-relaxed-constexpr>)
+  $<$<COMPILE_LANGUAGE:CUDA>:${tumbler_fmad} -lineinfo -Xptxas=-v --expt-relaxed-constexpr>)
 set_target_properties(tumbler_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
