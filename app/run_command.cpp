@@ -130,12 +130,10 @@ int run(const RunArgs& a) {
   apply_threads(a.threads);
   engine::Scene scene = engine::read_scene_file(a.scene);
   if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
-    const double steps = a.snapshot_interval / scene.time.dt;
-    if (a.snapshot_interval > 0.0 && std::abs(steps - std::round(steps)) > 1e-6 * steps) {
-      throw engine::InputError("command line", "--snapshot-interval",
-                               "expected a whole number of time steps (dt = " +
-                                   std::to_string(scene.time.dt) + " s)");
-    }
+    // 0 means no snapshots; any other interval lands on the step grid, as in a scene file.
+    const std::string problem =
+        a.snapshot_interval > 0.0 ? engine::whole_steps_problem(a.snapshot_interval, scene.time.dt) : "";
+    if (!problem.empty()) throw engine::InputError("command line", "--snapshot-interval", problem);
     scene.output.snapshot_interval = a.snapshot_interval;
   }
   if (a.dry_run) {

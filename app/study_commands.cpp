@@ -55,8 +55,8 @@ const Clock::time_point kCommandStart = Clock::now();
 
 // What every Evaluator that simulates gets from the command line: quiet, the CUDA
 // execution, --checkpoint-every and --stop-after (no point is started later than that many
-// seconds after the command began; 1e9 s (32 years) or more, inf included, means never:
-// the clock's nanoseconds would overflow).
+// seconds after the command began; 1e9 s (32 years) or more means never: the clock's
+// nanoseconds would overflow. The option refuses inf and NaN, finite_non_negative).
 // The CUDA execution of the command line (--lanes, --blocks-per-sm, --pooled, --path),
 // with --concurrent: the default lanes and path count every point on the card.
 engine::CudaExecution cuda_execution(const StudyArgs& a) {
@@ -542,12 +542,19 @@ int run_confirm(const ConfirmArgs& c) {
   return code;
 }
 
-void add_common(CLI::App* cmd, StudyArgs& a) {
+// What every study command takes, report included: the study, where its cache and report
+// go, and how much it prints and plots.
+void add_study_files(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("study", a.study, "study file (JSON)")->required();
   cmd->add_option("--cache", a.cache, "cache directory (default: the study's, results/cache)");
   cmd->add_option("--out", a.out, "report directory (default results/<study name>)");
   cmd->add_flag("--quiet", a.quiet, "no progress on stderr");
   cmd->add_flag("--no-plots", a.no_plots, "write the tables only");
+}
+
+// The commands that simulate: the files, then how and where the points run.
+void add_common(CLI::App* cmd, StudyArgs& a) {
+  add_study_files(cmd, a);
   cmd->add_option("--backend", a.backend, "cpu, cuda or auto (default: the study's)")
       ->check(CLI::IsMember({"cpu", "cuda", "auto"}));
   add_threads_option(*cmd, a.threads);
@@ -638,7 +645,7 @@ Command add_confirm_command(CLI::App& root) {
 Command add_report_command(CLI::App& root) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* cmd = root.add_subcommand("report", "Tables (CSV, HDF5) and plots from the cache");
-  add_common(cmd, *args);
+  add_study_files(cmd, *args);  // it simulates nothing: no backend, threads or CUDA options
   return [args] { return run_report(*args); };
 }
 

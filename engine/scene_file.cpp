@@ -403,12 +403,9 @@ void read_gravity(const Block& root, Scene& s) {
   s.gravity[2] = 0.0;
 }
 
-// Intervals sampled on the step grid must land on it (SPEC §6).
 void require_whole_steps(const Block& b, const char* key, double interval, double dt) {
-  const double steps = interval / dt;
-  if (std::fabs(steps - std::round(steps)) > 1e-6 * steps || std::round(steps) < 1.0)
-    b.fail(key, "expected a whole number of time steps (dt = " + fmt(dt) + " s), found " +
-                    fmt(interval) + " s = " + fmt(steps) + " steps");
+  const std::string problem = whole_steps_problem(interval, dt);
+  if (!problem.empty()) b.fail(key, problem);
 }
 
 void read_time(const Block& root, Scene& s) {
@@ -481,6 +478,14 @@ void read_rest(const Block& root, Scene& s) {
 }
 
 }  // namespace
+
+std::string whole_steps_problem(double interval, double dt) {
+  const double steps = interval / dt;
+  if (std::fabs(steps - std::round(steps)) > 1e-6 * steps || std::round(steps) < 1.0)
+    return "expected a whole number of time steps (dt = " + fmt(dt) + " s), found " + fmt(interval) +
+           " s = " + fmt(steps) + " steps";
+  return "";
+}
 
 Scene scene_from_json(const json& j, const std::string& source_name) {
   Scene s;

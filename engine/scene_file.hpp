@@ -49,6 +49,11 @@ inline constexpr const char* kDirectoryNameRule =
     "expected a name usable as a directory name (not empty, \".\" or \"..\", without '/' or '\\')";
 bool usable_as_directory_name(const std::string& name);
 
+// Intervals sampled on the step grid must land on it (SPEC §6): "" when interval is a
+// whole number (>= 1) of steps dt, else what was expected and found, dt and the interval in
+// full precision (the scene reader's and `run --snapshot-interval`'s message).
+std::string whole_steps_problem(double interval, double dt);
+
 // Reads, parses and resolves a scene file. Unreadable files and JSON syntax errors are
 // InputErrors too (path "", the message carries the parse error's line and column).
 Scene read_scene_file(const std::string& path);

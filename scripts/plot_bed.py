@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Species-coloured picture of the bed from the particle snapshots of `tumbler run`.
 
-usage: plot_bed.py OUT.png RUN_DIR [RUN_DIR ...] [--frame N] [--label TEXT ...]
+usage: plot_bed.py OUT.png RUN_DIR [RUN_DIR ...] [--frame N] [--label TEXT] ...  (one --label per RUN_DIR)
 
 Each RUN_DIR holds snapshots.h5 (written with --snapshot-interval; layout in
 study/snapshot_writer.hpp: /frames/NNNNNN/{position N x 3, radius, species}, attribute

@@ -288,6 +288,12 @@ Parameter read_parameter(const Obj& o, const json& resolved, bool custom) {
   if (o.has("name")) {
     std::vector<std::string> names;
     for (const auto& [n, _] : kDerivedNames) names.push_back(n);
+    // A JSON pointer under "name" is the likely slip: say where it goes.
+    const json& v = *o.raw("name");
+    if (v.is_string() && v.get<std::string>().rfind('/', 0) == 0) {
+      o.fail("name", "a scene field is varied by its JSON pointer under \"path\" (\"path\": " + v.dump() +
+                         "); \"name\" takes one of " + quoted_list(names));
+    }
     p.name = o.choice("name", "", names);
     for (const auto& [n, ptr] : kDerivedNames)
       if (n == p.name) p.pointer = ptr;

@@ -553,6 +553,9 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
       {{"--out", (cwd / "a_file" / "sub").string()}, "command line: --out: expected an output directory"},
       {{"--snapshot-interval", "-1"}, "--snapshot-interval: expected a finite number >= 0, found -1"},
       {{"--snapshot-interval", "nan"}, "--snapshot-interval: expected a finite number >= 0, found nan"},
+      // Off the step grid (dt = 1e-5 s): dt and the interval in full, not rounded to 1e-6.
+      {{"--snapshot-interval", "0.000125"},
+       "--snapshot-interval: expected a whole number of time steps (dt = 1e-05 s), found 0.000125 s = 12.5 steps"},
   };
   for (const auto& [extra, message] : bad) {
     std::vector<std::string> args = {"run", scene.string(), "--quiet"};

@@ -467,6 +467,23 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
   }
 }
 
+// `report` simulates nothing, so the options of how points run are not its options: given
+// one, it says so (exit 2) rather than accept and ignore it (`report --lanes 2 --pooled`
+// used to exit 0 where the drivers refuse that combination).
+TEST(StudyCli, ReportRefusesTheSimulationOptions) {
+  TempDir tmp;
+  const std::string study = std::string(TUMBLER_SOURCE_DIR) + "/studies/paper/baffle_count.json";
+  for (const char* option : {"--backend cpu", "--threads 2", "--concurrent 4", "--lanes 2", "--blocks-per-sm 4",
+                             "--path graph", "--sort-by-cell", "--pooled", "--shard 0/2", "--stop-after 5",
+                             "--checkpoint-every 5"}) {
+    const Outcome o = run(std::string("report '") + study + "' --cache cache --out out --no-plots " + option, tmp.path);
+    EXPECT_EQ(o.code, 2) << option << ": " << o.err;
+    const std::string name = std::string(option).substr(0, std::string(option).find(' '));
+    EXPECT_NE(o.err.find(name), std::string::npos) << option << ": " << o.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "out")) << option;
+  }
+}
+
 // `tumbler confirm` (issue 7's production confirmation): after the tiny sweep, the design
 // with the lowest objective in the sweep's own table (found here from the CSV, not by the
 // code under test) is evaluated again at `production` with 2 seeds; its rows carry that

@@ -243,6 +243,7 @@ const std::map<std::string, Expected>& table() {
       {"optimise_without_bounds.json", {"/parameters/0", "\"min\" and \"max\""}},
       {"override_bad_field.json", {"/scene_overrides/mixing/n_min", ">= 1"}},
       {"override_breaks_base.json", {"/scene_overrides", "/particles/diameter"}},
+      {"pointer_as_name.json", {"/parameters/0/name", "\"path\": \"/drum/rpm\""}},
       {"path_derived_plate.json", {"/parameters/0/path", "derived"}},
       {"path_is_seed.json", {"/parameters/0/path", "replicates"}},
       {"path_not_in_scene.json", {"/parameters/0/path", "not a field"}},
