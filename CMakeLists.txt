@@ -80,7 +80,8 @@ endif()
 add_library(tumbler_warnings INTERFACE)
 target_compile_options(tumbler_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic>)
-# No fused multiply-add contraction in host code (the CUDA side builds with --fmad=false):
+# No fused multiply-add contraction in host code (the CUDA side builds with --fmad=false
+# unless the experiment TUMBLER_CUDA_FMAD is on, engine/cuda/CMakeLists.txt):
 # the CPU backend is the reference the GPU is compared with bit for bit, on any -march.
 # The host half of the .cu files (the CUDA backend's drum angle and clock) goes through nvcc
 # to the host compiler, so it gets the same flag.

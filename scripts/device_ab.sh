@@ -5,7 +5,8 @@
 # kernel change is compared on the same card in the same call. Each case runs A, B, A, B
 # (separate processes, bench medians), so a drift of the card's clock shows up as a
 # difference between the rounds rather than between A and B. Logs: $OUT/ab.tgz.
-#   AB_A (default .devpack_prev): the A pack, carried as AB_A.tar.xz (holding .devpack/),
+#   AB_A (default .devpack_prev): the A pack, a name in the tree's root, carried as
+#   AB_A.tar.xz (holding .devpack/),
 #   e.g. .devpack_fmad (scripts/device_pack.sh --fmad: the same code with multiply-add
 #   contraction).
 #   AB_CASES (default "base c16 1e6"): base = the base case with --phases, c16 = 16
@@ -18,11 +19,15 @@
 set -u -o pipefail
 [ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
 A=${AB_A:-.devpack_prev}
-if [ ! -d "$A" ]; then
-  [ -f "$A.tar.xz" ] || { echo "device_ab.sh: no $A.tar.xz carried" >&2; exit 2; }
-  rm -rf "$A.x" && mkdir "$A.x" && tar -xJf "$A.tar.xz" -C "$A.x" &&
-    mv "$A.x/.devpack" "$A" && rm -rf "$A.x" || exit 2
+case $A in /*|*..*|*' '*) echo "device_ab.sh: AB_A is a name in the tree's root, such as .devpack_fmad" >&2; exit 2 ;; esac
+# A carried archive replaces whatever a warm machine kept from an earlier call (as
+# device_run.sh does for the main pack), and is removed once unpacked.
+if [ -f "$A.tar.xz" ]; then
+  rm -rf "$A" "$A.x" && mkdir "$A.x" && tar -xJf "$A.tar.xz" -C "$A.x" &&
+    mv "$A.x/.devpack" "$A" && rm -rf "$A.x" "$A.tar.xz" || exit 2
 fi
+[ -d "$A" ] || { echo "device_ab.sh: no $A.tar.xz carried" >&2; exit 2; }
+echo "A: $A, B: .devpack"
 D=$OUT/ab; mkdir -p "$D"
 bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
 for round in 1 2; do

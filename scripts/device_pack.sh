@@ -17,14 +17,17 @@ cd "$(dirname "$0")/.."
 devpack=../shared/device/devpack
 [ -x "$devpack" ] || { echo "device_pack.sh: $devpack not found (../shared/GPU.md)" >&2; exit 2; }
 export PATH=/usr/local/cuda/bin:$PATH
-bdir=build fmad=OFF stage=. archive=.devpack.tar.xz
-if [ "${1:-}" = --fmad ]; then
-  bdir=build-fmad fmad=ON stage=build-fmad/stage archive=.devpack_fmad.tar.xz
-  mkdir -p "$stage"
-fi
+bdir=build fmad=OFF stage=. archive=.devpack.tar.xz other=.devpack_fmad.tar.xz cpu_tests=
+case "$*" in
+  "") ;;
+  --cpu-tests) cpu_tests=1 ;;
+  --fmad) bdir=build-fmad fmad=ON stage=build-fmad/stage archive=.devpack_fmad.tar.xz other=.devpack.tar.xz
+          mkdir -p "$stage" ;;
+  *) echo "usage: bash scripts/device_pack.sh [--cpu-tests | --fmad]" >&2; exit 2 ;;
+esac
 cmake -S . -B "$bdir" -DCMAKE_BUILD_TYPE=Release -DTUMBLER_CUDA=ON -DTUMBLER_CUDA_FMAD=$fmad > /dev/null
 bins="app/tumbler tests/cuda_tests tests/synccheck_conditional_probe"
-[ "${1:-}" = --cpu-tests ] && bins="$bins tests/unit_tests tests/physics_tests tests/cli_tests"
+[ -n "$cpu_tests" ] && bins="$bins tests/unit_tests tests/physics_tests tests/cli_tests"
 targets=$(for b in $bins; do basename "$b"; done)
 cmake --build "$bdir" -j"$(nproc)" --target $targets
 rm -rf "$stage/.devpack"
@@ -33,6 +36,8 @@ tar -C "$stage" -cf - .devpack | xz -T0 -6 > "$archive.tmp" && mv "$archive.tmp"
 pack=$(stat -c %s "$archive")
 tree=$(git ls-files -z | xargs -0 du -cb 2>/dev/null | tail -1 | cut -f1)
 untracked=$(git ls-files -z --others --exclude-standard | xargs -0 -r du -cb 2>/dev/null | tail -1 | cut -f1)
-total=$(( pack + tree + ${untracked:-0} ))
-echo "travels (carrying $archive; its .devpack is $(du -sb "$stage/.devpack" | cut -f1)): $pack + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
+# The other pack, where it exists, is counted too: the A/B call carries both.
+beside=0; [ -f "$other" ] && beside=$(stat -c %s "$other")
+total=$(( pack + beside + tree + ${untracked:-0} ))
+echo "travels (carrying $archive, and $other beside it if carried too; its .devpack is $(du -sb "$stage/.devpack" | cut -f1)): $pack + $beside + tracked $tree + untracked ${untracked:-0} = $total bytes (limit 67108864)"
 [ $total -le 67108864 ] || { echo "device_pack.sh: over the 64 MiB a call may carry" >&2; exit 1; }
