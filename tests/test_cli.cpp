@@ -565,6 +565,15 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
     EXPECT_TRUE(contains(o.err, message)) << o;
     EXPECT_EQ(sorted_listing(cwd.path()), (std::vector<std::string>{"a_file", "tiny.json"})) << o;
   }
+  // On the step grid (5,000 steps of 1e-5 s), or 0 (no snapshots): taken, as the dry run's
+  // dump of the resolved scene shows.
+  for (const double interval : {0.05, 0.0}) {
+    std::ostringstream value;
+    value << interval;
+    const Outcome taken = tumbler({"run", scene.string(), "--dry-run", "--snapshot-interval", value.str()}, cwd.path());
+    ASSERT_EQ(taken.code, 0) << taken;
+    EXPECT_EQ(json::parse(taken.out)["output"]["snapshot_interval"].get<double>(), interval) << taken;
+  }
   // A directory where the run would put one of its files: refused before the run, not
   // found after it (when the new result could no longer replace the old one whole).
   fs::create_directories(cwd / "o" / "summary.json");
