@@ -19,7 +19,7 @@ void add_backend_option(CLI::App& cmd, std::string& value) {
 
 namespace {
 
-CLI::Validator finite_at_least_zero(bool zero_allowed) {
+CLI::Validator finite_number(bool zero_allowed) {
   const std::string want = zero_allowed ? "a finite number >= 0" : "a finite number > 0";
   return CLI::Validator(
       [zero_allowed, want](std::string& text) -> std::string {
@@ -33,8 +33,8 @@ CLI::Validator finite_at_least_zero(bool zero_allowed) {
 
 }  // namespace
 
-CLI::Validator finite_non_negative() { return finite_at_least_zero(true); }
-CLI::Validator finite_positive() { return finite_at_least_zero(false); }
+CLI::Validator finite_non_negative() { return finite_number(true); }
+CLI::Validator finite_positive() { return finite_number(false); }
 
 void add_threads_option(CLI::App& cmd, int& value) {
   cmd.add_option("--threads", value, "OpenMP threads for the CPU backend (0 = all cores)")

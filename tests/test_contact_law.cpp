@@ -55,7 +55,8 @@ TEST(ContactLaw, WallOfAnotherMaterialGivesHertzForTwoBodies) {
   const double hertz = 4.0 / 3.0 * e_star * std::sqrt(r) * std::pow(delta, 1.5);
   EXPECT_NEAR(f.force.z, hertz, 1e-12 * hertz);
   EXPECT_EQ(p.friction, 0.5);  // the wall's friction, not the grain's 0.3
-  // The same walls as the grains: E* = Y / (2 (1 - nu^2)), the particle-particle value.
+  // Walls of the grains' own material: E* = Y / (2 (1 - nu^2)), so the law's (2/3) E form
+  // takes E = 2 E* = Y / (1 - nu^2), the particle-particle modulus.
   const ContactParams same = wall_contact_params(grain, grain);
   EXPECT_NEAR(same.e_modulus, 5e6 / (1.0 - 0.0625), 1e-9 * same.e_modulus);
 }
