@@ -22,6 +22,7 @@
 #include "app/bench_scenes.hpp"
 #include "app/commands.hpp"
 #include "engine/backends.hpp"
+#include "engine/errors.hpp"
 #include "engine/json_file.hpp"
 #include "engine/scene_file.hpp"
 #include "study/fidelity_levels.hpp"
@@ -246,9 +247,19 @@ int bench(const BenchArgs& a) {
   };
   if (!a.skip_base) {
     add(time_scenes("base case" + order, base, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
-    add(time_scenes("1/8-size base case" + order, eighth,
-                    prepared(as_bed(settled_bed(eighth, backend, automatic, a.settle_time))), backend,
-                    automatic, 1, a.steps, a.repeats));
+    engine::Snapshot eighth_bed;
+    try {
+      eighth_bed = settled_bed(eighth, backend, automatic, a.settle_time);
+    } catch (const engine::InputError& e) {
+      // The 1/8-size case is made here, not read: name the base case it comes from.
+      if (!e.file().empty()) throw;
+      throw engine::InputError(a.base_case, e.json_path(),
+                               "the benchmark's 1/8-size case of this base case (half its radius and "
+                               "length at the same fill): " + e.message() +
+                                   "; give a larger base case, or --skip-base");
+    }
+    add(time_scenes("1/8-size base case" + order, eighth, prepared(as_bed(eighth_bed)), backend, automatic, 1,
+                    a.steps, a.repeats));
   }
   if (a.variants && cuda) {
     for (const engine::StepPath path :

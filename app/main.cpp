@@ -1,6 +1,7 @@
 // tumbler: design studies of granular mixers (DEM drums with baffles).
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <string>
 
 #include "app/commands.hpp"
 #include "engine/errors.hpp"
@@ -18,6 +19,23 @@ int main(int argc, char** argv) {
   const app::Command sample = app::add_sample_command(root);
   const app::Command report = app::add_report_command(root);
   const app::Command confirm = app::add_confirm_command(root);
+  // CLI11 answers an unknown first word or root option with "A subcommand is required";
+  // name the word and the commands instead (exit 2, bad input).
+  if (argc > 1) {
+    const std::string first = argv[1];
+    std::string names;
+    bool known = first == "-h" || first == "--help" || first == "--version";
+    for (const CLI::App* sub : root.get_subcommands([](CLI::App*) { return true; })) {
+      known = known || sub->get_name() == first;
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::cerr << "tumbler: error: command line: unknown " << (first[0] == '-' ? "option" : "command")
+                << " '" << first << "': expected one of " << names
+                << ", or --help or --version\n";
+      return app::kExitBadInput;
+    }
+  }
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -120,6 +120,11 @@ if(TUMBLER_WITH_CUDA)
     test_cuda_backend.cpp
   )
   target_link_libraries(cuda_tests PRIVATE tumbler_cuda)
+  # The contracted build (TUMBLER_CUDA_FMAD, an experiment) is held to the issue's 1e-9
+  # against the CPU instead of bit-for-bit agreement (test_cuda_backend.cpp).
+  if(TUMBLER_CUDA_FMAD)
+    target_compile_definitions(cuda_tests PRIVATE TUMBLER_CUDA_FMAD_BUILD=1)
+  endif()
   # Not a test: a diagnostic that scripts/device_run.sh runs under compute-sanitizer's
   # synccheck on the GPU machine (the file says what it answers).
   find_package(CUDAToolkit REQUIRED)

@@ -368,12 +368,40 @@ double tiny_dt_hertz(const TempDir& tmp) {
   return dt_hertz;
 }
 
-// dt_H keeps a safety factor of about 7-10 below the leap-frog limit of this scene's
-// contacts (3 and 6 dt_H still run; 7 dt_H blows up), so 8, 10 and 25 dt_H must each be
-// reported as unstable with exit code 3, whether the blow-up is caught at a regular
-// check or at a neighbour-list rebuild between two checks.
+// The leap-frog limit of this scene's stiffest contact, in closed form: the fastest
+// impact is a grain falling the drum's diameter (v = sqrt(2 g 2R)) onto another; the Hertz
+// law F = (2/3) E sqrt(Rbar) delta^1.5 (E = Y / (1 - nu^2), Rbar = r/2, reduced mass m/2)
+// stops it at delta_max = (15 (m/2) v^2 / (8 E sqrt(Rbar)))^0.4, where its tangent
+// stiffness is k = E sqrt(Rbar delta_max), and leap-frog resolves that spring only for
+// dt < 2 sqrt((m/2) / k). For the tiny scene that is 7.8 dt_H.
+double tiny_pair_impact_limit(const json& resolved) {
+  const json& p = resolved.at("particles");
+  const double r = 0.5 * p.at("diameter").get<double>();
+  const double m = p.at("density").get<double>() * 4.0 / 3.0 * std::acos(-1.0) * r * r * r;
+  const double nu = p.at("poisson_ratio").get<double>();
+  const double E = p.at("youngs_modulus").get<double>() / (1.0 - nu * nu);
+  const double rbar = 0.5 * r, mu = 0.5 * m;
+  const double v2 = 2.0 * 9.81 * 2.0 * resolved.at("drum").at("radius").get<double>();
+  const double delta = std::pow(15.0 * mu * v2 / (8.0 * E * std::sqrt(rbar)), 0.4);
+  return 2.0 * std::sqrt(mu / (E * std::sqrt(rbar * delta)));
+}
+
+// 12 and 25 dt_H are each at least 1.5x that closed-form limit, so each must be reported
+// as unstable with exit code 3, whether the blow-up is caught at a regular check or at a
+// neighbour-list rebuild between two checks. (3 and 6 dt_H run: the impacts are slower and
+// the bed's contacts softer than the bound's worst case.)
 TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
-  for (double factor : {8.0, 10.0, 25.0}) {
+  {
+    TempDir tmp;
+    const fs::path scene = tmp / "tiny.json";
+    write_text(scene, tiny_scene().dump(2));
+    const json resolved = dry_run(scene, tmp.path());
+    const double limit = tiny_pair_impact_limit(resolved);
+    const double dt_hertz = resolved.at("derived").at("dt_hertz").get<double>();
+    EXPECT_GT(12.0 * dt_hertz, 1.5 * limit) << "limit " << limit / dt_hertz << " dt_H";
+    EXPECT_LT(3.0 * dt_hertz, limit);
+  }
+  for (double factor : {12.0, 25.0}) {
   TempDir tmp;
   const double dt_hertz = tiny_dt_hertz(tmp);
   const fs::path scene = tmp / "unstable.json";
@@ -519,23 +547,25 @@ TEST(CliCommandLine, HelpExitsZero) {
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 
+// Each bad command line is exit 2 with a message that names what was wrong (the option
+// or word, or what was expected), and nothing is written.
 TEST(CliCommandLine, BadCommandLinesExitTwo) {
   TempDir cwd;
-  const std::vector<std::vector<std::string>> bad = {
-      {},                                                  // no subcommand
-      {"frobnicate"},                                      // unknown subcommand
-      {"--frobnicate"},                                    // unknown root option
-      {"run", "--frobnicate", "--dry-run", kBaseCase},     // unknown run option
-      {"run"},                                             // no scene
-      {"run", "--dry-run", kBaseCase, "--threads", "-1"},  // invalid value
-      {"run", "--dry-run", kBaseCase, "--backend", "abacus"},
-      {"validate", "--frobnicate"},
-      {"bench", "--steps", "0"},
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{}, "A subcommand is required"},
+      {{"frobnicate"}, "unknown command 'frobnicate': expected one of run, validate, bench"},
+      {{"--frobnicate"}, "unknown option '--frobnicate': expected one of run, validate, bench"},
+      {{"run", "--frobnicate", "--dry-run", kBaseCase}, "--frobnicate"},
+      {{"run"}, "scene"},  // the positional it needs
+      {{"run", "--dry-run", kBaseCase, "--threads", "-1"}, "--threads"},
+      {{"run", "--dry-run", kBaseCase, "--backend", "abacus"}, "abacus"},
+      {{"validate", "--frobnicate"}, "--frobnicate"},
+      {{"bench", "--steps", "0"}, "--steps"},
   };
-  for (const auto& args : bad) {
+  for (const auto& [args, names] : bad) {
     const Outcome o = tumbler(args, cwd.path());
     EXPECT_EQ(o.code, 2) << o;
-    EXPECT_FALSE(o.err.empty()) << o;
+    EXPECT_TRUE(contains(o.err, names)) << "expected \"" << names << "\" in: " << o;
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
@@ -597,14 +627,23 @@ TEST(CliCommandLine, MissingSceneFileExitsTwo) {
 }
 
 // ---------------------------------------------------------------------------------------
-// 8. tumbler bench: the full benchmark settles 14,030 particles (tens of seconds on two
-// cores), so it runs only when TUMBLER_CLI_BENCH is set; `bench --help` is covered above.
+// 8. tumbler bench: on studies/demo_small.json as the base case (1,535 grains; the real
+// base case settles 14,030, tens of seconds on two cores): both cases, with the particle
+// counts the scene reader gives the scene and the scene at half its radius and length.
 
 TEST(CliBench, ShortJsonBenchmark) {
-  if (std::getenv("TUMBLER_CLI_BENCH") == nullptr)
-    GTEST_SKIP() << "set TUMBLER_CLI_BENCH=1 to run the (slow) base-case benchmark";
   TempDir cwd;
-  const Outcome o = tumbler({"bench", "--steps", "20", "--repeats", "1", "--json",
+  const std::string scene = std::string(TUMBLER_SOURCE_DIR) + "/studies/demo_small.json";
+  json half = json::parse(slurp(scene));
+  half["drum"]["radius"] = 0.5 * half["drum"]["radius"].get<double>();
+  half["drum"]["length"] = 0.5 * half["drum"]["length"].get<double>();
+  // The baffles are given as ratios of the drum, so they follow it as in the benchmark.
+  const fs::path half_file = cwd / "half.json";
+  write_text(half_file, half.dump(2));
+  const long long full_count = dry_run(scene, cwd.path()).at("particles").at("count").get<long long>();
+  const long long half_count = dry_run(half_file, cwd.path()).at("particles").at("count").get<long long>();
+  fs::remove(half_file);
+  const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "1", "--json",
                              "--settle-time", "0.001", "--threads", "2"},
                             cwd.path());
   ASSERT_EQ(o.code, 0) << o;
@@ -615,12 +654,27 @@ TEST(CliBench, ShortJsonBenchmark) {
   EXPECT_EQ(j.at("threads").get<int>(), 2);
   ASSERT_TRUE(j.at("cases").is_array());
   ASSERT_EQ(j["cases"].size(), 2u);
-  EXPECT_EQ(j["cases"][0].at("particles").get<long long>(), 14030);
-  EXPECT_EQ(j["cases"][1].at("particles").get<long long>(), 1754);
+  EXPECT_EQ(j["cases"][0].at("particles").get<long long>(), full_count);
+  EXPECT_EQ(j["cases"][1].at("particles").get<long long>(), half_count);
+  EXPECT_LT(half_count, full_count / 4);  // an eighth of the volume at the same fill
   for (const json& c : j["cases"]) {
     EXPECT_GT(c.at("us_per_step_median").get<double>(), 0.0);
     EXPECT_GT(c.at("particle_steps_per_second").get<double>(), 0.0);
   }
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+// A base case too small for the 1/8-size case: exit 2 naming the base-case file, the
+// field and the way out (--skip-base), where the derived scene has no file of its own.
+TEST(CliBench, BaseCaseTooSmallForItsEighthNamesTheFile) {
+  TempDir cwd;
+  const std::string scene = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/sanitizer_tiny.json";
+  const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "1", "--json",
+                             "--settle-time", "0.001", "--threads", "1"},
+                            cwd.path());
+  EXPECT_EQ(o.code, 2) << o;
+  EXPECT_TRUE(contains(o.err, scene + ": /particles: the benchmark's 1/8-size case")) << o;
+  EXPECT_TRUE(contains(o.err, "--skip-base")) << o;
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 

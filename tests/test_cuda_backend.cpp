@@ -22,6 +22,18 @@ namespace {
 
 #define REQUIRE_DEVICE() TUMBLER_REQUIRE_DEVICE(cuda_backend_available)
 
+// How far the device may be from the CPU reference. The device code is built without
+// multiply-add contraction and runs the shared law's double arithmetic in the CPU's order,
+// so the default build agrees bit for bit: 0, as every comparison printed on the H100 and
+// H200 in session 20 (0.000e+00 on every path, lane count and blocks-per-SM budget).
+// The contracted build (TUMBLER_CUDA_FMAD, an experiment) rounds differently and is held
+// to the bound, 1e-9 relative in positions after 1,000 steps.
+#ifdef TUMBLER_CUDA_FMAD_BUILD
+constexpr double kCpuAgreement = 1e-9;
+#else
+constexpr double kCpuAgreement = 0.0;
+#endif
+
 std::map<std::uint32_t, Vec3> by_id(const Snapshot& s) {
   std::map<std::uint32_t, Vec3> m;
   for (std::size_t i = 0; i < s.id.size(); ++i) m[s.id[i]] = s.position[i];
@@ -62,12 +74,12 @@ std::unique_ptr<Simulation> started_from(const Scene& s, Backend b, const Snapsh
 namespace {
 
 // 1,050 steps (ten 100-step graphs, then a 50-step plain chunk) of scene s from the same
-// settled start on the CPU and on the device for each execution: positions within 1e-9
-// relative (the bound; the same arithmetic in the same order gives 0), and the
+// settled start on the CPU and on the device for each execution: positions within
+// kCpuAgreement relative (bit for bit; the bound is 1e-9), and the
 // same rebuilds, contacts, stability number and largest overlap (the run-time checks see
 // the same numbers on both backends).
 void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>& runs,
-                               const char* label, double bound = 1e-9) {
+                               const char* label, double bound = kCpuAgreement) {
   const long long steps = 1050;
   const Snapshot settled = settled_on_device(s);
   auto cpu = started_from(s, Backend::Cpu, settled);
@@ -86,8 +98,17 @@ void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>&
     const Diagnostics d = gpu->diagnostics();
     EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
     EXPECT_EQ(cpu_diag.contacts, d.contacts);
-    EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
-    EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
+    // The run-time checks' numbers are equal where the positions are bit for bit; the
+    // contracted build (bound > 0) only prints them: its allowed drift, 1e-9 of a 0.1 m
+    // position, is 1e-4 of a 1 µm overlap, too much for a bound derived from the first.
+    if (bound == 0.0) {
+      EXPECT_EQ(cpu_diag.stability_number, d.stability_number);
+      EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
+    } else {
+      std::printf("  stability number %.17g (CPU %.17g), largest overlap / d %.17g (CPU %.17g)\n",
+                  d.stability_number, cpu_diag.stability_number, d.max_overlap_ratio,
+                  cpu_diag.max_overlap_ratio);
+    }
   }
 }
 
@@ -157,7 +178,7 @@ TEST(CudaBackend, RebuildsMatchCpu) {
                 "difference %.3e\n",
                 to_string(e.path), e.threads_per_particle, e.blocks_per_sm,
                 static_cast<long long>(cpu_diag.rebuilds - rebuilds_before), diff);
-    EXPECT_LE(diff, 1e-9);
+    EXPECT_LE(diff, kCpuAgreement);
     EXPECT_EQ(cpu_diag.rebuilds, gpu->diagnostics().rebuilds);
   }
 }
@@ -236,7 +257,7 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
   auto on_device = make_simulation(s, Backend::Cuda);
   on_device->restore(cpu_saved);
   on_device->advance(1050);
-  EXPECT_LE(max_relative_difference(cpu->snapshot(false), on_device->snapshot(false)), 1e-9);
+  EXPECT_LE(max_relative_difference(cpu->snapshot(false), on_device->snapshot(false)), kCpuAgreement);
 }
 
 // A run as a study samples it: advances of a sampling interval's steps (here 137, not a
@@ -339,7 +360,7 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   auto on_cpu = make_simulation(s, Backend::Cpu);
   on_cpu->restore(saved);
   on_cpu->advance(1050);
-  EXPECT_LE(max_relative_difference(straight->snapshot(false), on_cpu->snapshot(false)), 1e-9);
+  EXPECT_LE(max_relative_difference(straight->snapshot(false), on_cpu->snapshot(false)), kCpuAgreement);
 
   // Polydisperse grains (diameter_spread 0.2): 44-slot rows, and each partner's own radius
   // and inertia gathered, moved by the sort with the rest.

@@ -249,8 +249,15 @@ TEST(EngineInvariants, SettledBedIsAtRestInsideTheDrumAndSplitsAxially) {
   double ke = 0.0;
   for (const Vec3& v : rest.velocity) ke += 0.5 * m * (v.x * v.x + v.y * v.y + v.z * v.z);
   EXPECT_LT(ke / static_cast<double>(rest.velocity.size()), 0.5 * m * s.settling.velocity * s.settling.velocity);
-  const Diagnostics d = sim.check_stability();
-  EXPECT_EQ(d.escaped, 0);
+  // Inside the drum by the positions themselves (axis along z through x = y = 0, caps at
+  // z = 0 and L), with 5 % of a diameter for the contacts' overlap, not the engine's own
+  // escape counter.
+  const double slack = 0.05 * 2.0 * kR;
+  for (const Vec3& x : rest.position) {
+    EXPECT_LE(std::hypot(x.x, x.y), s.drum.radius - kR + slack);
+    EXPECT_GE(x.z, kR - slack);
+    EXPECT_LE(x.z, s.drum.length - kR + slack);
+  }
   sim.start_mixing();
   const Snapshot snap = sim.snapshot(false);
   for (std::size_t i = 0; i < snap.species.size(); ++i) {
@@ -262,8 +269,10 @@ TEST(EngineInvariants, SettledBedIsAtRestInsideTheDrumAndSplitsAxially) {
 
 // A step far past the leap-frog limit of the stiffest contacts (25 dt_H: the Hertz
 // criterion keeps a safety factor of about 10 below that limit, so 3 dt_H still runs for
-// small loads) is caught by the run-time checks within a bounded number of steps, with a
-// message that names the cause and a step to try; dt_H / 10 runs clean.
+// small loads) is caught by the run-time checks within a bounded number of steps (by the
+// first check after the lattice has landed: a fall of at most the drum's diameter takes
+// sqrt(2 * 2R / g)), with a message that names the cause and a step to try; dt_H / 10
+// runs clean.
 TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
   Scene s = small_drum();
   const double dt_h = time_step_criteria(s).hertz;
@@ -275,7 +284,8 @@ TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
       sim.advance(20000);
       FAIL() << "dt = 25 dt_H was not detected";
     } catch (const InstabilityError& e) {
-      EXPECT_LT(e.step(), 20000);
+      const double landing = std::sqrt(2.0 * 2.0 * s.drum.radius / 9.81);
+      EXPECT_LE(e.step(), std::llround(landing / s.time.dt) + s.diagnostics.check_interval);
       EXPECT_LE(e.suggested_dt(), dt_h);
       EXPECT_NE(std::string(e.what()).find("try dt <="), std::string::npos);
     }

@@ -1,6 +1,7 @@
 // The point cache (study/point_cache.hpp): keys follow the resolved scene, not its
 // spelling; a bad file is never trusted and never lost; concurrent writers need no lock.
 #include <gtest/gtest.h>
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -315,6 +316,9 @@ TEST(PointCache, AllListsValidResultsAndReportsCorruptOnes) {
   EXPECT_EQ(cache.all().size(), 3u);  // no callback is fine too
 }
 
+// Two writer processes and a reader with no lock between them: the reader's lookups,
+// made while both writers are still writing (they stop only when the reader says so),
+// only ever see no file or a complete one.
 TEST(PointCache, ConcurrentWritersNeedNoLock) {
   TempDir tmp;
   const PointCache cache(tmp.file("cache"));
@@ -325,6 +329,11 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
   for (int c = 0; c < 2; ++c)
     for (int i = 0; i < kPerChild; ++i) own[c].push_back(scene(1000 + 100 * c + i));
 
+  // go: the parent releases the writers once it has looked up the empty cache; stop: the
+  // writers keep rewriting the shared point until the parent has raced them long enough.
+  int go[2], stop[2];
+  ASSERT_EQ(::pipe(go), 0);
+  ASSERT_EQ(::pipe(stop), 0);
   std::cout.flush();
   pid_t pids[2];
   for (int c = 0; c < 2; ++c) {
@@ -334,10 +343,14 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
       // The child must not return into GoogleTest nor run its exit handlers.
       int rc = 0;
       try {
+        char byte = 0;
+        if (::read(go[0], &byte, 1) != 1) ::_exit(1);
+        ::fcntl(stop[0], F_SETFL, O_NONBLOCK);
         for (int i = 0; i < kPerChild; ++i) {
           cache.store(own[c][static_cast<std::size_t>(i)], result());
           cache.store(shared, result(0.25 + c));
         }
+        for (long k = 0; ::read(stop[0], &byte, 1) != 1 && k < 100000; ++k) cache.store(shared, result(0.25 + c));
       } catch (...) {
         rc = 1;
       }
@@ -345,28 +358,44 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
     }
   }
 
-  // Lookups racing the writers must only ever see no file or a complete one.
-  int running = 2, corrupt = 0, rounds = 0;
+  // Before the release every lookup misses.
+  for (const auto& list : own)
+    for (const engine::Scene& s : list) ASSERT_EQ(cache.lookup(s).kind, Kind::Miss);
+  ASSERT_EQ(::write(go[1], "gg", 2), 2);
+
+  // Lookups racing the writers must only ever see no file or a complete one. The writers
+  // cannot stop before the reader has made 20 rounds after seeing all their own points,
+  // so at least 20 lookups of the shared point race its rewriting by both of them.
+  int corrupt = 0, rounds_after_all_written = 0;
+  bool exited_early = false;
   std::string first_corrupt;
-  while (running > 0) {
-    ++rounds;
+  while (rounds_after_all_written < 20 && !exited_early) {
+    bool all_hit = true;
     for (const auto& list : own)
       for (const engine::Scene& s : list) {
         const CacheLookup l = cache.lookup(s);
         if (l.kind == Kind::Corrupt && corrupt++ == 0) first_corrupt = l.message;
+        all_hit = all_hit && l.kind == Kind::Hit;
       }
-    if (cache.lookup(shared).kind == Kind::Corrupt) ++corrupt;
-    for (pid_t& pid : pids) {
-      int status = 0;
-      if (pid > 0 && ::waitpid(pid, &status, WNOHANG) == pid) {
-        EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-        pid = -1;
-        --running;
-      }
+    const CacheLookup l = cache.lookup(shared);
+    if (l.kind == Kind::Corrupt && corrupt++ == 0) first_corrupt = l.message;
+    if (all_hit) ++rounds_after_all_written;
+    for (pid_t pid : pids) {  // looks without reaping: the child stays waitable below
+      siginfo_t info{};
+      exited_early = exited_early ||
+                     (::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+                      info.si_pid != 0);
     }
   }
+  EXPECT_FALSE(exited_early) << "a writer stopped before it was told to";
+  ASSERT_EQ(::write(stop[1], "ss", 2), 2);
+  for (pid_t pid : pids) {
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  }
+  for (int fd : {go[0], go[1], stop[0], stop[1]}) ::close(fd);
   EXPECT_EQ(corrupt, 0) << first_corrupt;
-  EXPECT_GE(rounds, 1);
 
   std::size_t files = 0;
   for (const auto& e : fs::directory_iterator(cache.dir())) {

@@ -122,6 +122,172 @@ TEST(StabilityDetection, RestingGrainFollowsTheLeapfrogBound) {
 }
 
 namespace {
+// Two equal grains in a still drum without gravity, far from every wall, meeting head-on
+// at relative speed v with no damping: a single Hertz contact between two free bodies.
+// Their relative motion has the reduced mass m/2, and energy conservation,
+// (1/2)(m/2) v^2 = (4/15) E sqrt(Rbar) delta^2.5 with Rbar = R/2, gives the deepest
+// overlap and with it the stiffest the contact gets, k = E sqrt(Rbar delta_max).
+struct HeadOnPair {
+  Scene scene;
+  double mass, speed, stiffness_max;
+};
+
+HeadOnPair head_on_pair() {
+  HeadOnPair g;
+  Scene& s = g.scene;
+  s.drum.radius = 0.05;
+  s.drum.length = 0.10;
+  s.drum.omega = 0.0;
+  s.baffles.arrangement = Arrangement::None;
+  s.baffles.plates.clear();
+  s.particles.count = 2;
+  s.gravity[1] = 0.0;
+  s.particle_particle.damping = 0.0;
+  s.time.dt = 1e-6;
+  s.diagnostics.check_interval = 1 << 30;  // one record of the whole collision
+  const ContactSpec& c = s.particle_particle;
+  g.mass = s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR;
+  g.speed = 0.5;  // m/s
+  const double e = c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio), rbar = 0.5 * kR;
+  const double delta_max =
+      std::pow(15.0 * (0.5 * g.mass) * g.speed * g.speed / (8.0 * e * std::sqrt(rbar)), 0.4);
+  g.stiffness_max = e * std::sqrt(rbar * delta_max);
+  return g;
+}
+}  // namespace
+
+// The two-body mode is the pair's relative motion, whose mass is m/2: leap-frog resolves
+// it only for dt^2 k / (m/2) < 4, so the number of either grain must be
+// dt^2 k_max / (4 (m/2)) at the collision's deepest point (twice what a grain with its
+// partner held still would give). Closed form above; the engine's record over the whole
+// collision at a well-resolved step (the sampled deepest overlap is the true one to
+// 1e-4 at 100 steps per collision).
+TEST(StabilityDetection, ACollidingPairCountsItsReducedMass) {
+  const HeadOnPair g = head_on_pair();
+  CpuSimulation sim(g.scene);
+  const double z = 0.05, gap = 1e-5;
+  sim.set_state({{-kR - 0.5 * gap, 0.0, z}, {kR + 0.5 * gap, 0.0, z}},
+                {{0.5 * g.speed, 0.0, 0.0}, {-0.5 * g.speed, 0.0, 0.0}}, {{}, {}}, {kR, kR});
+  double largest = 0.0;
+  bool touched = false, parted = false;
+  for (int k = 0; k < 2000 && !parted; ++k) {
+    sim.advance(1);
+    const Snapshot snap = sim.snapshot(false);
+    const bool touching = snap.position[1].x - snap.position[0].x < 2.0 * kR;
+    touched = touched || touching;
+    parted = touched && !touching;
+    largest = std::max(largest, sim.diagnostics().stability_number);
+  }
+  ASSERT_TRUE(parted) << "the grains did not collide and part within 2000 steps";
+  const double dt = g.scene.time.dt;
+  const double expected = dt * dt * g.stiffness_max / (4.0 * 0.5 * g.mass);
+  EXPECT_NEAR(largest, expected, 0.01 * expected);
+}
+
+namespace {
+// A grain resting on a grain that rests on the bottom of a still drum (one vertical
+// column, gravity along it): two Hertz contacts, the wall's carrying both weights
+// ((2/3) E sqrt(R) d_w^1.5 = 2 m g) and the pair's one ((2/3) E sqrt(R/2) d_p^1.5 = m g),
+// with tangent stiffnesses k_w = E sqrt(R d_w) and k_p = E sqrt(R/2 d_p). Linearised, the
+// column is M x'' = -K x with M^-1 K = [[k_w + k_p, -k_p], [-k_p, k_p]] / m, whose largest
+// eigenvalue is lambda = (k_w + 2 k_p + sqrt(k_w^2 + 4 k_p^2)) / 2m, 1.2x the lower
+// grain's own sum (k_w + k_p) / m. Both contact types get the same damping time gamma, so
+// the modes decouple and leap-frog is stable iff dt (dt + 2 gamma) lambda < 4.
+struct Column {
+  Scene scene;
+  double mass, delta_wall, delta_pair, k_wall, k_pair, lambda, critical_dt;
+};
+
+Column column_of_two() {
+  Column g;
+  Scene& s = g.scene;
+  s.drum.radius = 0.05;
+  s.drum.length = 0.10;
+  s.drum.omega = 0.0;
+  s.baffles.arrangement = Arrangement::None;
+  s.baffles.plates.clear();
+  s.particles.count = 2;
+  s.time.allow_unstable_dt = true;
+  s.particle_wall = s.particle_particle;  // one material, one damping time
+  const ContactSpec& c = s.particle_particle;
+  g.mass = s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR;
+  const double e = c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio);
+  g.delta_wall = std::pow(2.0 * g.mass * kG / ((2.0 / 3.0) * e * std::sqrt(kR)), 2.0 / 3.0);
+  g.delta_pair = std::pow(g.mass * kG / ((2.0 / 3.0) * e * std::sqrt(0.5 * kR)), 2.0 / 3.0);
+  g.k_wall = e * std::sqrt(kR * g.delta_wall);
+  g.k_pair = e * std::sqrt(0.5 * kR * g.delta_pair);
+  g.lambda = (g.k_wall + 2.0 * g.k_pair + std::hypot(g.k_wall, 2.0 * g.k_pair)) / (2.0 * g.mass);
+  const double gamma = c.damping;
+  g.critical_dt = -gamma + std::sqrt(gamma * gamma + 4.0 / g.lambda);
+  return g;
+}
+
+// Places the column at rest in its static overlaps with the upper grain pushed `push` x
+// d_p further down, runs `steps` steps and returns the largest |d_p - d_p0| / d_p0.
+double column_growth(CpuSimulation& sim, const Column& g, int steps, double push = 0.01) {
+  const double y_low = -g.scene.drum.radius + kR - g.delta_wall;
+  const double y_high = y_low + 2.0 * kR - (1.0 + push) * g.delta_pair;
+  sim.set_state({{0.0, y_low, 0.05}, {0.0, y_high, 0.05}}, {{}, {}}, {{}, {}}, {kR, kR});
+  double largest = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    sim.advance(1);
+    const Snapshot snap = sim.snapshot(false);
+    const double d = 2.0 * kR - (snap.position[1].y - snap.position[0].y);
+    largest = std::max(largest, std::abs(d - g.delta_pair) / g.delta_pair);
+  }
+  return largest;
+}
+}  // namespace
+
+// The coupled column against its own eigenvalue bound (closed form above, not the code's
+// number): below it (0.8) the push stays bounded and the run is not stopped; above it
+// (1.2) the push grows until the contacts open (detector off) and the detector stops the
+// run at the first check as "stiffness". The engine's number of the lower grain is the
+// Gershgorin row (k_w + 2 k_p) / m, which bounds lambda from above (by 17 % here).
+TEST(StabilityDetection, AColumnOfTwoGrainsFollowsItsEigenvalueBound) {
+  const Column g = column_of_two();
+  const double gamma = g.scene.particle_particle.damping;
+  EXPECT_GT(g.lambda, 1.15 * (g.k_wall + g.k_pair) / g.mass);  // the coupling matters
+  {  // 0.8 of the bound: bounded, not stopped, and the number is the Gershgorin row's
+    Scene s = g.scene;
+    s.time.dt = 0.8 * g.critical_dt;
+    CpuSimulation sim(s);
+    EXPECT_LT(column_growth(sim, g, 150), 0.1);
+    sim.advance(99 - sim.step_count() % 100);  // the record of the steps since the last check
+    const double row = s.time.dt * (s.time.dt + 2.0 * gamma) * (g.k_wall + 2.0 * g.k_pair) / (4.0 * g.mass);
+    EXPECT_NEAR(sim.diagnostics().stability_number, row, 0.02 * row);
+    EXPECT_LT(sim.diagnostics().stability_number, 1.0);
+    EXPECT_NO_THROW(sim.advance(300));
+  }
+  {  // 1.2 of the bound, detector off: the push grows until the column comes apart, or
+     // until the kinetic energy passes what the column can hold (the energy check)
+    Scene s = g.scene;
+    s.time.dt = 1.2 * g.critical_dt;
+    s.diagnostics.max_stability_number = 1e9;
+    s.diagnostics.max_overlap_ratio = 1.0;
+    CpuSimulation sim(s);
+    try {
+      EXPECT_GT(column_growth(sim, g, 100), 1.0);
+    } catch (const InstabilityError& e) {
+      EXPECT_EQ(e.cause(), "energy growth") << e.what();
+    }
+  }
+  {  // 1.2 of the bound, detector on, no push (the mode grows from rounding, 3.5x a
+     // step): stopped at the first check, naming the cause
+    Scene s = g.scene;
+    s.time.dt = 1.2 * g.critical_dt;
+    CpuSimulation sim(s);
+    try {
+      column_growth(sim, g, 1000, 0.0);
+      FAIL() << "1.2 x the column's leap-frog bound was not detected";
+    } catch (const InstabilityError& e) {
+      EXPECT_EQ(e.cause(), "stiffness");
+      EXPECT_LE(e.step(), s.diagnostics.check_interval);
+    }
+  }
+}
+
+namespace {
 // The stability-map scene (tests/scenes/tiny_baffled.json: 221 grains of 3 mm, 4
 // alternate baffles) at Y = 2e6 Pa and dt = factor x dt_H; the lattice falls from rest.
 Scene tiny_baffled(double factor) {
@@ -171,7 +337,7 @@ TEST(StabilityDetection, TwelveHertzStepsAreCaughtWithinTheLanding) {
   const Scene s = tiny_baffled(12.0);
   const Outcome with = run_for(s, 0.1);
   ASSERT_TRUE(with.caught);
-  const long long bound = std::llround(0.06 / s.time.dt);  // 60 ms: 33 steps here
+  const long long bound = std::llround(0.06 / s.time.dt);  // 60 ms: 125 steps here
   EXPECT_LE(with.step, bound);
   EXPECT_TRUE(with.cause == "stiffness" || with.cause == "overlap") << with.cause;
   Scene blind = s;

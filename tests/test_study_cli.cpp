@@ -19,8 +19,10 @@
 #include <thread>
 #include <vector>
 
+#include "engine/errors.hpp"
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
+#include "study/study_file.hpp"
 #include "csv_rows.hpp"
 #include "temp_dir.hpp"
 
@@ -69,17 +71,19 @@ std::map<std::string, std::string> cache_files(const fs::path& cache) {
 
 TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   // The plots need Debian's python3-matplotlib (scripts/setup.sh installs it); a machine
-  // without it (the GPU test machine) skips this test rather than fail it.
-  if (std::system("/usr/bin/python3 -c 'import matplotlib' > /dev/null 2>&1") != 0) {
-    GTEST_SKIP() << "python3-matplotlib is not installed";
-  }
+  // without it (the GPU test machine) sweeps with --no-plots and checks the tables only.
+  const bool plots = std::system("/usr/bin/python3 -c 'import matplotlib' > /dev/null 2>&1") == 0;
   TempDir tmp;
-  const Outcome o = run("sweep '" + kStudy + "' --cache cache --out report --threads 1", tmp.path);
+  const Outcome o = run("sweep '" + kStudy + "' --cache cache --out report --threads 1" +
+                            std::string(plots ? "" : " --no-plots"),
+                        tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
-  for (const char* f : {"evaluations.csv", "evaluations.h5", "curves.csv", "mixing_curves.png",
-                        "history.png", "objective_vs_L_b_L.png", "objective_vs_N_b.png"}) {
+  for (const char* f : {"evaluations.csv", "evaluations.h5", "curves.csv"}) {
     EXPECT_TRUE(fs::exists(tmp.path / "report" / f)) << f;
+  }
+  for (const char* f : {"mixing_curves.png", "history.png", "objective_vs_L_b_L.png", "objective_vs_N_b.png"}) {
+    EXPECT_EQ(fs::exists(tmp.path / "report" / f), plots) << f;
   }
   std::ifstream csv(tmp.path / "report" / "evaluations.csv");
   int lines = 0;
@@ -90,6 +94,7 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   const Outcome r = run("report '" + kStudy + "' --cache cache --out again --no-plots", tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
+  if (!plots) GTEST_SKIP() << "tables checked; the plots need python3-matplotlib";
 }
 
 TEST(StudyCli, SweepKilledMidwayResumesWithoutLosingPoints) {
@@ -313,11 +318,20 @@ TEST(StudyCli, BadStudyFilesExitTwoAndWriteNothing) {
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.path().extension() != ".json") continue;
     ++files;
+    // What the study reader says in-process (test_study_file.cpp holds each file's pointer
+    // and words): the command line must print exactly that, naming the file at fault (the
+    // study, or the base scene it points to), the field and what was expected.
+    std::string expected_what;
+    try {
+      study::read_study_file(e.path().string());
+    } catch (const engine::InputError& error) {
+      expected_what = error.what();
+    }
+    ASSERT_FALSE(expected_what.empty()) << e.path() << " is read without an error";
     for (const char* verb : {"sweep", "optimise", "report"}) {
       const Outcome o = run(std::string(verb) + " '" + e.path().string() + "' --cache cache --out out", tmp.path);
       EXPECT_EQ(o.code, 2) << verb << " " << e.path() << ": " << o.err;
-      // The message names the file at fault: the study, or the base scene it points to.
-      EXPECT_NE(o.err.find(".json"), std::string::npos) << o.err;
+      EXPECT_NE(o.err.find(expected_what), std::string::npos) << "expected " << expected_what << "\nin " << o.err;
       EXPECT_FALSE(fs::exists(tmp.path / "cache")) << e.path();
       EXPECT_FALSE(fs::exists(tmp.path / "out")) << e.path();
     }

@@ -351,8 +351,7 @@ void CpuSimulation::compute_forces_in() {
     torque_[i] = t;
     contacts_now_[i] = touching;
     max_stability = std::max(max_stability,
-                             leapfrog_stability_number(stiffness_pp * lag_pp + stiffness_pw * lag_pw,
-                                                       inv_mass_[i], dt_));
+                             grain_stability_number(stiffness_pp, stiffness_pw, lag_pp, lag_pw, inv_mass_[i], dt_));
   }
   contacts_prev_.swap(contacts_now_);
   max_overlap_ratio_ = max_ratio;

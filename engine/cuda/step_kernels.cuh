@@ -384,8 +384,8 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   d.w[nxt][i] = w;
   // Running maxima, written only when they grow (most steps they do not).
   if (max_ratio > ratio_before || max_ratio != max_ratio) d.overlap_max[i] = max_ratio;
-  const double stability = leapfrog_stability_number(
-      stiffness_pp * d.lag_pp + stiffness_pw * d.lag_pw, d.inv_mass[i], d.dt);
+  const double stability =
+      grain_stability_number(stiffness_pp, stiffness_pw, d.lag_pp, d.lag_pw, d.inv_mass[i], d.dt);
   if (stability > d.stability_max[i]) d.stability_max[i] = stability;
   d.pair_contacts[i] = pairs;
   d.wall_contacts[i] = tasks - pairs;

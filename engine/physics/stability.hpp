@@ -10,10 +10,20 @@
 // (x, dt v) -> [[1 - a, 1 - b], [-a, 1 - b]] (x, dt v) with a = dt^2 k/m, b = dt c/m; both
 // eigenvalues lie inside the unit circle (Jury) if and only if a + 2 b < 4, i.e.
 //     dt (dt + 2 gamma_n) k / m < 4.
-// For a grain with several contacts and its neighbours held still, k is the sum of its
-// contacts' stiffnesses along the worst direction (at most the plain sum): the "stability
-// number" dt sum_c[k_c (dt + 2 gamma_c)] / (4 m) reaching 1 says the step no longer
-// resolves that grain's stiffest normal mode, and the integration will pump energy into it.
+// A bed is many such springs coupled: its linearised normal dynamics are M x'' = -K x,
+// and with one damping time gamma the step resolves every mode if
+// dt (dt + 2 gamma) lambda_max(M^-1 K) < 4. By Gershgorin's theorem (in block form: a
+// contact's 3x3 block k n n^T has norm k) lambda_max is at most the largest row sum of
+// M^-1 K, and grain i's row holds its contacts' stiffnesses on the diagonal and each
+// partner grain's again off it: lambda_max <= max_i (sum_walls k + 2 sum_pairs k) / m_i.
+// Hence the "stability number" of a grain, with each contact type's own damping time,
+//     S = dt [sum_walls k_c (dt + 2 gamma_w) + 2 sum_pairs k_c (dt + 2 gamma_p)] / (4 m);
+// S < 1 on every grain resolves every normal mode of the bed. It is exact for a grain on
+// a wall (one contact) and for two equal free grains in a collision (their relative
+// motion has the reduced mass m/2), and it over-reads dense beds, whose contacts point in
+// many directions. Counting each pair once, as if the partners were held still (the
+// number until 2026-12-16), under-read the colliding pair by 2x and a
+// grain stacked on a grain on the wall by 1.2x. The tangential springs are not in S.
 #include "engine/core/hd.hpp"
 #include "engine/physics/contact_law.hpp"
 
@@ -25,10 +35,17 @@ TUMBLER_HD double stability_term(double stiffness, double damping, double dt) {
   return stiffness * (dt + 2.0 * damping);
 }
 
-// dt * sum_c[k_c (dt + 2 gamma_c)] / (4 m): below 1 the grain's stiffest normal mode (its
-// neighbours held still) is integrated stably, at or above 1 it grows step by step.
+// dt * sum_c[k_c (dt + 2 gamma_c)] / (4 m) of a sum of contact terms.
 TUMBLER_HD double leapfrog_stability_number(double term_sum, double inv_mass, double dt) {
   return 0.25 * dt * term_sum * inv_mass;
+}
+
+// A grain's stability number S above (below 1: every mode resolved) from the sums of its
+// pair and wall contacts' stiffnesses and each type's dt + 2 gamma_n (stability_term(1,
+// ...)); both backends call this, so their numbers agree bit for bit.
+TUMBLER_HD double grain_stability_number(double pair_stiffness, double wall_stiffness, double lag_pair,
+                                         double lag_wall, double inv_mass, double dt) {
+  return leapfrog_stability_number(2.0 * pair_stiffness * lag_pair + wall_stiffness * lag_wall, inv_mass, dt);
 }
 
 }  // namespace engine
