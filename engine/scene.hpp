@@ -104,8 +104,8 @@ struct DiagnosticsSpec {
   int check_interval = 100;        // steps between instability checks
   double max_overlap_ratio = 0.05; // instability when max overlap / d exceeds this
   // Instability when a grain's leap-frog stability number (engine/physics/stability.hpp,
-  // dt sum_c k_c (dt + 2 gamma_n) / 4m over its contacts) reaches this; 1 is the bound of
-  // the linearised contact, a larger value only loosens the check.
+  // dt (dt + 2 gamma_n) (sum_walls k_c + 2 sum_pairs k_c) / 4m over its contacts) reaches
+  // this; 1 is the bound of the linearised contacts, a larger value only loosens the check.
   double max_stability_number = 1.0;
 };
 

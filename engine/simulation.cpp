@@ -155,8 +155,8 @@ Diagnostics Simulation::check_state(bool start_new_record) {
         -gamma + std::sqrt(gamma * gamma + dt * (dt + 2.0 * gamma) / (2.0 * d.stability_number));
     std::snprintf(buf, sizeof buf,
                   "a grain's contacts give a leap-frog stability number dt (dt + 2 gamma_n) "
-                  "sum k / 4m = %.3g >= %.3g: the step does not resolve its stiffest contact "
-                  "(these contacts would need dt <= %.3g s)",
+                  "(sum_walls k + 2 sum_pairs k) / 4m = %.3g >= %.3g: the step may not resolve "
+                  "the stiffest mode of these contacts (they would need dt <= %.3g s)",
                   d.stability_number, scene_.diagnostics.max_stability_number, resolving);
     fail("stiffness", buf);
   }

@@ -41,7 +41,8 @@ struct Diagnostics {
   long long escaped = 0;           // particles outside the drum by more than a diameter
   int max_neighbours = 0;          // longest neighbour list at the last rebuild
   // Largest leap-frog stability number over the grains (engine/physics/stability.hpp) of
-  // the current contacts; >= 1: the step does not resolve the stiffest contact. Negative
+  // the current contacts; below 1 the step resolves every normal mode of the contacts (a
+  // Gershgorin bound; >= 1 it may not). Negative
   // when the backend does not compute it.
   double stability_number = -1.0;
 };

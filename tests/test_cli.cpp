@@ -388,8 +388,8 @@ double tiny_pair_impact_limit(const json& resolved) {
 
 // 12 and 25 dt_H are each at least 1.5x that closed-form limit, so each must be reported
 // as unstable with exit code 3, whether the blow-up is caught at a regular check or at a
-// neighbour-list rebuild between two checks. (3 and 6 dt_H run: the impacts are slower and
-// the bed's contacts softer than the bound's worst case.)
+// neighbour-list rebuild between two checks. (3 and 4 dt_H run: the impacts are slower
+// than the bound's worst case; 5 dt_H is already caught by the stability number.)
 TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
   {
     TempDir tmp;

@@ -34,9 +34,11 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
   EXPECT_GT(angle, 15.0);
   EXPECT_LT(angle, 45.0);
 
-  // Halving the sliding friction must lower the angle clearly: by at least 4 degrees
-  // (measured 38.6 -> 30.9 on this scene), where a friction coefficient the law ignored
-  // or mis-scaled by a constant factor would leave it unchanged or move it the other way.
+  // Halving the sliding friction must lower the angle clearly: by at least 4 degrees, half
+  // of what this scene measured (38.6 -> 30.9). That catches a friction coefficient the
+  // law ignores or applies with the wrong sign; it does not pin the law's scaling with
+  // mu_s (a law using c mu_s for some constant c would pass too), which the contact-law
+  // tests do against the Mindlin closed forms.
   Scene slippery = s;
   slippery.particle_particle.friction *= 0.5;
   slippery.particle_wall.friction *= 0.5;

@@ -86,8 +86,9 @@ TEST(Lacey, NMinExcludesSparseCells) {
 }
 
 TEST(Lacey, PComesFromAllParticles) {
-  // 20 A + 20 B spread over one cell, plus 10 A alone in a sparse far cell: p = 30/50 even
-  // though the sparse cell does not count.
+  // 20 A + 20 B in the corner cell, 5 A alone in the far corner's cell, and 5 A outside
+  // the box that are clamped into the corner cell: p = 30/50 over all 50 grains, though
+  // only the corner cell (45 grains, n_min 11) is counted.
   std::vector<Vec3> pos;
   std::vector<std::uint8_t> sp;
   for (int i = 0; i < 40; ++i) {
@@ -98,7 +99,7 @@ TEST(Lacey, PComesFromAllParticles) {
     pos.push_back({R - 0.002, R - 0.002, L - 0.002});
     sp.push_back(0);
   }
-  // Outside the box: clamped into the border cells (5 more A in each of the two cells).
+  // Outside the box, below the corner cell: clamped into it.
   for (int i = 0; i < 5; ++i) {
     pos.push_back({-R - 0.01, -R - 0.01, -0.01});
     sp.push_back(0);

@@ -328,8 +328,8 @@ Outcome run_for(const Scene& s, double seconds) {
 }
 }  // namespace
 
-// Measured on this scene (docs/speed_accuracy.md): up to 6 dt_H it survives (stability
-// number <= 0.72), from 7 dt_H it is caught. 12 dt_H is past that boundary with margin:
+// Measured on this scene (docs/speed_accuracy.md): up to 4 dt_H it survives (stability
+// number <= 0.79), from 5 dt_H it is caught. 12 dt_H is past that boundary with margin:
 // caught within the landing of the lattice, i.e. before 60 ms of simulated time (the
 // fall from the top of the lattice takes about 50 ms), and no later than the overlap
 // check alone would have caught the blow-up.
@@ -348,8 +348,9 @@ TEST(StabilityDetection, TwelveHertzStepsAreCaughtWithinTheLanding) {
 }
 
 // dt_H / 10 and 3 dt_H run clean through the landing and a turn of the drum; 3 dt_H
-// survives because its stability number stays far below 1 (dt_H is a Hertz estimate with
-// a safety factor of 0.1, the grains' actual contacts are softer than its 0.1 R overlap).
+// survives because its stability number stays below 1/2 (0.45 over 0.4 s; dt_H is a Hertz
+// estimate with a safety factor of 0.1, the grains' actual contacts are softer than its
+// 0.1 R overlap).
 TEST(StabilityDetection, TenthAndThreeHertzStepsRunClean) {
   const Outcome tenth = run_for(tiny_baffled(0.1), 0.1);
   EXPECT_FALSE(tenth.caught) << tenth.cause << " at step " << tenth.step;
@@ -380,4 +381,29 @@ TEST(StabilityDetection, ARunNeverSamplesAnUncheckedState) {
   EXPECT_EQ(r.status, study::RunStatus::Unstable) << r.message;
   EXPECT_EQ(r.message.rfind("unstable: stiffness", 0), 0u) << r.message;
   EXPECT_TRUE(r.curve.index.empty());  // caught at the first sample, before it was taken
+}
+
+// Not a test: the measurement behind docs/speed_accuracy.md's "Measured boundary" table
+// (the stability-map scene at three moduli and steps around the boundary: the largest
+// stability number over the checks survived in 0.2 s of landing and 0.2 s of turning, and
+// what stopped the run, with and without the stiffness check). Run it with
+//   physics_tests --gtest_also_run_disabled_tests --gtest_filter='*MeasureTheBoundary'
+TEST(StabilityDetection, DISABLED_MeasureTheBoundary) {
+  for (const double y : {2e7, 5e6, 2e6}) {
+    for (const double factor : {3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 8.5, 9.0, 10.0}) {
+      Scene s = tiny_baffled(1.0);
+      s.particle_particle.youngs_modulus = s.particle_wall.youngs_modulus = y;
+      s.time.dt = factor * time_step_criteria(s).hertz;
+      const Outcome with = run_for(s, 0.2);
+      Scene blind = s;
+      blind.diagnostics.max_stability_number = 1e9;
+      const Outcome without = run_for(blind, 0.2);
+      std::printf("Y %.0e  %4.1f dt_H: largest S %.3f, %s; without the stiffness check: %s (largest S %.3f)\n", y,
+                  factor, with.largest_stability_number,
+                  with.caught ? (with.cause + " at step " + std::to_string(with.step)).c_str() : "survives",
+                  without.caught ? (without.cause + " at step " + std::to_string(without.step)).c_str()
+                                 : "survives",
+                  without.largest_stability_number);
+    }
+  }
 }

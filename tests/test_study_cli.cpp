@@ -364,7 +364,7 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
 // Issue 5: every unstable setting of a stability-map-like sweep is caught before it writes
 // a result. A tiny drum of soft grains (Y = 2e6 and 5e6 Pa, dt_H = 4.0e-5 and 2.5e-5 s) at
 // dt = 4e-6 s (dt_H/10 and dt_H/6.3: stable) and dt = 5e-4 s (12.5 and 19.7 dt_H, past the
-// measured boundary of about 7 dt_H, docs/speed_accuracy.md): the unstable points are
+// measured boundary of 5-7 dt_H, docs/speed_accuracy.md): the unstable points are
 // stored with status "unstable" in the cache and the report, their objective is empty
 // (never "nan" or a number), the sweep itself succeeds, and the stable points have a
 // finite objective.

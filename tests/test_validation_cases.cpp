@@ -37,6 +37,14 @@ TEST(Validation, RestitutionMatchesIndependentIntegrationAndFallsWithSpeed) {
 TEST(Validation, RestitutionReferenceIsConverged) {
   // Without damping the reference must return e = 1 (its own accuracy check).
   EXPECT_NEAR(restitution_reference(2e7, 0.3, 0.0, 0.5 * kR, 0.5 * kM, 0.2), 1.0, 1e-6);
+  // With the study's damping (gamma_n = 1e-5 s) it must not move when its step is halved
+  // or doubled: RK4 converges as h^4 and the end of the contact is found to one step, so
+  // the three agree far inside the validation's 2 % bound.
+  const double e = restitution_reference(2e7, 0.3, 1e-5, 0.5 * kR, 0.5 * kM, 0.2);
+  EXPECT_GT(e, 0.5);
+  EXPECT_LT(e, 0.99);
+  EXPECT_NEAR(restitution_reference(2e7, 0.3, 1e-5, 0.5 * kR, 0.5 * kM, 0.2, 0.5e-9), e, 1e-6);
+  EXPECT_NEAR(restitution_reference(2e7, 0.3, 1e-5, 0.5 * kR, 0.5 * kM, 0.2, 2e-9), e, 1e-6);
 }
 
 TEST(Validation, UndampedCollisionConservesEnergy) {

@@ -102,7 +102,7 @@ CaseResult judge(CaseResult c) {
 }
 
 double restitution_reference(double youngs, double poisson, double damping, double rbar,
-                             double m_eff, double speed) {
+                             double m_eff, double speed, double h) {
   // m_eff u' = -F(delta, u), delta' = u, from delta = 0, u = speed; F as in SPEC §4 with
   // u = -v.n the approach rate. Classical RK4 at a step far below the contact time.
   const double e = youngs / (1.0 - poisson * poisson);
@@ -112,9 +112,8 @@ double restitution_reference(double youngs, double poisson, double damping, doub
     const double f = k * std::sqrt(delta) * ((2.0 / 3.0) * delta + damping * u);
     return f > 0.0 ? -f / m_eff : 0.0;
   };
-  const double h = 1e-9;
   double delta = 0.0, u = speed;
-  for (long long n = 0; n < 100000000LL; ++n) {
+  for (long long n = 0; n < 400000000LL; ++n) {
     const double k1d = u, k1u = accel(delta, u);
     const double k2d = u + 0.5 * h * k1u, k2u = accel(delta + 0.5 * h * k1d, u + 0.5 * h * k1u);
     const double k3d = u + 0.5 * h * k2u, k3u = accel(delta + 0.5 * h * k2d, u + 0.5 * h * k2u);

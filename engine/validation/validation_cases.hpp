@@ -29,9 +29,10 @@ double restitution_particle_particle(Backend b, double speed, double damping, do
                                      ForcePrecision precision = ForcePrecision::Double);
 double restitution_particle_wall(Backend b, double speed, double dt,
                                  ForcePrecision precision = ForcePrecision::Double);
-// The same impact integrated independently: RK4 on the normal-force ODE at a tiny step.
+// The same impact integrated independently: RK4 on the normal-force ODE at a tiny step
+// (h = 1e-9 s; the test of its convergence halves and doubles it).
 double restitution_reference(double youngs, double poisson, double damping, double rbar,
-                             double m_eff, double speed);
+                             double m_eff, double speed, double h = 1e-9);
 
 // Relative kinetic-energy change of an undamped (gamma_n = 0) collision.
 double undamped_energy_error(Backend b, double speed, double dt);
