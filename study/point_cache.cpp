@@ -26,8 +26,29 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Whether a point's key carries the stability check's count (point_cache.hpp): its dt is
+// more than kStabilityCountDtFactor x min(dt_R, dt_H) of its scene.
+bool keyed_by_stability_count(const engine::Scene& s) {
+  return s.time.dt > kStabilityCountDtFactor * engine::time_step_criteria(s).limit();
+}
+
+std::string key_from(const std::string& canonical, bool stability_count) {
+  std::string hashed = "tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical;
+  if (stability_count) hashed += kStabilityCountSuffix;
+  return hex16(fnv1a_64(hashed));
+}
+
+// The key of a stored record, from its canonical scene JSON alone (all()): the JSON is a
+// resolved scene's, so it reads back; one that does not (a foreign file's) cannot match
+// its name anyway.
 std::string key_of_canonical(const std::string& canonical) {
-  return hex16(fnv1a_64("tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical));
+  bool stability_count = false;
+  try {
+    stability_count =
+        keyed_by_stability_count(engine::scene_from_json(nlohmann::json::parse(canonical), "cache key"));
+  } catch (const std::exception&) {
+  }
+  return key_from(canonical, stability_count);
 }
 
 bool is_key_file_name(const std::string& name) {
@@ -152,7 +173,7 @@ std::string canonical_scene_json(const engine::Scene& scene) {
 }
 
 std::string cache_key(const engine::Scene& scene) {
-  return key_of_canonical(canonical_scene_json(scene));
+  return key_from(canonical_scene_json(scene), keyed_by_stability_count(scene));
 }
 
 // The directory is made by the first store, not here: a command that only reads the
@@ -165,7 +186,7 @@ std::string PointCache::path_for(const engine::Scene& scene) const {
 
 CacheLookup PointCache::lookup(const engine::Scene& scene) const {
   const std::string canonical = canonical_scene_json(scene);
-  const std::string key = key_of_canonical(canonical);
+  const std::string key = key_from(canonical, keyed_by_stability_count(scene));
   const std::string path = (fs::path(dir_) / (key + ".h5")).string();
 
   // A bad file may be replaced by a writer (or quarantined by another reader) while we
@@ -238,7 +259,7 @@ void PointCache::store(const engine::Scene& scene, RunResult r) const {
                                 std::to_string(r.provenance.physics_version) + ", expected " +
                                 std::to_string(engine::kPhysicsVersion));
   fs::create_directories(dir_);
-  write_result((fs::path(dir_) / (key_of_canonical(canonical) + ".h5")).string(), r);
+  write_result((fs::path(dir_) / (key_from(canonical, keyed_by_stability_count(scene)) + ".h5")).string(), r);
 }
 
 std::vector<RunResult> PointCache::all(

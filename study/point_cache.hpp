@@ -5,7 +5,8 @@
 //
 // Key: the 64-bit FNV-1a hash (fnv1a_64 below) of
 //     "tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical_scene_json
-// written as 16 lowercase hex digits. The canonical JSON is that of the *resolved* scene, so
+// (+ kStabilityCountSuffix for a point whose dt is more than kStabilityCountDtFactor x its
+// scene's min(dt_R, dt_H), below) written as 16 lowercase hex digits. The canonical JSON is that of the *resolved* scene, so
 // two scene files that differ only in key order, whitespace, number spelling (30 vs 30.0)
 // or defaults given explicitly share one key. The physics version is in the hashed text so
 // that bumping it invalidates every old point without touching the files.
@@ -41,6 +42,19 @@
 namespace study {
 
 // The key's hash is fnv1a_64 (study/fnv1a.hpp).
+
+// The run-time stability check's count changed on 2026-12-16 (each pair contact counted
+// twice, engine/physics/stability.hpp). That changes no trajectory, only which runs the
+// check stops, and only near the stability boundary, so it did not bump the physics
+// version (which would have dropped every cached point, the GPU campaigns' among them).
+// Instead the points where the old count could have let a run through that the new one
+// stops get keys of their own: on the stability-map scene the old count was at most 0.2
+// at 3 dt_H and grows as dt^2, so at dt <= 2 dt_limit it was below 0.09 and the new one
+// (at most twice that) below 0.2, far from the limit of 1; above 2 dt_limit a record made
+// with the old count is never served. Bump kPhysicsVersion for the next change that alters
+// results, and these two can go.
+inline constexpr double kStabilityCountDtFactor = 2.0;
+inline constexpr const char* kStabilityCountSuffix = "\nstability-count-pairs-twice";
 
 // engine::scene_to_json(scene) without its informational "derived" block (recomputed from
 // the rest, so it adds nothing but would tie keys to the formulas) and without its "name"

@@ -192,7 +192,7 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
   expect_device_matches_cpu(base_case_for_comparison(),
                             {CudaExecution{1, StepPath::Graph, 0, true}, CudaExecution{4, StepPath::Graph, 0, true},
                              CudaExecution{4, StepPath::Plain, 0, true}},
-                            "pooled contacts", 0.0);  // the claim is bit for bit: hold it to that
+                            "pooled contacts");  // bit for bit, as every comparison with the CPU
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   s.settling.max_time = 0.2;
   s.neighbours.skin = s.particles.diameter / 30.0;
@@ -204,7 +204,7 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
   for (const CudaExecution e : {CudaExecution{4, StepPath::Graph, 0, true}, CudaExecution{1, StepPath::Plain, 0, true}}) {
     auto gpu = started_from(s, Backend::Cuda, settled, e);
     gpu->advance(2000);
-    EXPECT_EQ(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), 0.0)
+    EXPECT_LE(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), kCpuAgreement)
         << e.threads_per_particle << " lanes, " << to_string(e.path);
     EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
   }
@@ -281,7 +281,7 @@ TEST(CudaBackend, SamplingCadenceMatchesCpu) {
     for (std::size_t g = 0; g < gpus.size(); ++g) {
       gpus[g]->advance(137);
       const Snapshot b = gpus[g]->snapshot(false);
-      EXPECT_EQ(max_relative_difference(a, b), 0.0) << "run " << g << ", sample " << sample;
+      EXPECT_LE(max_relative_difference(a, b), kCpuAgreement) << "run " << g << ", sample " << sample;
       EXPECT_EQ(a.step, b.step);
       EXPECT_EQ(a.drum_angle, b.drum_angle);
     }
@@ -334,10 +334,12 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
                 to_string(e.path), e.threads_per_particle, d.reorders, cpu_diag.reorders,
                 max_relative_difference(a, b));
     EXPECT_GE(d.reorders, 3);
-    EXPECT_EQ(max_relative_difference(a, b), 0.0) << to_string(e.path) << ", " << e.threads_per_particle;
+    EXPECT_LE(max_relative_difference(a, b), kCpuAgreement) << to_string(e.path) << ", " << e.threads_per_particle;
     EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
     EXPECT_EQ(cpu_diag.contacts, d.contacts);
-    EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
+    if (kCpuAgreement == 0.0) {
+      EXPECT_EQ(cpu_diag.max_overlap_ratio, d.max_overlap_ratio);
+    }
     for (std::size_t i = 0; i < b.id.size(); ++i) {
       ASSERT_EQ(b.id[i], i) << "a snapshot in persistent id order";
       ASSERT_EQ(b.species[i], cpu_species.at(b.id[i])) << "the species of particle " << i;
@@ -374,7 +376,7 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   auto poly_gpu = started_from(poly, Backend::Cuda, poly_bed, poly_sorting);
   poly_gpu->advance(1000);
   EXPECT_GE(poly_gpu->diagnostics().reorders, 1);
-  EXPECT_EQ(max_relative_difference(poly_cpu->snapshot(false), poly_gpu->snapshot(false)), 0.0);
+  EXPECT_LE(max_relative_difference(poly_cpu->snapshot(false), poly_gpu->snapshot(false)), kCpuAgreement);
 }
 
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {

@@ -125,6 +125,31 @@ TEST(PointCache, KeyIsTheDocumentedHashOfTheCanonicalScene) {
       static_cast<unsigned long long>(study::fnv1a_64(
           "tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + canonical)));
   EXPECT_EQ(study::cache_key(s), hex);
+
+  // Above 2 x min(dt_R, dt_H) the key also names the stability check's count (2026-12-16:
+  // pairs counted twice), so that no record made with the old count is served there; at
+  // 1.6 x (the screening level's step) it does not.
+  // The scene read back from its canonical JSON (how all() checks a file's name) gives the
+  // same key, so such a record is listed, not reported as misplaced.
+  for (const double factor : {1.6, 2.5}) {
+    engine::Scene near = s;
+    near.time.allow_unstable_dt = true;
+    const double steps_per_sample = std::round(near.mixing.sample_interval /
+                                               (factor * engine::time_step_criteria(near).limit()));
+    near.time.dt = near.mixing.sample_interval / steps_per_sample;  // on the sampling grid
+    const std::string c = study::canonical_scene_json(near);
+    std::string hashed = "tumbler-physics-" + std::to_string(engine::kPhysicsVersion) + "\n" + c;
+    if (factor > 2.0) hashed += "\nstability-count-pairs-twice";
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(study::fnv1a_64(hashed)));
+    EXPECT_EQ(study::cache_key(near), hex) << factor;
+    TempDir tmp;
+    const PointCache cache(tmp.file("cache"));
+    cache.store(near, result());
+    EXPECT_EQ(cache.lookup(near).kind, Kind::Hit) << factor;
+    int reported = 0;
+    EXPECT_EQ(cache.all([&](const std::string&, const std::string&) { ++reported; }).size(), 1u) << factor;
+    EXPECT_EQ(reported, 0) << factor;
+  }
 }
 
 TEST(PointCache, MissThenStoreThenHit) {
@@ -331,37 +356,60 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
 
   // go: the parent releases the writers once it has looked up the empty cache; stop: the
   // writers keep rewriting the shared point until the parent has raced them long enough.
-  int go[2], stop[2];
-  ASSERT_EQ(::pipe(go), 0);
-  ASSERT_EQ(::pipe(stop), 0);
+  // Each side keeps only its own ends, so a parent that leaves early (a failed assertion)
+  // closes the write ends and the children see end-of-file and exit; the guard reaps them.
+  struct Writers {
+    int go[2] = {-1, -1}, stop[2] = {-1, -1};
+    pid_t pids[2] = {-1, -1};
+    void close_fd(int& fd) {
+      if (fd >= 0) ::close(fd);
+      fd = -1;
+    }
+    ~Writers() {
+      close_fd(go[1]);
+      close_fd(stop[1]);
+      for (pid_t& pid : pids) {
+        int status = 0;
+        if (pid > 0) ::waitpid(pid, &status, 0);
+        pid = -1;
+      }
+      for (int* fd : {&go[0], &stop[0]}) close_fd(*fd);
+    }
+  } w;
+  ASSERT_EQ(::pipe(w.go), 0);
+  ASSERT_EQ(::pipe(w.stop), 0);
   std::cout.flush();
-  pid_t pids[2];
   for (int c = 0; c < 2; ++c) {
-    pids[c] = ::fork();
-    ASSERT_GE(pids[c], 0);
-    if (pids[c] == 0) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
       // The child must not return into GoogleTest nor run its exit handlers.
+      ::close(w.go[1]);
+      ::close(w.stop[1]);
       int rc = 0;
       try {
         char byte = 0;
-        if (::read(go[0], &byte, 1) != 1) ::_exit(1);
-        ::fcntl(stop[0], F_SETFL, O_NONBLOCK);
+        if (::read(w.go[0], &byte, 1) != 1) ::_exit(1);  // end-of-file: the parent gave up
+        ::fcntl(w.stop[0], F_SETFL, O_NONBLOCK);
         for (int i = 0; i < kPerChild; ++i) {
           cache.store(own[c][static_cast<std::size_t>(i)], result());
           cache.store(shared, result(0.25 + c));
         }
-        for (long k = 0; ::read(stop[0], &byte, 1) != 1 && k < 100000; ++k) cache.store(shared, result(0.25 + c));
+        // Until the stop byte, or end-of-file (read returns 0), or a bound of stores.
+        for (long k = 0; ::read(w.stop[0], &byte, 1) < 0 && k < 100000; ++k) cache.store(shared, result(0.25 + c));
       } catch (...) {
         rc = 1;
       }
       ::_exit(rc);
     }
+    w.pids[c] = pid;
   }
-
+  w.close_fd(w.go[0]);
+  w.close_fd(w.stop[0]);
   // Before the release every lookup misses.
   for (const auto& list : own)
     for (const engine::Scene& s : list) ASSERT_EQ(cache.lookup(s).kind, Kind::Miss);
-  ASSERT_EQ(::write(go[1], "gg", 2), 2);
+  ASSERT_EQ(::write(w.go[1], "gg", 2), 2);
 
   // Lookups racing the writers must only ever see no file or a complete one. The writers
   // cannot stop before the reader has made 20 rounds after seeing all their own points,
@@ -380,7 +428,7 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
     const CacheLookup l = cache.lookup(shared);
     if (l.kind == Kind::Corrupt && corrupt++ == 0) first_corrupt = l.message;
     if (all_hit) ++rounds_after_all_written;
-    for (pid_t pid : pids) {  // looks without reaping: the child stays waitable below
+    for (const pid_t pid : w.pids) {  // looks without reaping: the child stays waitable below
       siginfo_t info{};
       exited_early = exited_early ||
                      (::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
@@ -388,13 +436,13 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
     }
   }
   EXPECT_FALSE(exited_early) << "a writer stopped before it was told to";
-  ASSERT_EQ(::write(stop[1], "ss", 2), 2);
-  for (pid_t pid : pids) {
+  ASSERT_EQ(::write(w.stop[1], "ss", 2), 2);
+  for (pid_t& pid : w.pids) {
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    pid = -1;
     EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   }
-  for (int fd : {go[0], go[1], stop[0], stop[1]}) ::close(fd);
   EXPECT_EQ(corrupt, 0) << first_corrupt;
 
   std::size_t files = 0;

@@ -272,6 +272,23 @@ TEST(StabilityDetection, AColumnOfTwoGrainsFollowsItsEigenvalueBound) {
       EXPECT_EQ(e.cause(), "energy growth") << e.what();
     }
   }
+  {  // 1.05 of the bound, detector on, no push: stopped as "stiffness" at the first check,
+     // a check every 10 steps, before the mode has grown from rounding (1.9x a step: to
+     // 1e-13 of the overlap by step 10), from the static contacts' number alone (S = 1.29
+     // here; counting the pair once, as before 2026-12-16, gave 0.93: the column ran on
+     // until its blow-up stiffened the contacts)
+    Scene s = g.scene;
+    s.time.dt = 1.05 * g.critical_dt;
+    s.diagnostics.check_interval = 10;
+    CpuSimulation sim(s);
+    try {
+      column_growth(sim, g, 1000, 0.0);
+      FAIL() << "1.05 x the column's leap-frog bound was not detected";
+    } catch (const InstabilityError& e) {
+      EXPECT_EQ(e.cause(), "stiffness") << e.what();
+      EXPECT_LE(e.step(), 10);
+    }
+  }
   {  // 1.2 of the bound, detector on, no push (the mode grows from rounding, 3.5x a
      // step): stopped at the first check, naming the cause
     Scene s = g.scene;

@@ -16,9 +16,11 @@
 // contact's 3x3 block k n n^T has norm k) lambda_max is at most the largest row sum of
 // M^-1 K, and grain i's row holds its contacts' stiffnesses on the diagonal and each
 // partner grain's again off it: lambda_max <= max_i (sum_walls k + 2 sum_pairs k) / m_i.
-// Hence the "stability number" of a grain, with each contact type's own damping time,
+// Hence the "stability number" of a grain,
 //     S = dt [sum_walls k_c (dt + 2 gamma_w) + 2 sum_pairs k_c (dt + 2 gamma_p)] / (4 m);
-// S < 1 on every grain resolves every normal mode of the bed. It is exact for a grain on
+// with one damping time (gamma_w = gamma_p, both 1e-5 s by default) S < 1 on every grain
+// resolves every normal mode of the bed; with two, weighting each contact by its own type's
+// dt + 2 gamma is the same bound applied by analogy, not proved. It is exact for a grain on
 // a wall (one contact) and for two equal free grains in a collision (their relative
 // motion has the reduced mass m/2), and it over-reads dense beds, whose contacts point in
 // many directions. Counting each pair once, as if the partners were held still (the
