@@ -38,6 +38,11 @@ std::string key_from(const std::string& canonical, bool stability_count) {
   return hex16(fnv1a_64(hashed));
 }
 
+// The key of `scene`, whose canonical JSON the caller has made already.
+std::string key_of_scene(const engine::Scene& scene, const std::string& canonical) {
+  return key_from(canonical, keyed_by_stability_count(scene));
+}
+
 // The key of a stored record, from its canonical scene JSON alone (all()): the JSON is a
 // resolved scene's, so it reads back; one that does not (a foreign file's) cannot match
 // its name anyway.
@@ -173,7 +178,7 @@ std::string canonical_scene_json(const engine::Scene& scene) {
 }
 
 std::string cache_key(const engine::Scene& scene) {
-  return key_from(canonical_scene_json(scene), keyed_by_stability_count(scene));
+  return key_of_scene(scene, canonical_scene_json(scene));
 }
 
 // The directory is made by the first store, not here: a command that only reads the
@@ -186,7 +191,7 @@ std::string PointCache::path_for(const engine::Scene& scene) const {
 
 CacheLookup PointCache::lookup(const engine::Scene& scene) const {
   const std::string canonical = canonical_scene_json(scene);
-  const std::string key = key_from(canonical, keyed_by_stability_count(scene));
+  const std::string key = key_of_scene(scene, canonical);
   const std::string path = (fs::path(dir_) / (key + ".h5")).string();
 
   // A bad file may be replaced by a writer (or quarantined by another reader) while we
@@ -259,7 +264,7 @@ void PointCache::store(const engine::Scene& scene, RunResult r) const {
                                 std::to_string(r.provenance.physics_version) + ", expected " +
                                 std::to_string(engine::kPhysicsVersion));
   fs::create_directories(dir_);
-  write_result((fs::path(dir_) / (key_from(canonical, keyed_by_stability_count(scene)) + ".h5")).string(), r);
+  write_result((fs::path(dir_) / (key_of_scene(scene, canonical) + ".h5")).string(), r);
 }
 
 std::vector<RunResult> PointCache::all(

@@ -20,6 +20,31 @@ namespace {
 constexpr double kPi = 3.141592653589793;
 constexpr double kR = 0.0015, kG = 9.81;
 
+// The closed forms the fixtures below share. A still, unbaffled drum (R = 5 cm, L = 10 cm)
+// large enough that the grains placed in it meet only what each case says.
+Scene still_drum(std::int64_t grains) {
+  Scene s;
+  s.drum.radius = 0.05;
+  s.drum.length = 0.10;
+  s.drum.omega = 0.0;
+  s.baffles.arrangement = Arrangement::None;
+  s.baffles.plates.clear();
+  s.particles.count = grains;
+  return s;
+}
+double grain_mass(const Scene& s) { return s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR; }
+// E = Y / (1 - nu^2) of the Hertz law F = (2/3) E sqrt(Rbar) delta^1.5.
+double hertz_modulus(const ContactSpec& c) { return c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio); }
+// The overlap at which that law carries `force`.
+double hertz_static_overlap(double force, double e, double rbar) {
+  return std::pow(force / ((2.0 / 3.0) * e * std::sqrt(rbar)), 2.0 / 3.0);
+}
+// Leap-frog with the lagging damping force c = gamma k resolves a mode k / m = lambda iff
+// dt (dt + 2 gamma) lambda < 4: the positive root of dt^2 + 2 gamma dt - 4 / lambda = 0.
+double leapfrog_critical_dt(double lambda, double gamma) {
+  return -gamma + std::sqrt(gamma * gamma + 4.0 / lambda);
+}
+
 // One grain resting on the bottom of a still drum under gravity: a single Hertz contact
 // with the cylinder, linearised about its static overlap delta_0.
 struct RestingGrain {
@@ -29,24 +54,16 @@ struct RestingGrain {
 
 RestingGrain resting_grain() {
   RestingGrain g;
+  g.scene = still_drum(1);
   Scene& s = g.scene;
-  s.drum.radius = 0.05;
-  s.drum.length = 0.10;
-  s.drum.omega = 0.0;
-  s.baffles.arrangement = Arrangement::None;
-  s.baffles.plates.clear();
-  s.particles.count = 1;
   s.time.allow_unstable_dt = true;
   const ContactSpec& c = s.particle_particle;  // walls of the same material (base case)
-  g.mass = s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR;
-  g.e_modulus = c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio);
+  g.mass = grain_mass(s);
+  g.e_modulus = hertz_modulus(c);
   // (2/3) E sqrt(R) delta0^1.5 = m g, and k = dF/d delta = E sqrt(R delta0).
-  g.delta0 = std::pow(g.mass * kG / ((2.0 / 3.0) * g.e_modulus * std::sqrt(kR)), 2.0 / 3.0);
+  g.delta0 = hertz_static_overlap(g.mass * kG, g.e_modulus, kR);
   g.stiffness = g.e_modulus * std::sqrt(kR * g.delta0);
-  // Leap-frog with the lagging damping force c = gamma k is stable iff
-  // dt (dt + 2 gamma) k / m < 4: the positive root of dt^2 + 2 gamma dt - 4 m / k = 0.
-  const double gamma = c.damping;
-  g.critical_dt = -gamma + std::sqrt(gamma * gamma + 4.0 * g.mass / g.stiffness);
+  g.critical_dt = leapfrog_critical_dt(g.stiffness / g.mass, c.damping);
   return g;
 }
 
@@ -134,21 +151,15 @@ struct HeadOnPair {
 
 HeadOnPair head_on_pair() {
   HeadOnPair g;
+  g.scene = still_drum(2);
   Scene& s = g.scene;
-  s.drum.radius = 0.05;
-  s.drum.length = 0.10;
-  s.drum.omega = 0.0;
-  s.baffles.arrangement = Arrangement::None;
-  s.baffles.plates.clear();
-  s.particles.count = 2;
   s.gravity[1] = 0.0;
   s.particle_particle.damping = 0.0;
   s.time.dt = 1e-6;
   s.diagnostics.check_interval = 1 << 30;  // one record of the whole collision
-  const ContactSpec& c = s.particle_particle;
-  g.mass = s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR;
+  g.mass = grain_mass(s);
   g.speed = 0.5;  // m/s
-  const double e = c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio), rbar = 0.5 * kR;
+  const double e = hertz_modulus(s.particle_particle), rbar = 0.5 * kR;
   const double delta_max =
       std::pow(15.0 * (0.5 * g.mass) * g.speed * g.speed / (8.0 * e * std::sqrt(rbar)), 0.4);
   g.stiffness_max = e * std::sqrt(rbar * delta_max);
@@ -200,25 +211,19 @@ struct Column {
 
 Column column_of_two() {
   Column g;
+  g.scene = still_drum(2);
   Scene& s = g.scene;
-  s.drum.radius = 0.05;
-  s.drum.length = 0.10;
-  s.drum.omega = 0.0;
-  s.baffles.arrangement = Arrangement::None;
-  s.baffles.plates.clear();
-  s.particles.count = 2;
   s.time.allow_unstable_dt = true;
   s.particle_wall = s.particle_particle;  // one material, one damping time
   const ContactSpec& c = s.particle_particle;
-  g.mass = s.particles.density * 4.0 / 3.0 * kPi * kR * kR * kR;
-  const double e = c.youngs_modulus / (1.0 - c.poisson_ratio * c.poisson_ratio);
-  g.delta_wall = std::pow(2.0 * g.mass * kG / ((2.0 / 3.0) * e * std::sqrt(kR)), 2.0 / 3.0);
-  g.delta_pair = std::pow(g.mass * kG / ((2.0 / 3.0) * e * std::sqrt(0.5 * kR)), 2.0 / 3.0);
+  g.mass = grain_mass(s);
+  const double e = hertz_modulus(c);
+  g.delta_wall = hertz_static_overlap(2.0 * g.mass * kG, e, kR);
+  g.delta_pair = hertz_static_overlap(g.mass * kG, e, 0.5 * kR);
   g.k_wall = e * std::sqrt(kR * g.delta_wall);
   g.k_pair = e * std::sqrt(0.5 * kR * g.delta_pair);
   g.lambda = (g.k_wall + 2.0 * g.k_pair + std::hypot(g.k_wall, 2.0 * g.k_pair)) / (2.0 * g.mass);
-  const double gamma = c.damping;
-  g.critical_dt = -gamma + std::sqrt(gamma * gamma + 4.0 / g.lambda);
+  g.critical_dt = leapfrog_critical_dt(g.lambda, c.damping);
   return g;
 }
 
