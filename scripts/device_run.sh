@@ -103,13 +103,16 @@ for s in $stages; do
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     # Where the time goes: each single scene's step split into its parts (bench --phases),
     # at the reference and the screening fidelity, and for 1e6 particles.
-    # PHASE_SETS (default: base screening 1e6) picks which.
+    # PHASE_SETS (default: base screening 1e6; also skin, float) picks which.
     phases) for ps in ${PHASE_SETS:-base screening 1e6}; do case $ps in
            base) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases ;;
            screening) step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening ;;
            1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
            # the base case with half the Verlet skin (studies/bench/README.md)
            skin) step phases_skin "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_skin_0.1d.json --steps 1000 --repeats 3 --phases ;;
+           # the base case with the contact law in float (studies/bench/README.md): how much
+           # of the step is the law's FP64 chain (graph path; no persistent kernel for float)
+           float) step phases_float "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_float_forces.json --steps 1000 --repeats 3 --phases ;;
            *) echo "unknown phase set $ps" ;;
          esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
