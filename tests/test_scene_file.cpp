@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
@@ -370,6 +373,34 @@ TEST(SceneFile, DirectoryGivenAsTheFileIsNamedAsSuch) {
     EXPECT_EQ(e.file(), dir.path.string());
     EXPECT_NE(e.message().find("found a directory"), std::string::npos) << e.what();
   }
+}
+
+// studies/bench/: each scene is the base case with one setting changed, so that timing it
+// against the base case times that setting alone (studies/bench/README.md). Compared in
+// the canonical resolved form, so formatting and defaults do not count; the name may differ.
+TEST(BenchScenes, EachIsTheBaseCaseWithOneSettingChangedAndIsListed) {
+  namespace fs = std::filesystem;
+  const fs::path dir = TUMBLER_SOURCE_DIR "/studies/bench";
+  std::ifstream readme_file(dir / "README.md");
+  std::stringstream readme;
+  readme << readme_file.rdbuf();
+  json base = engine::scene_to_json(engine::read_scene_file(kBaseCase));
+  base.erase("name");
+  base.erase("derived");
+  int scenes = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() != ".json") continue;
+    ++scenes;
+    const std::string file = entry.path().filename().string();
+    SCOPED_TRACE(file);
+    json scene = engine::scene_to_json(engine::read_scene_file(entry.path().string()));
+    scene.erase("name");
+    scene.erase("derived");
+    const json changes = json::diff(base, scene);
+    EXPECT_EQ(changes.size(), 1u) << changes.dump();
+    EXPECT_NE(readme.str().find("`" + file + "`"), std::string::npos) << "not listed in the README";
+  }
+  EXPECT_GE(scenes, 2);
 }
 
 }  // namespace
