@@ -284,7 +284,23 @@ for s in $stages; do
       # run still says its rate: the cache entries it finished, with their times.
       rm -rf /tmp/mpi_c1 /tmp/mpi_c2  # a warm machine keeps /tmp: each run starts from an empty cache
       STOP_ON_FAIL= step mpi_serial "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c1 --out "$L/mpi_serial" --concurrent "${CONC:-4}" --no-plots
-      STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots
+      # MPS=1: the ranks share the card through an MPS daemon of this call's own (pipe and
+      # log directories under /tmp, quit after the ranks; the card's compute mode is left
+      # alone), to test whether the contexts' time-slicing is what made them slower.
+      echo "MPS daemon before the ranks: $(pgrep -a nvidia-cuda-mps || echo none); MPS=${MPS:-0}" | tee "$L/mpi_mps.txt"
+      mps_x=
+      if [ "${MPS:-0}" = 1 ] && command -v nvidia-cuda-mps-control > /dev/null; then
+        mkdir -p /tmp/mps_pipe /tmp/mps_log
+        export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
+        mps_x="-x CUDA_MPS_PIPE_DIRECTORY -x CUDA_MPS_LOG_DIRECTORY"
+        nvidia-cuda-mps-control -d >> "$L/mpi_mps.txt" 2>&1 && echo "MPS daemon started" | tee -a "$L/mpi_mps.txt"
+      fi
+      STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi $mps_x -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots
+      if [ -n "$mps_x" ]; then
+        echo quit | nvidia-cuda-mps-control >> "$L/mpi_mps.txt" 2>&1
+        cp /tmp/mps_log/control.log "$L/mps_control.log" 2>/dev/null
+        unset CUDA_MPS_PIPE_DIRECTORY CUDA_MPS_LOG_DIRECTORY
+      fi
       for c in /tmp/mpi_c1 /tmp/mpi_c2; do echo "$c: $(ls $c/*.h5 2>/dev/null | wc -l) points cached"; stat -c '%y %n' $c/*.h5 2>/dev/null | sort; done > "$L/mpi_cached_points.txt"
       head -n 1 "$L/mpi_cached_points.txt"; grep "points cached" "$L/mpi_cached_points.txt" | tail -n 1
       STOP_ON_FAIL= step mpi_compare python3 scripts/compare_tables.py "$L/mpi_serial/evaluations.csv" "$L/mpi_ranks/evaluations.csv" ;;
