@@ -29,6 +29,13 @@ fi
 [ -d "$A" ] || { echo "device_ab.sh: no $A.tar.xz carried" >&2; exit 2; }
 echo "A: $A, B: .devpack"
 D=$OUT/ab; mkdir -p "$D"
+# The static instruction mix of both sides' base-case step kernels (scripts/sass_mix.sh):
+# what the A build changed in the code, beside what it changed in the time.
+for side in A B; do
+  pack=.devpack; [ $side = A ] && pack=$A
+  bash scripts/sass_mix.sh "$pack/bin/tumbler" 'step_kernelILi4ELi4EdE|persistent_stepsILi4EE' > "$D/sass_mix_$side.txt" 2>&1
+  echo "$side: $(head -n 1 "$D/sass_mix_$side.txt" | cut -d: -f2-)"
+done
 bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
 for round in 1 2; do
   for c in ${AB_CASES:-base c16 1e6}; do

@@ -71,6 +71,12 @@ add_test(NAME Scripts.TableCompareAndGpuRate
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_table_scripts.sh)
 set_tests_properties(Scripts.TableCompareAndGpuRate PROPERTIES LABELS cli TIMEOUT 60)
 
+# The static instruction mix of a kernel (scripts/sass_mix.sh; issue 3) on a made-up
+# disassembly.
+add_test(NAME Scripts.SassMix
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_sass_mix.sh)
+set_tests_properties(Scripts.SassMix PROPERTIES LABELS cli TIMEOUT 60)
+
 # The particle-order diagnostic (scripts/particle_order.py; issue 3) on a made-up snapshot
 # file whose close pairs and id gaps are known.
 add_test(NAME Scripts.ParticleOrder
