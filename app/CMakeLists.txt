@@ -9,6 +9,7 @@ add_executable(tumbler
   output_directory.cpp
   study_commands.cpp
   mpi_launch_check.cpp
+  parse_error.cpp
 )
 target_link_libraries(tumbler PRIVATE tumbler_study tumbler_validation tumbler_objectives
   tumbler_engine CLI11::CLI11 tumbler_warnings)

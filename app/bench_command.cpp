@@ -221,6 +221,17 @@ int bench(const BenchArgs& a) {
   apply_threads(a.threads);
   const engine::Backend backend = resolve_backend(a.backend);
   const bool cuda = backend == engine::Backend::Cuda;
+  // Options that would time nothing are refused before the base case is settled (which
+  // alone takes minutes on the CPU), not answered with an empty table.
+  if (a.variants && !cuda) {
+    throw engine::InputError("command line", "--variants",
+                             "expected the CUDA backend (--backend cuda, or auto on a machine with a GPU): "
+                             "the variants are its step paths and threads per particle");
+  }
+  if (a.skip_base && !a.variants && a.sizes.empty() && a.concurrent.empty()) {
+    throw engine::InputError("command line", "--skip-base",
+                             "expected something else to time with it: --sizes, --concurrent or --variants");
+  }
   engine::Scene base = a.fidelity.empty() ? engine::read_scene_file(a.base_case)
                                           : scene_at_fidelity(a.base_case, a.fidelity);
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
@@ -317,7 +328,8 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--steps", args->steps, "steps per timed repeat")->check(finite_positive());
   cmd->add_option("--repeats", args->repeats, "timed repeats (the median is reported)")
       ->check(finite_positive());
-  cmd->add_option("--settle-time", args->settle_time, "settling before timing [s]");
+  cmd->add_option("--settle-time", args->settle_time, "settling before timing [s]")
+      ->check(finite_non_negative());
   cmd->add_option("--base-case", args->base_case, "base case scene file")->check(CLI::ExistingFile);
   cmd->add_flag("--variants", args->variants,
                 "CUDA: the base case for every step path and threads per particle");

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "app/commands.hpp"
+#include "app/parse_error.hpp"
 #include "engine/errors.hpp"
 #include "engine/version.hpp"
 
@@ -19,10 +20,10 @@ int main(int argc, char** argv) {
   const app::Command sample = app::add_sample_command(root);
   const app::Command report = app::add_report_command(root);
   const app::Command confirm = app::add_confirm_command(root);
-  // CLI11 answers an unknown first word or root option with "A subcommand is required";
-  // name the word and the commands instead (exit 2, bad input).
-  if (argc > 1) {
-    const std::string first = argv[1];
+  // CLI11 answers no command, or an unknown first word or root option, with "A subcommand
+  // is required"; name the word and the commands instead (exit 2, bad input).
+  {
+    const std::string first = argc > 1 ? argv[1] : "";
     std::string names;
     bool known = first == "-h" || first == "--help" || first == "--version";
     for (const CLI::App* sub : root.get_subcommands([](CLI::App*) { return true; })) {
@@ -30,9 +31,10 @@ int main(int argc, char** argv) {
       names += (names.empty() ? "" : ", ") + sub->get_name();
     }
     if (!known) {
-      std::cerr << "tumbler: error: command line: unknown " << (first[0] == '-' ? "option" : "command")
-                << " '" << first << "': expected one of " << names
-                << ", or --help or --version\n";
+      std::cerr << "tumbler: error: command line: "
+                << (first.empty() ? std::string("no command")
+                                  : std::string("unknown ") + (first[0] == '-' ? "option" : "command") + " '" + first + "'")
+                << ": expected one of " << names << ", or --help or --version\n";
       return app::kExitBadInput;
     }
   }
@@ -45,7 +47,11 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return root.exit(e);
   } catch (const CLI::ParseError& e) {
-    root.exit(e);
+    // In the form of every other bad input ("tumbler: error: command line: ..."), exit 2.
+    std::string command = "tumbler";
+    for (const CLI::App* sub : root.get_subcommands()) command += " " + sub->get_name();
+    std::cerr << "tumbler: error: command line: " << app::parse_error_message(e, command) << "\n"
+              << "run '" << command << " --help' for its options\n";
     return app::kExitBadInput;  // a bad command line is bad input too
   }
   try {

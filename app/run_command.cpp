@@ -48,8 +48,8 @@ std::string host_name() {
 // snapshots go to DIR/.run-partial-<host>-<pid>/ (the .xdmf names the .h5 relative to
 // itself, so the pair moves up unchanged), so that a run that fails, goes unstable or is
 // killed leaves an earlier run's files in DIR as they were. The destructor removes the
-// staging, and DIR if this run made it and left it empty, on every way out (exceptions
-// included). A run killed by a signal leaves its staging; the next run into DIR on the
+// staging, and the directories this run made (DIR and any new parents) if they are left
+// empty, on every way out (exceptions included). A run killed by a signal leaves its staging; the next run into DIR on the
 // same host removes those of processes that are gone (a run has no signal handlers: Ctrl-C
 // ends it at once, where a study's points stop at their next sample).
 class RunOutput {
@@ -63,7 +63,12 @@ class RunOutput {
       if (fs::exists(fs::symlink_status(p, ec)) && !fs::is_regular_file(p, ec))
         throw engine::InputError(source, field, "'" + p.string() + "' is in the way: expected a file there or none");
     }
-    made_ = !fs::exists(dir_);
+    // The outermost directory this run makes (results/ too on a fresh checkout), so that a
+    // run that stores nothing leaves none of them behind.
+    for (fs::path p = dir_; !p.empty() && !fs::exists(p); p = p.parent_path()) {
+      made_top_ = p;
+      if (p == p.parent_path()) break;
+    }
     try {
       fs::create_directories(dir_);
     } catch (const fs::filesystem_error& e) {
@@ -75,7 +80,11 @@ class RunOutput {
   ~RunOutput() {
     std::error_code ec;
     std::filesystem::remove_all(staging_, ec);
-    if (!committed_ && made_ && std::filesystem::is_empty(dir_, ec)) std::filesystem::remove(dir_, ec);
+    if (committed_ || made_top_.empty()) return;
+    for (std::filesystem::path p = dir_; !p.empty(); p = p.parent_path()) {
+      if (!std::filesystem::is_empty(p, ec) || ec || !std::filesystem::remove(p, ec)) break;
+      if (p == made_top_) break;
+    }
   }
   RunOutput(const RunOutput&) = delete;
   RunOutput& operator=(const RunOutput&) = delete;
@@ -122,7 +131,7 @@ class RunOutput {
   }
 
   std::filesystem::path dir_, staging_;
-  bool made_ = false;
+  std::filesystem::path made_top_;  // empty: DIR existed
   bool committed_ = false;
 };
 

@@ -116,7 +116,7 @@ class StudyProgress {
     // A point without an objective (unstable, failed, no fit) says so, never "nan".
     char value[64];
     if (std::isfinite(e.objective)) {
-      std::snprintf(value, sizeof value, "%s = %.4g s", s_.objective.c_str(), e.objective);
+      std::snprintf(value, sizeof value, "%s", study::objective_text(s_.objective, e.objective).c_str());
     } else {
       std::snprintf(value, sizeof value, "no %s", s_.objective.c_str());
     }
@@ -216,13 +216,14 @@ DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::P
 void print_optimum(const study::Study& s, const study::OptimiseResult& r) {
   std::printf("best design per level:\n");
   for (const study::SearchResult& sr : r.searches) {
-    std::printf("  %s  %s = %.4g s  (%d points, %s)\n", study::describe(s, sr.best_values).c_str(),
-                s.objective.c_str(), sr.best_objective, sr.evaluations, sr.stop_reason.c_str());
+    std::printf("  %s  %s  (%d points, %s)\n", study::describe(s, sr.best_values).c_str(),
+                study::objective_text(s.objective, sr.best_objective).c_str(), sr.evaluations,
+                sr.stop_reason.c_str());
   }
   if (r.best >= 0) {
     const study::SearchResult& b = r.searches[r.best];
-    std::printf("best overall: %s  %s = %.4g s\n", study::describe(s, b.best_values).c_str(),
-                s.objective.c_str(), b.best_objective);
+    std::printf("best overall: %s  %s\n", study::describe(s, b.best_values).c_str(),
+                study::objective_text(s.objective, b.best_objective).c_str());
   }
 }
 
@@ -431,9 +432,10 @@ int run_farm(const StudyArgs& a, const StudySetup& st, study::Evaluator* worker,
         s, worker, std::ref(progress), farm, [&](const study::SearchResult& sr, int from) {
           ++ended;
           if (a.quiet) return;
-          std::fprintf(stderr, "search %zu/%zu ended on rank %d: best %s  %s = %.4g s (%d points, %s)\n",
+          std::fprintf(stderr, "search %zu/%zu ended on rank %d: best %s  %s (%d points, %s)\n",
                        ended, searches, from, study::describe(s, sr.best_values).c_str(),
-                       s.objective.c_str(), sr.best_objective, sr.evaluations, sr.stop_reason.c_str());
+                       study::objective_text(s.objective, sr.best_objective).c_str(), sr.evaluations,
+                       sr.stop_reason.c_str());
         });
     run.optimise = std::move(fo.result);
     run.evaluations = std::move(fo.history);
@@ -462,6 +464,12 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
 
 int run_report(const StudyArgs& a) {
   const study::Study s = load(a, CacheUse::Read);
+  if (!std::filesystem::exists(s.cache_dir)) {
+    // Most likely a mistyped --cache or cache_dir: said even under --quiet, since the
+    // table it leads to lists every point as not evaluated.
+    std::fprintf(stderr, "tumbler: warning: the cache directory '%s' does not exist: every point is "
+                 "listed as not evaluated\n", s.cache_dir.c_str());
+  }
   study::Evaluator ev(s);
   ev.set_cache_only(true);
   ev.set_quiet(a.quiet);
@@ -487,8 +495,8 @@ struct ConfirmArgs {
 void print_designs(const char* what, const study::Study& s, const std::vector<study::DesignSummary>& ds) {
   std::fprintf(stderr, "%s:\n", what);
   for (const study::DesignSummary& d : ds) {
-    std::fprintf(stderr, "  %s  %s = %.4g s (mean of %d seeds)\n", study::describe(s, d.values).c_str(),
-                 s.objective.c_str(), d.mean, d.finite);
+    std::fprintf(stderr, "  %s  %s (mean of %d seeds)\n", study::describe(s, d.values).c_str(),
+                 study::objective_text(s.objective, d.mean).c_str(), d.finite);
   }
 }
 
@@ -496,9 +504,6 @@ void print_designs(const char* what, const study::Study& s, const std::vector<st
 // R seeds (study/confirm.hpp), on this process (several points at once with --concurrent).
 int run_confirm(const ConfirmArgs& c) {
   const StudyArgs& a = c.study;
-  if (!a.shard.empty()) {
-    throw engine::InputError("command line", "--shard", "confirm evaluates its designs in one process; it has no shards");
-  }
   check_cuda_options(cuda_execution(a));
   const study::Study s = load(a, CacheUse::Store, "_confirm");
   // The level and the study's parameters are checked before the cache is even opened.
@@ -544,17 +549,18 @@ int run_confirm(const ConfirmArgs& c) {
 
 // What every study command takes, report included: the study, where its cache and report
 // go, and how much it prints and plots.
-void add_study_files(CLI::App* cmd, StudyArgs& a) {
+void add_study_files(CLI::App* cmd, StudyArgs& a, const char* out_default = "results/<study name>") {
   cmd->add_option("study", a.study, "study file (JSON)")->required();
   cmd->add_option("--cache", a.cache, "cache directory (default: the study's, results/cache)");
-  cmd->add_option("--out", a.out, "report directory (default results/<study name>)");
+  cmd->add_option("--out", a.out, std::string("report directory (default ") + out_default + ")");
   cmd->add_flag("--quiet", a.quiet, "no progress on stderr");
   cmd->add_flag("--no-plots", a.no_plots, "write the tables only");
 }
 
-// The commands that simulate: the files, then how and where the points run.
-void add_common(CLI::App* cmd, StudyArgs& a) {
-  add_study_files(cmd, a);
+// The commands that simulate: the files, then how and where the points run. confirm has
+// its own default report directory and no shards (it evaluates its designs in one process).
+void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
+  add_study_files(cmd, a, confirm ? "results/<study name>_confirm" : "results/<study name>");
   cmd->add_option("--backend", a.backend, "cpu, cuda or auto (default: the study's)")
       ->check(CLI::IsMember({"cpu", "cuda", "auto"}));
   add_threads_option(*cmd, a.threads);
@@ -582,6 +588,7 @@ void add_common(CLI::App* cmd, StudyArgs& a) {
   cmd->add_flag("--pooled", a.cuda.pooled,
                 "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
                 "(1 or 4 lanes, default budget; bench --pooled)");
+  if (confirm) return;
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "
                   "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");
@@ -592,7 +599,7 @@ void add_stop_after(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("--checkpoint-every", a.checkpoint_every,
                   "checkpoint a point being simulated every SECONDS of wall time (default 300; 0: "
                   "never): a run stopped or killed continues from it when evaluated again "
-                  "(CPU and CUDA backends; DIR/checkpoints/ beside the cache)")
+                  "(CPU and CUDA backends; CACHE/checkpoints/, in the cache directory)")
       ->check(finite_non_negative());
   cmd->add_option("--stop-after", a.stop_after,
                   "start no new point after SECONDS of wall time (points running then finish and "
@@ -631,7 +638,7 @@ Command add_confirm_command(CLI::App& root) {
   auto args = std::make_shared<ConfirmArgs>();
   CLI::App* cmd = root.add_subcommand(
       "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
-  add_common(cmd, args->study);
+  add_common(cmd, args->study, true);
   add_stop_after(cmd, args->study);
   cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(finite_positive());
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");

@@ -1,4 +1,5 @@
 // tumbler validate: the physics validation cases as a table (or JSON); exit 0 iff all pass.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -26,11 +27,40 @@ struct ValidateArgs {
 int repose(const ValidateArgs& a) {
   const engine::Scene s = engine::read_scene_file(a.repose_scene);
   const auto m = engine::validation::revolution_angle_of_repose(s, resolve_backend(a.backend));
-  for (std::size_t k = 0; k < m.samples.size(); ++k) {
-    std::printf("after %.2f revolutions: %.3f deg\n", 0.6 + 0.1 * k, m.samples[k]);
+  const bool measured = std::isfinite(m.angle_degrees);
+  if (a.json) {
+    nlohmann::json j = {{"scene", s.name}, {"device", m.device}, {"particles", s.particles.count},
+                        {"min_columns", m.min_columns}};
+    // A sample without a fitted surface is null (JSON has no NaN), and so is the mean then.
+    j["angle_degrees"] = measured ? nlohmann::json(m.angle_degrees) : nlohmann::json(nullptr);
+    for (std::size_t k = 0; k < m.samples.size(); ++k) {
+      j["samples"].push_back({{"revolutions", 0.6 + 0.1 * static_cast<double>(k)},
+                              {"angle_degrees", std::isfinite(m.samples[k]) ? nlohmann::json(m.samples[k])
+                                                                             : nlohmann::json(nullptr)}});
+    }
+    std::cout << j.dump(2) << "\n";
+  } else {
+    for (std::size_t k = 0; k < m.samples.size(); ++k) {
+      if (std::isfinite(m.samples[k])) {
+        std::printf("after %.2f revolutions: %.3f deg\n", 0.6 + 0.1 * static_cast<double>(k), m.samples[k]);
+      } else {
+        std::printf("after %.2f revolutions: no bed surface to fit\n", 0.6 + 0.1 * static_cast<double>(k));
+      }
+    }
+    if (measured) {
+      std::printf("%s, %s, %lld particles: dynamic angle of repose %.3f deg\n", s.name.c_str(),
+                  m.device.c_str(), static_cast<long long>(s.particles.count), m.angle_degrees);
+    }
   }
-  std::printf("%s, %s, %lld particles: dynamic angle of repose %.3f deg\n", s.name.c_str(),
-              m.device.c_str(), static_cast<long long>(s.particles.count), m.angle_degrees);
+  if (!measured) {
+    // Not a number to compare backends with: the measurement failed on this scene.
+    std::fprintf(stderr,
+                 "tumbler: error: %s: no dynamic angle of repose: the bed surface could not be fitted "
+                 "in every sample (fewest surface columns %d); the protocol needs a bed wide and deep "
+                 "enough to have a straight surface (e.g. the base case)\n",
+                 a.repose_scene.c_str(), m.min_columns);
+    return kExitFailed;
+  }
   return kExitOk;
 }
 

@@ -34,6 +34,16 @@ double objective_value(const RunResult& r, const std::string& objective) {
   return kNaN;
 }
 
+std::string objective_text(const std::string& objective, double value) {
+  char text[96];
+  if (objective == "k") {
+    std::snprintf(text, sizeof text, "k = %.4g 1/s", -value);
+  } else {
+    std::snprintf(text, sizeof text, "%s = %.4g s", objective.c_str(), value);
+  }
+  return text;
+}
+
 Evaluator::Evaluator(const Study& study, Runner runner)
     : study_(study), cache_(study.cache_dir), runner_(std::move(runner)) {
   if (!runner_) {

@@ -40,6 +40,9 @@ struct Evaluation {
 // the fitted extrapolation (SPEC §6, censored). NaN for unstable or failed runs and for
 // a fit that failed.
 double objective_value(const RunResult& r, const std::string& objective);
+// "t90_fit = 10.5 s", or for the objective k (minimised as -k, the value stored) "k = 1.214
+// 1/s": the objective's own value and unit, for what the commands print.
+std::string objective_text(const std::string& objective, double value);
 
 class Evaluator {
  public:

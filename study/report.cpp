@@ -87,16 +87,19 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("status", e.evaluated ? to_string(r.status) : "not_evaluated");
     t.put("objective_name", s.objective);
     t.put("objective", e.objective);
-    t.put("t90_raw_s", r.mixing.t_raw);
-    t.put("t90_fit_s", r.mixing.t_fit);
-    t.put("t90_fit_revolutions", r.mixing.t_fit_revolutions);
-    t.put("t95_raw_s", r.mixing95.t_raw);
-    t.put("t95_fit_s", r.mixing95.t_fit);
-    t.put("k_per_s", r.mixing.k);
-    t.put("m0", r.mixing.m0);
-    t.put("fit_rms", r.mixing.fit_rms);
-    t.put("censored", r.mixing.censored ? 1.0 : 0.0);
-    t.put("particle_count", static_cast<double>(r.particle_count));
+    // A point not evaluated yet has no results: every result column is an empty cell, not
+    // the zeros of a default RunResult (a mixing time of 0 s would read as instant mixing).
+    const auto result = [&e](double v) { return e.evaluated ? v : NAN; };
+    t.put("t90_raw_s", result(r.mixing.t_raw));
+    t.put("t90_fit_s", result(r.mixing.t_fit));
+    t.put("t90_fit_revolutions", result(r.mixing.t_fit_revolutions));
+    t.put("t95_raw_s", result(r.mixing95.t_raw));
+    t.put("t95_fit_s", result(r.mixing95.t_fit));
+    t.put("k_per_s", result(r.mixing.k));
+    t.put("m0", result(r.mixing.m0));
+    t.put("fit_rms", result(r.mixing.fit_rms));
+    t.put("censored", result(r.mixing.censored ? 1.0 : 0.0));
+    t.put("particle_count", result(static_cast<double>(r.particle_count)));
     t.put("dt_s", scene_number(scene, "/time/dt"));
     double dt_hertz = NAN;
     if (scene.is_object() && !scene.empty()) {
@@ -109,12 +112,12 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("dt_hertz_s", dt_hertz);
     t.put("dt_over_dt_hertz", scene_number(scene, "/time/dt") / dt_hertz);
     t.put("youngs_modulus_pa", scene_number(scene, "/particles/youngs_modulus"));
-    t.put("cell_size_m", r.curve.cell_size);
-    t.put("mixing_simulated_s", r.timings.mixing_simulated);
-    t.put("settle_wall_s", r.timings.settle_wall);
-    t.put("mixing_wall_s", r.timings.mixing_wall);
-    t.put("total_wall_s", r.timings.total_wall);
-    t.put("particle_steps_per_s", r.timings.particle_steps_per_second);
+    t.put("cell_size_m", result(r.curve.cell_size));
+    t.put("mixing_simulated_s", result(r.timings.mixing_simulated));
+    t.put("settle_wall_s", result(r.timings.settle_wall));
+    t.put("mixing_wall_s", result(r.timings.mixing_wall));
+    t.put("total_wall_s", result(r.timings.total_wall));
+    t.put("particle_steps_per_s", result(r.timings.particle_steps_per_second));
     t.put("cache_hit", e.cache_hit ? 1.0 : 0.0);
     t.put("cache_key", e.cache_key);
     t.put("backend", r.provenance.backend);
@@ -122,7 +125,7 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("host", r.provenance.host);
     t.put("git_commit", r.provenance.git_commit);
     t.put("tumbler_version", r.provenance.tumbler_version);
-    t.put("physics_version", static_cast<double>(r.provenance.physics_version));
+    t.put("physics_version", result(static_cast<double>(r.provenance.physics_version)));
     t.put("finished_utc", r.provenance.finished_utc);
     t.put("message", r.message);
     // "unstable: CAUSE at step ..." -> CAUSE, for the stability map.

@@ -408,13 +408,16 @@ TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
   // The scene asks for snapshots: their files are made before the run starts, and must
   // go with the rest when it does not finish (nothing half-written).
   write_text(scene, tiny_scene_with_dt(factor * dt_hertz, true).dump(2));
-  const fs::path out = tmp / "out";
+  // Under a parent that does not exist yet either (as results/ on a fresh checkout): the
+  // run removes every directory it made.
+  const fs::path out = tmp / "made" / "out";
   const Outcome o =
       tumbler({"run", scene.string(), "--out", out.string(), "--quiet", "--threads", "2"}, tmp.path());
   EXPECT_EQ(o.code, 3) << o;
   EXPECT_TRUE(contains(o.err, "unstable")) << o;
   EXPECT_TRUE(contains(o.err, "try dt")) << o;
   EXPECT_FALSE(fs::exists(out)) << o;
+  EXPECT_FALSE(fs::exists(tmp / "made")) << o;
   }
 }
 
@@ -529,6 +532,37 @@ TEST(CliValidate, JsonTableAllPass) {
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 
+// `validate --repose` on a drum too narrow for the protocol: 2R = 8.8 mm splits into one
+// surface column (columns as close as possible to 2 d = 6 mm), and a fit needs two, so no
+// sample can have an angle whatever the grains do. That is a failed measurement (exit 1,
+// saying why and naming the scene), not a NaN angle with exit 0; --json is JSON then too,
+// with null where there is no number.
+TEST(CliValidate, ReposeWithoutAFittableSurfaceFailsAndSaysWhy) {
+  TempDir cwd;
+  const fs::path scene = cwd / "narrow.json";
+  write_text(scene, R"({
+    "name": "narrow",
+    "drum": {"radius": 0.0044, "length": 0.06},
+    "baffles": {"arrangement": "none"},
+    "particles": {"diameter": 0.003, "fill": 0.1, "youngs_modulus": 2e6},
+    "time": {"dt": 1e-5, "t_max": 0.2},
+    "settling": {"min_time": 0.05, "max_time": 0.1},
+    "mixing": {"sample_interval": 0.05, "cell_size_d": 2, "n_min": 2}
+  })");
+  const Outcome o = tumbler({"validate", "--repose", scene.string(), "--json", "--threads", "2"}, cwd.path());
+  EXPECT_EQ(o.code, 1) << o;
+  EXPECT_TRUE(contains(o.err, scene.string() + ": no dynamic angle of repose")) << o;
+  json j;
+  ASSERT_NO_THROW(j = json::parse(o.out)) << o;
+  EXPECT_TRUE(j.at("angle_degrees").is_null()) << o;
+  EXPECT_EQ(j.at("scene"), "narrow");
+  EXPECT_EQ(j.at("samples").size(), 5u) << o;
+  EXPECT_LT(j.at("min_columns").get<int>(), 2) << o;
+  const Outcome text = tumbler({"validate", "--repose", scene.string(), "--threads", "2"}, cwd.path());
+  EXPECT_EQ(text.code, 1) << text;
+  EXPECT_FALSE(contains(text.out, "nan")) << text;
+}
+
 // ---------------------------------------------------------------------------------------
 // 7. Help, version and bad command lines.
 
@@ -547,27 +581,51 @@ TEST(CliCommandLine, HelpExitsZero) {
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 
-// Each bad command line is exit 2 with a message that names what was wrong (the option
-// or word, or what was expected), and nothing is written.
+// Each bad command line is exit 2 with a message in the form of every other bad input
+// ("tumbler: error: command line: ...") that names what was wrong (the option or word, or
+// what was expected) and the help to read, and nothing is written.
 TEST(CliCommandLine, BadCommandLinesExitTwo) {
   TempDir cwd;
   const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
-      {{}, "A subcommand is required"},
+      {{}, "no command: expected one of run, validate, bench"},
       {{"frobnicate"}, "unknown command 'frobnicate': expected one of run, validate, bench"},
       {{"--frobnicate"}, "unknown option '--frobnicate': expected one of run, validate, bench"},
-      {{"run", "--frobnicate", "--dry-run", kBaseCase}, "--frobnicate"},
+      {{"run", "--frobnicate", "--dry-run", kBaseCase}, "'tumbler run' does not take this argument: --frobnicate"},
       {{"run"}, "scene"},  // the positional it needs
-      {{"run", "--dry-run", kBaseCase, "--threads", "-1"}, "--threads"},
+      {{"run", "--dry-run", kBaseCase, "--threads", "-1"}, "--threads: expected a finite number >= 0, found -1"},
       {{"run", "--dry-run", kBaseCase, "--backend", "abacus"}, "abacus"},
       {{"validate", "--frobnicate"}, "--frobnicate"},
       {{"bench", "--steps", "0"}, "--steps"},
+      // report simulates nothing: the options it does not take, in the order given.
+      {{"report", kBaseCase, "--backend", "cpu"}, "'tumbler report' does not take these arguments: --backend cpu"},
+      // nan and inf settled forever; a negative time is no settling either.
+      {{"bench", "--settle-time", "nan"}, "--settle-time: expected a finite number >= 0, found nan"},
+      {{"bench", "--settle-time", "-1"}, "--settle-time: expected a finite number >= 0, found -1"},
+      // Refused before the base case is settled, not answered with an empty table.
+      {{"bench", "--skip-base"}, "--skip-base: expected something else to time with it: --sizes, --concurrent"},
+      {{"bench", "--variants", "--backend", "cpu"}, "--variants: expected the CUDA backend"},
+      {{"confirm", kBaseCase, "--shard", "0/2"}, "'tumbler confirm' does not take these arguments: --shard 0/2"},
   };
   for (const auto& [args, names] : bad) {
     const Outcome o = tumbler(args, cwd.path());
     EXPECT_EQ(o.code, 2) << o;
+    EXPECT_TRUE(contains(o.err, "tumbler: error: command line: ")) << o;
     EXPECT_TRUE(contains(o.err, names)) << "expected \"" << names << "\" in: " << o;
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+// Each command's help names its own defaults: confirm's report directory is
+// results/<study>_confirm (not the drivers' results/<study>), and it has no shards.
+TEST(CliCommandLine, ConfirmHelpSaysItsOwnDefaults) {
+  TempDir cwd;
+  const Outcome confirm = tumbler({"confirm", "--help"}, cwd.path());
+  EXPECT_EQ(confirm.code, 0) << confirm;
+  EXPECT_TRUE(contains(confirm.out, "results/<study name>_confirm")) << confirm;
+  EXPECT_FALSE(contains(confirm.out, "--shard")) << confirm;
+  const Outcome sweep = tumbler({"sweep", "--help"}, cwd.path());
+  EXPECT_TRUE(contains(sweep.out, "--shard")) << sweep;
+  EXPECT_FALSE(contains(sweep.out, "_confirm")) << sweep;
 }
 
 // Output options are checked before anything runs: a file where the directory should be

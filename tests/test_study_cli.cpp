@@ -301,9 +301,23 @@ TEST(StudyCli, OutputDirectoriesAreCheckedAndReadersMakeNone) {
   EXPECT_EQ(report_file.code, 2) << report_file.err;
   EXPECT_NE(report_file.err.find("command line: --cache: expected the cache directory, found a file"), std::string::npos)
       << report_file.err;
-  const Outcome report_none = run("report '" + kStudy + "' --no-plots --cache no_cache --out report", tmp.path);
+  const Outcome report_none = run("report '" + kStudy + "' --no-plots --quiet --cache no_cache --out report", tmp.path);
   EXPECT_EQ(report_none.code, 0) << report_none.err;
   EXPECT_FALSE(fs::exists(tmp.path / "no_cache"));
+  // A missing cache is most likely a mistyped one: said, even under --quiet.
+  EXPECT_NE(report_none.err.find("warning: the cache directory 'no_cache' does not exist"), std::string::npos)
+      << report_none.err;
+  // Points not evaluated have no results: empty cells, not a default result's zeros.
+  const auto rows = tumbler_test::read_csv_rows(tmp.path / "report" / "evaluations.csv");
+  EXPECT_EQ(rows.size(), 4u);
+  for (const auto& row : rows) {
+    EXPECT_EQ(row.at("status"), "not_evaluated");
+    for (const char* column : {"objective", "t90_raw_s", "t90_fit_s", "t95_fit_s", "k_per_s", "m0", "censored",
+                               "particle_count", "total_wall_s", "particle_steps_per_s", "physics_version"}) {
+      EXPECT_EQ(row.at(column), "") << column;
+    }
+    EXPECT_FALSE(row.at("N_b").empty());  // the point's parameters are there
+  }
   fs::remove_all(tmp.path / "report");
   const Outcome confirm = run("confirm '" + kStudy + "' --cache empty_cache --out confirmed", tmp.path);
   EXPECT_EQ(confirm.code, 2) << confirm.err;
