@@ -550,3 +550,21 @@ TEST(Objective, CensoredRawTimesAreTheFittedExtrapolation) {
   EXPECT_NEAR(objective_value(middle, "t90_raw"), std::log(10.0) / k, 0.05);  // a sample
   EXPECT_NEAR(objective_value(middle, "t95_raw"), std::log(20.0) / k, 1e-6);
 }
+
+// The objective k is a rate, maximised: the drivers minimise -k (the value stored), and
+// what the commands print is k itself in 1/s, not "-0.2 s". The same exact exponential as
+// above: its fitted k is 0.2 1/s.
+TEST(Objective, RateIsMinimisedAsMinusKAndPrintedAsK) {
+  RunResult r;
+  r.status = RunStatus::Ok;
+  objectives::MixingCurve c;
+  for (double t = 0.0; t <= 20.0 + 1e-9; t += 0.05) {
+    c.time.push_back(t);
+    c.index.push_back(1.0 - std::exp(-0.2 * t));
+  }
+  r.mixing = objectives::mixing_time(c, 0.9, 0.0);
+  const double stored = objective_value(r, "k");
+  EXPECT_NEAR(stored, -0.2, 1e-6);
+  EXPECT_EQ(objective_text("k", stored), "k = 0.2 1/s");
+  EXPECT_EQ(objective_text("t90_fit", objective_value(r, "t90_fit")), "t90_fit = 11.51 s");
+}
