@@ -14,11 +14,13 @@
 #include "app/output_directory.hpp"
 #include "app/progress_printer.hpp"
 #include "engine/errors.hpp"
+#include "engine/json_file.hpp"
 #include "engine/scene_file.hpp"
 #include "study/atomic_text_file.hpp"
 #include "study/result_record.hpp"
 #include "study/scene_run.hpp"
 #include "study/snapshot_writer.hpp"
+#include "study/study_file.hpp"
 
 namespace app {
 
@@ -137,7 +139,11 @@ class RunOutput {
 
 int run(const RunArgs& a) {
   apply_threads(a.threads);
-  engine::Scene scene = engine::read_scene_file(a.scene);
+  // A study file runs its base scene as one point (DESIGN: `run SCENE_OR_STUDY.json`); its
+  // design points are the drivers' (sweep, sample, optimise).
+  const bool study_file = study::is_study_json(engine::read_json_file(a.scene, "scene or study file"));
+  engine::Scene scene = study_file ? study::base_scene_of(study::read_study_file(a.scene))
+                                   : engine::read_scene_file(a.scene);
   if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
     // 0 means no snapshots; any other interval lands on the step grid, as in a scene file.
     const std::string problem =
@@ -165,6 +171,10 @@ int run(const RunArgs& a) {
     options.on_snapshot = [&](const engine::Snapshot& s) { snapshots->write(s); };
   }
   if (!a.quiet) {
+    if (study_file) {
+      std::cerr << "tumbler run: " << a.scene << " is a study: running its base scene '" << scene.name
+                << "' (seed " << scene.seed << ") as one point; sweep, sample or optimise run its points\n";
+    }
     std::cerr << "tumbler run: " << a.scene << " (" << scene.particles.count << " particles, dt "
               << scene.time.dt << " s, backend " << engine::to_string(backend) << ") -> "
               << out.string() << "\n";
@@ -195,7 +205,7 @@ Command add_run_command(CLI::App& root) {
   auto args = std::make_shared<RunArgs>();
   CLI::App* cmd = root.add_subcommand("run", "Simulate one scene: settle, rotate, measure mixing");
   // No CLI11 file check: the scene reader reports a missing file as FILE: /: ... (exit 2).
-  cmd->add_option("scene", args->scene, "scene file (JSON)")->required();
+  cmd->add_option("scene", args->scene, "scene file (JSON), or a study file: its base scene as one point")->required();
   cmd->add_option("--out", args->out, "output directory (default results/<scene name>)");
   cmd->add_flag("--dry-run", args->dry_run, "print the resolved scene as JSON and exit");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");

@@ -650,6 +650,19 @@ engine::Scene scene_for_point(const Study& s, const std::vector<double>& values,
   return engine::scene_from_json(scene, source);
 }
 
+engine::Scene base_scene_of(const Study& s) {
+  const std::string source = s.file + " base scene";
+  json scene = s.base_scene;
+  scene["seed"] = s.base_seed;
+  if (!s.fidelity.empty())
+    scene = apply_fidelity(fidelity_level(s.fidelity, s.file, "/fidelity"), scene, source);
+  return engine::scene_from_json(scene, source);
+}
+
+bool is_study_json(const json& j) {
+  return j.is_object() && (j.contains("driver") || j.contains("base_scene"));
+}
+
 namespace {
 
 // Each value alone on the base (check_against_base) does not make every combination

@@ -117,6 +117,14 @@ Study read_study_file(const std::string& path);
 engine::Scene scene_for_point(const Study& s, const std::vector<double>& values,
                               std::uint64_t seed);
 
+// The study's base scene as one point (`tumbler run STUDY.json`): its scene_overrides
+// applied, seed base_seed, at the study's fidelity level, none of its parameters set.
+engine::Scene base_scene_of(const Study& s);
+
+// Whether a parsed input file is a study (it has a driver or a base scene) rather than a
+// scene.
+bool is_study_json(const nlohmann::json& j);
+
 const char* to_string(Driver d);
 
 }  // namespace study

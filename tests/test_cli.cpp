@@ -248,6 +248,30 @@ TEST(CliDryRun, BaseCaseResolvesAndWritesNothing) {
 }
 
 // The canonical form is a scene file too: dry-running it gives it back unchanged.
+// `run STUDY.json` (DESIGN: run SCENE_OR_STUDY.json) runs the study's base scene as one
+// point: with scene_overrides applied and seed base_seed, the same resolved scene as
+// running that scene file with the same seed and override written by hand.
+TEST(CliDryRun, StudyFileRunsItsBaseScene) {
+  TempDir cwd;
+  const std::string base = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json";
+  write_text(cwd / "study.json", R"({"name": "s", "base_scene": ")" + base + R"(",
+    "scene_overrides": {"drum": {"rpm": 20}}, "base_seed": 7,
+    "parameters": [{"name": "N_b", "values": [2, 4]}], "driver": "sweep", "sweep": {}})");
+  json by_hand = json::parse(slurp(base));
+  by_hand["drum"]["rpm"] = 20;
+  by_hand["seed"] = 7;
+  write_text(cwd / "by_hand.json", by_hand.dump());
+  const json from_study = dry_run(cwd / "study.json", cwd.path());
+  EXPECT_EQ(from_study, dry_run(cwd / "by_hand.json", cwd.path()));
+  EXPECT_EQ(from_study.at("seed"), 7);
+  // A defect of the study is reported as the study's, not as a scene's unknown keys.
+  write_text(cwd / "bad.json", R"({"name": "s", "base_scene": ")" + base + R"(", "driver": "sweep",
+    "sweep": {}, "parameters": [{"name": "N_b", "values": [2, 4]}], "replicates": 0})");
+  const Outcome bad = tumbler({"run", "--dry-run", (cwd / "bad.json").string()}, cwd.path());
+  EXPECT_EQ(bad.code, 2) << bad;
+  EXPECT_TRUE(contains(bad.err, "bad.json: /replicates")) << bad;
+}
+
 TEST(CliDryRun, CanonicalOutputRoundTrips) {
   TempDir cwd;
   const json first = dry_run(kBaseCase, cwd.path());
