@@ -73,7 +73,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   e.request = p;
   const engine::Scene scene = scene_for_point(study_, p.values, p.seed);
   e.cache_key = cache_key(scene);
-  CacheLookup found = cache_.lookup(scene);
+  CacheLookup found = cache_.lookup(scene, /*read_only=*/cache_only_);
   // A failure is not a result of the point: it is reported from the cache (cache-only
   // evaluations), but evaluating retries it, keeping the old record under failed/.
   if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed &&

@@ -189,7 +189,7 @@ std::string PointCache::path_for(const engine::Scene& scene) const {
   return (fs::path(dir_) / (cache_key(scene) + ".h5")).string();
 }
 
-CacheLookup PointCache::lookup(const engine::Scene& scene) const {
+CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only) const {
   const std::string canonical = canonical_scene_json(scene);
   const std::string key = key_of_scene(scene, canonical);
   const std::string path = (fs::path(dir_) / (key + ".h5")).string();
@@ -216,6 +216,11 @@ CacheLookup PointCache::lookup(const engine::Scene& scene) const {
     if (attempt < 3 && (!before || !after || !(*before == *after))) continue;
 
     CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
+    if (read_only) {
+      out.message = why + "; left in place (this command only reads the cache; the next study "
+                          "that evaluates the point moves it to the quarantine)";
+      return out;
+    }
     try {
       const std::string dest = move_aside(dir_, "quarantine", key, path);
       out.message = why + "; moved to '" + dest + "'";

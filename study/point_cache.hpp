@@ -90,7 +90,10 @@ class PointCache {
   // quarantine and message says why and where; the caller re-evaluates the point. If it
   // cannot be moved there, throws engine::InputError naming the file (exit 2) and leaves
   // it untouched, since the re-evaluation would store over it.
-  CacheLookup lookup(const engine::Scene& scene) const;
+  // A reader that stores nothing (`report`, confirm's look at the screening: read_only)
+  // leaves a corrupt file where it is, so a read-only or shared cache can be reported; the
+  // message says so, and the next evaluation of the point moves it.
+  CacheLookup lookup(const engine::Scene& scene, bool read_only = false) const;
 
   // A stored Failed result (an exception in the engine or the machine, not a property of
   // the design point) is kept for the report but retried by the next evaluation: this

@@ -302,6 +302,26 @@ TEST(PointCache, CorruptFileThatCannotBeMovedAsideStopsTheLookup) {
   EXPECT_EQ(slurp(cache.path_for(s)), "garbage");
 }
 
+// A reader that stores nothing (report) is told the file is corrupt but leaves it where
+// it is, byte for byte, and makes no quarantine: a read-only or shared cache can be
+// reported. The next lookup that may move it (an evaluation) does.
+TEST(PointCache, ReadOnlyLookupLeavesACorruptFileInPlace) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  spit(cache.path_for(s), "garbage");
+  const CacheLookup l = cache.lookup(s, /*read_only=*/true);
+  EXPECT_EQ(l.kind, Kind::Corrupt);
+  EXPECT_FALSE(l.result);
+  EXPECT_NE(l.message.find(cache.path_for(s)), std::string::npos) << l.message;
+  EXPECT_NE(l.message.find("left in place"), std::string::npos) << l.message;
+  EXPECT_EQ(slurp(cache.path_for(s)), "garbage");
+  EXPECT_FALSE(fs::exists(tmp.path / "quarantine"));
+  EXPECT_EQ(cache.lookup(s).kind, Kind::Corrupt);
+  EXPECT_FALSE(fs::exists(cache.path_for(s)));
+  EXPECT_EQ(quarantined(cache).size(), 1u);
+}
+
 TEST(PointCache, RepeatedQuarantineKeepsEveryFile) {
   TempDir tmp;
   const PointCache cache(tmp.path.string());

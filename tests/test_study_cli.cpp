@@ -490,7 +490,9 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
     EXPECT_EQ(o.code, 2) << bad << ": " << o.err;
     const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));
     EXPECT_NE(o.err.find(option), std::string::npos) << o.err;
-    EXPECT_EQ(o.err.find("error: command line: --lanes:"), std::string::npos) << "the wrong option named: " << o.err;
+    if (option != "--lanes") {
+      EXPECT_EQ(o.err.find("error: command line: --lanes:"), std::string::npos) << "the wrong option named: " << o.err;
+    }
     EXPECT_FALSE(fs::exists(tmp.path / "cache")) << bad;
   }
 }
