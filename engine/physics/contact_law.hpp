@@ -190,7 +190,9 @@ TUMBLER_HD ContactForceT<Real> contact_force(const ContactParamsT<Real>& p,
   // Rolling friction M = -mu_r |F_n| w_rel/|w_rel|. Its magnitude is capped so that it can
   // at most stop the relative rotation within the step, never reverse it: each of the c_i
   // contacts of i takes a 1/c_i share, |M| dt (c_i/I_i + c_j/I_j) <= |w_rel|, so that k
-  // contacts acting on the same spin cannot add up to a reversal. The cap is symmetric in
+  // contacts acting on the same spin cannot add up to a reversal (c is counted at the
+  // previous step: a grain that gains contacts within the step can overshoot, only while
+  // the cap binds, |w_rel| below about mu_r |F_n| c dt / I). The cap is symmetric in
   // i and j. As a factor of w_rel: M = -min(mu_r |F_n| / |w_rel|, 1 / (dt (c_i/I_i +
   // c_j/I_j))) w_rel, whose second term does not wait for |w_rel|.
   const Real w = norm(c.w_rel);
