@@ -564,15 +564,11 @@ TEST(CliValidate, JsonTableAllPass) {
 TEST(CliValidate, ReposeWithoutAFittableSurfaceFailsAndSaysWhy) {
   TempDir cwd;
   const fs::path scene = cwd / "narrow.json";
-  write_text(scene, R"({
-    "name": "narrow",
-    "drum": {"radius": 0.0044, "length": 0.06},
-    "baffles": {"arrangement": "none"},
-    "particles": {"diameter": 0.003, "fill": 0.1, "youngs_modulus": 2e6},
-    "time": {"dt": 1e-5, "t_max": 0.2},
-    "settling": {"min_time": 0.05, "max_time": 0.1},
-    "mixing": {"sample_interval": 0.05, "cell_size_d": 2, "n_min": 2}
-  })");
+  json narrow = tiny_scene();
+  narrow["name"] = "narrow";
+  narrow["drum"] = {{"radius", 0.0044}, {"length", 0.06}};
+  narrow["particles"]["fill"] = 0.1;
+  write_text(scene, narrow.dump());
   const Outcome o = tumbler({"validate", "--repose", scene.string(), "--json", "--threads", "2"}, cwd.path());
   EXPECT_EQ(o.code, 1) << o;
   EXPECT_TRUE(contains(o.err, scene.string() + ": no dynamic angle of repose")) << o;
