@@ -2,6 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "app/commands.hpp"
 #include "app/parse_error.hpp"
@@ -49,8 +50,12 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // In the form of every other bad input ("tumbler: error: command line: ..."), exit 2.
     std::string command = "tumbler";
-    for (const CLI::App* sub : root.get_subcommands()) command += " " + sub->get_name();
-    std::cerr << "tumbler: error: command line: " << app::parse_error_message(e, command) << "\n"
+    std::vector<std::string> extras = root.remaining(false);
+    for (const CLI::App* sub : root.get_subcommands()) {
+      command += " " + sub->get_name();
+      extras = sub->remaining(false);
+    }
+    std::cerr << "tumbler: error: command line: " << app::parse_error_message(e, command, extras) << "\n"
               << "run '" << command << " --help' for its options\n";
     return app::kExitBadInput;  // a bad command line is bad input too
   }

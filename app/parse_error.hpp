@@ -2,12 +2,15 @@
 // The message of a command line CLI11 refused, for "tumbler: error: command line: ...".
 #include <CLI/CLI.hpp>
 #include <string>
+#include <vector>
 
 namespace app {
 
-// CLI11's own text, except where it misleads: the arguments a command does not take are
-// listed in the order they were given (CLI11 2.1 lists them backwards: "cpu --backend"),
-// and named with the command that does not take them.
-std::string parse_error_message(const CLI::ParseError& e, const std::string& command);
+// CLI11's own text, except for arguments a command does not take (CLI::ExtrasError):
+// those are named with the command and listed in the order given, each quoted where it
+// is empty or holds a space (CLI11 2.1's own message lists them backwards, "cpu
+// --backend"). `extras`: the refusing command's remaining() arguments, in order.
+std::string parse_error_message(const CLI::ParseError& e, const std::string& command,
+                                const std::vector<std::string>& extras);
 
 }  // namespace app

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <vector>
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
@@ -35,6 +37,7 @@ struct RunArgs {
   bool quiet = false;
   double snapshot_interval = 0.0;
   const CLI::Option* snapshot_option = nullptr;  // given: overrides the scene's
+  const CLI::Option* backend_option = nullptr;   // not given for a study: the study's backend
 };
 
 // The files a finished run leaves in its directory.
@@ -65,14 +68,23 @@ class RunOutput {
       if (fs::exists(fs::symlink_status(p, ec)) && !fs::is_regular_file(p, ec))
         throw engine::InputError(source, field, "'" + p.string() + "' is in the way: expected a file there or none");
     }
-    // The outermost directory this run makes (results/ too on a fresh checkout), so that a
-    // run that stores nothing leaves none of them behind.
-    for (fs::path p = dir_; !p.empty() && !fs::exists(p); p = p.parent_path()) {
-      made_top_ = p;
+    // DIR as the directory it names (symbolic links and ".." resolved), made one level at a
+    // time: the directories this call creates (results/ too on a fresh checkout) are
+    // recorded, so that a run that stores nothing removes exactly those, if still empty,
+    // and never one that was there before or that another process made meanwhile.
+    std::error_code ec;
+    dir_ = fs::weakly_canonical(fs::absolute(dir_), ec);
+    if (ec) throw engine::InputError(source, field, "cannot resolve the output directory: " + ec.message());
+    if (dir_.filename().empty()) dir_ = dir_.parent_path();  // a trailing '/'
+    std::vector<fs::path> missing;
+    for (fs::path p = dir_; !fs::exists(p); p = p.parent_path()) {
+      missing.push_back(p);
       if (p == p.parent_path()) break;
     }
     try {
-      fs::create_directories(dir_);
+      for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
+        if (fs::create_directory(*it)) made_.push_back(*it);
+      }
     } catch (const fs::filesystem_error& e) {
       throw engine::InputError(source, field, "cannot make the output directory: " + std::string(e.what()));
     }
@@ -82,10 +94,9 @@ class RunOutput {
   ~RunOutput() {
     std::error_code ec;
     std::filesystem::remove_all(staging_, ec);
-    if (committed_ || made_top_.empty()) return;
-    for (std::filesystem::path p = dir_; !p.empty(); p = p.parent_path()) {
-      if (!std::filesystem::is_empty(p, ec) || ec || !std::filesystem::remove(p, ec)) break;
-      if (p == made_top_) break;
+    if (committed_) return;
+    for (auto it = made_.rbegin(); it != made_.rend(); ++it) {  // the deepest first
+      if (!std::filesystem::is_empty(*it, ec) || ec || !std::filesystem::remove(*it, ec)) break;
     }
   }
   RunOutput(const RunOutput&) = delete;
@@ -133,7 +144,7 @@ class RunOutput {
   }
 
   std::filesystem::path dir_, staging_;
-  std::filesystem::path made_top_;  // empty: DIR existed
+  std::vector<std::filesystem::path> made_;  // the directories this run made, outermost first
   bool committed_ = false;
 };
 
@@ -142,8 +153,9 @@ int run(const RunArgs& a) {
   // A study file runs its base scene as one point (DESIGN: `run SCENE_OR_STUDY.json`); its
   // design points are the drivers' (sweep, sample, optimise).
   const bool study_file = study::is_study_json(engine::read_json_file(a.scene, "scene or study file"));
-  engine::Scene scene = study_file ? study::base_scene_of(study::read_study_file(a.scene))
-                                   : engine::read_scene_file(a.scene);
+  std::optional<study::Study> st;
+  if (study_file) st = study::read_study_file(a.scene);
+  engine::Scene scene = st ? study::base_scene_of(*st) : engine::read_scene_file(a.scene);
   if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
     // 0 means no snapshots; any other interval lands on the step grid, as in a scene file.
     const std::string problem =
@@ -155,11 +167,13 @@ int run(const RunArgs& a) {
     std::cout << engine::scene_to_json(scene).dump(2) << "\n";
     return kExitOk;
   }
-  const engine::Backend backend = resolve_backend(a.backend);
+  const bool study_backend = st && a.backend_option && a.backend_option->count() == 0;
+  const engine::Backend backend = resolve_backend(study_backend ? st->backend : a.backend);
   const std::filesystem::path out =
       a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
   // The default directory comes from the scene's name, so an error there is the scene's.
-  RunOutput output(out, a.out.empty() ? a.scene : "command line", a.out.empty() ? "/name" : "--out");
+  RunOutput output(out, a.out.empty() ? a.scene : "command line",
+                   a.out.empty() ? (st ? "/base_scene (its name)" : "/name") : "--out");
 
   std::unique_ptr<study::SnapshotWriter> snapshots;  // closed before `output` commits or cleans up
   study::RunOptions options;
@@ -173,7 +187,9 @@ int run(const RunArgs& a) {
   if (!a.quiet) {
     if (study_file) {
       std::cerr << "tumbler run: " << a.scene << " is a study: running its base scene '" << scene.name
-                << "' (seed " << scene.seed << ") as one point; sweep, sample or optimise run its points\n";
+                << "' (seed " << scene.seed << ") as one point"
+                << (study_backend ? " on the study's backend" : "")
+                << "; sweep, sample or optimise run its points\n";
     }
     std::cerr << "tumbler run: " << a.scene << " (" << scene.particles.count << " particles, dt "
               << scene.time.dt << " s, backend " << engine::to_string(backend) << ") -> "
@@ -214,6 +230,7 @@ Command add_run_command(CLI::App& root) {
                       "seconds between particle snapshots (HDF5 + XDMF; 0: none); overrides the scene")
           ->check(finite_non_negative());
   add_backend_option(*cmd, args->backend);
+  args->backend_option = cmd->get_option("--backend");
   add_threads_option(*cmd, args->threads);
   return [args] { return run(*args); };
 }

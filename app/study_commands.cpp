@@ -472,6 +472,7 @@ int run_report(const StudyArgs& a) {
   }
   study::Evaluator ev(s);
   ev.set_cache_only(true);
+  ev.set_read_only(true);
   ev.set_quiet(a.quiet);
   const DriverRun run = run_driver(s, ev, {}, 1, points_of(s, {0, 1}));
   int missing = 0;
@@ -510,6 +511,7 @@ int run_confirm(const ConfirmArgs& c) {
   study::check_confirmation(s, c.fidelity);
   study::Evaluator reader(s);
   reader.set_cache_only(true);
+  reader.set_read_only(true);
   reader.set_quiet(true);
   const DriverRun screened = run_driver(s, reader, {}, 1, points_of(s, {0, 1}));
   const std::vector<study::DesignSummary> best = study::best_designs(screened.evaluations, c.best);

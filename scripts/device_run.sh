@@ -110,9 +110,12 @@ for s in $stages; do
            1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
            # the base case with half the Verlet skin (studies/bench/README.md)
            skin) step phases_skin "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_skin_0.1d.json --steps 1000 --repeats 3 --phases ;;
-           # the base case with the contact law in float (studies/bench/README.md): how much
-           # of the step is the law's FP64 chain (graph path; no persistent kernel for float)
-           float) step phases_float "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_float_forces.json --steps 1000 --repeats 3 --phases ;;
+           # the base case with the contact law in float (studies/bench/README.md) against
+           # the same in double: how much of the step is the law's FP64 chain
+           # Both on the graph path: float forces have no persistent kernel, and the double
+           # base case would otherwise take it (auto), mixing the path into the comparison.
+           float) step phases_double_graph "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --path graph
+                  step phases_float "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_float_forces.json --steps 1000 --repeats 3 --phases --path graph ;;
            *) echo "unknown phase set $ps" ;;
          esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
@@ -289,15 +292,26 @@ for s in $stages; do
       # alone), to test whether the contexts' time-slicing is what made them slower.
       echo "MPS daemon before the ranks: $(pgrep -a nvidia-cuda-mps || echo none); MPS=${MPS:-0}" | tee "$L/mpi_mps.txt"
       mps_x=
-      if [ "${MPS:-0}" = 1 ] && command -v nvidia-cuda-mps-control > /dev/null; then
-        mkdir -p /tmp/mps_pipe /tmp/mps_log
-        export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
-        mps_x="-x CUDA_MPS_PIPE_DIRECTORY -x CUDA_MPS_LOG_DIRECTORY"
-        nvidia-cuda-mps-control -d >> "$L/mpi_mps.txt" 2>&1 && echo "MPS daemon started" | tee -a "$L/mpi_mps.txt"
+      if [ "${MPS:-0}" = 1 ]; then
+        if ! command -v nvidia-cuda-mps-control > /dev/null; then
+          echo "MPS=1 but no nvidia-cuda-mps-control here: the ranks run without MPS" | tee -a "$L/mpi_mps.txt"
+        else
+          # A warm machine may keep a killed call's pipes: start from empty directories.
+          echo quit | CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe timeout 10 nvidia-cuda-mps-control > /dev/null 2>&1
+          rm -rf /tmp/mps_pipe /tmp/mps_log && mkdir -p /tmp/mps_pipe /tmp/mps_log
+          export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps_pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps_log
+          if nvidia-cuda-mps-control -d >> "$L/mpi_mps.txt" 2>&1; then
+            mps_x="-x CUDA_MPS_PIPE_DIRECTORY -x CUDA_MPS_LOG_DIRECTORY"
+            echo "MPS daemon started" | tee -a "$L/mpi_mps.txt"
+          else
+            echo "MPS daemon did not start: the ranks run without MPS" | tee -a "$L/mpi_mps.txt"
+            unset CUDA_MPS_PIPE_DIRECTORY CUDA_MPS_LOG_DIRECTORY
+          fi
+        fi
       fi
       STOP_ON_FAIL= STAGE_TIMEOUT=${MPI_TIMEOUT:-$(( ${STAGE_TIMEOUT:-300} * 5 / 2 ))} step mpi_ranks $mpi $mps_x -n "${RANKS:-5}" "$B/tumbler" sweep $ms ${MPI_BACKEND:+--backend $MPI_BACKEND} --cache /tmp/mpi_c2 --out "$L/mpi_ranks" --no-plots
       if [ -n "$mps_x" ]; then
-        echo quit | nvidia-cuda-mps-control >> "$L/mpi_mps.txt" 2>&1
+        echo quit | timeout 10 nvidia-cuda-mps-control >> "$L/mpi_mps.txt" 2>&1
         cp /tmp/mps_log/control.log "$L/mps_control.log" 2>/dev/null
         unset CUDA_MPS_PIPE_DIRECTORY CUDA_MPS_LOG_DIRECTORY
       fi

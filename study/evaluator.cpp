@@ -36,7 +36,10 @@ double objective_value(const RunResult& r, const std::string& objective) {
 
 std::string objective_text(const std::string& objective, double value) {
   char text[96];
-  if (objective == "k") {
+  if (!std::isfinite(value)) {
+    // No point of a search reached a value (all unstable, say): never "k = -inf 1/s".
+    std::snprintf(text, sizeof text, "no %s", objective.c_str());
+  } else if (objective == "k") {
     std::snprintf(text, sizeof text, "k = %.4g 1/s", -value);
   } else {
     std::snprintf(text, sizeof text, "%s = %.4g s", objective.c_str(), value);
@@ -73,7 +76,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   e.request = p;
   const engine::Scene scene = scene_for_point(study_, p.values, p.seed);
   e.cache_key = cache_key(scene);
-  CacheLookup found = cache_.lookup(scene, /*read_only=*/cache_only_);
+  CacheLookup found = cache_.lookup(scene, read_only_);
   // A failure is not a result of the point: it is reported from the cache (cache-only
   // evaluations), but evaluating retries it, keeping the old record under failed/.
   if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed &&

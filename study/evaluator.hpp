@@ -41,7 +41,8 @@ struct Evaluation {
 // a fit that failed.
 double objective_value(const RunResult& r, const std::string& objective);
 // "t90_fit = 10.5 s", or for the objective k (minimised as -k, the value stored) "k = 1.214
-// 1/s": the objective's own value and unit, for what the commands print.
+// 1/s": the objective's own value and unit, for what the commands print; "no k" where
+// the value is not finite.
 std::string objective_text(const std::string& objective, double value);
 
 class Evaluator {
@@ -53,6 +54,11 @@ class Evaluator {
 
   // Cache-only mode (`tumbler report`): misses are returned with evaluated = false.
   void set_cache_only(bool on) { cache_only_ = on; }
+  // A command that stores nothing (report, confirm's look at the screening): a corrupt
+  // cache file is reported and left in place (PointCache::lookup's read_only), so a
+  // read-only or shared cache can be read. The MPI manager, which reads back what its
+  // workers stored, is cache-only but not read-only.
+  void set_read_only(bool on) { read_only_ = on; }
   void set_quiet(bool on) { quiet_ = on; }
   // Progress within one point (settling, mixing, ETA), for the default runner.
   void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
@@ -85,6 +91,7 @@ class Evaluator {
   PointCache cache_;
   Runner runner_;
   bool cache_only_ = false;
+  bool read_only_ = false;
   bool quiet_ = false;
   mutable std::mutex mutex_;  // guards the counters and the history
   int hits_ = 0, misses_ = 0;

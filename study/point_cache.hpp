@@ -90,7 +90,8 @@ class PointCache {
   // quarantine and message says why and where; the caller re-evaluates the point. If it
   // cannot be moved there, throws engine::InputError naming the file (exit 2) and leaves
   // it untouched, since the re-evaluation would store over it.
-  // A reader that stores nothing (`report`, confirm's look at the screening: read_only)
+  // A reader that stores nothing (`report`, confirm's look at the screening: read_only;
+  // Evaluator::set_read_only)
   // leaves a corrupt file where it is, so a read-only or shared cache can be reported; the
   // message says so, and the next evaluation of the point moves it.
   CacheLookup lookup(const engine::Scene& scene, bool read_only = false) const;

@@ -247,7 +247,6 @@ TEST(CliDryRun, BaseCaseResolvesAndWritesNothing) {
   EXPECT_TRUE(dir_is_empty(cwd.path())) << "written: " << ::testing::PrintToString(dir_listing(cwd.path()));
 }
 
-// The canonical form is a scene file too: dry-running it gives it back unchanged.
 // `run STUDY.json` (DESIGN: run SCENE_OR_STUDY.json) runs the study's base scene as one
 // point: with scene_overrides applied and seed base_seed, the same resolved scene as
 // running that scene file with the same seed and override written by hand.
@@ -272,6 +271,7 @@ TEST(CliDryRun, StudyFileRunsItsBaseScene) {
   EXPECT_TRUE(contains(bad.err, "bad.json: /replicates")) << bad;
 }
 
+// The canonical form is a scene file too: dry-running it gives it back unchanged.
 TEST(CliDryRun, CanonicalOutputRoundTrips) {
   TempDir cwd;
   const json first = dry_run(kBaseCase, cwd.path());
@@ -442,6 +442,15 @@ TEST(CliInstability, StepsFarAboveHertzAreReportedUnstable) {
   EXPECT_TRUE(contains(o.err, "try dt")) << o;
   EXPECT_FALSE(fs::exists(out)) << o;
   EXPECT_FALSE(fs::exists(tmp / "made")) << o;
+  // A directory that was there before stays, even empty, however the path names it.
+  fs::create_directories(tmp / "keep");
+  for (const std::string via : {"keep/sub/deeper", "ghost/../keep/sub", "keep/sub/"}) {
+    const Outcome again = tumbler({"run", scene.string(), "--out", via, "--quiet", "--threads", "2"}, tmp.path());
+    EXPECT_EQ(again.code, 3) << again;
+    EXPECT_TRUE(fs::is_directory(tmp / "keep")) << via;
+    EXPECT_TRUE(fs::is_empty(tmp / "keep")) << via;
+    EXPECT_FALSE(fs::exists(tmp / "ghost")) << via;
+  }
   }
 }
 
@@ -625,6 +634,8 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
       {{"bench", "--skip-base"}, "--skip-base: expected something else to time with it: --sizes, --concurrent"},
       {{"bench", "--variants", "--backend", "cpu"}, "--variants: expected the CUDA backend"},
       {{"confirm", kBaseCase, "--shard", "0/2"}, "'tumbler confirm' does not take these arguments: --shard 0/2"},
+      // Quoted where a word holds a space, so the words can be told apart.
+      {{"run", kBaseCase, "x y"}, "'tumbler run' does not take this argument: 'x y'"},
   };
   for (const auto& [args, names] : bad) {
     const Outcome o = tumbler(args, cwd.path());

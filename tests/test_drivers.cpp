@@ -567,4 +567,6 @@ TEST(Objective, RateIsMinimisedAsMinusKAndPrintedAsK) {
   EXPECT_NEAR(stored, -0.2, 1e-6);
   EXPECT_EQ(objective_text("k", stored), "k = 0.2 1/s");
   EXPECT_EQ(objective_text("t90_fit", objective_value(r, "t90_fit")), "t90_fit = 11.51 s");
+  EXPECT_EQ(objective_text("k", HUGE_VAL), "no k");  // a search without a finite point
+  EXPECT_EQ(objective_text("t90_fit", std::nan("")), "no t90_fit");
 }

@@ -94,6 +94,32 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   const Outcome r = run("report '" + kStudy + "' --cache cache --out again --no-plots", tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
+
+  // A corrupt entry: report (which only reads the cache) says so even under --quiet,
+  // lists the point as missing and leaves the file as it is; the next sweep moves it to
+  // the quarantine and evaluates the point again.
+  const auto entries = cache_files(tmp.path / "cache");
+  ASSERT_EQ(entries.size(), 4u);
+  const fs::path bad = tmp.path / "cache" / entries.begin()->first;
+  {
+    std::ofstream f(bad, std::ios::binary | std::ios::trunc);
+    f << entries.begin()->second.substr(0, entries.begin()->second.size() / 2);
+  }
+  const std::string truncated = cache_files(tmp.path / "cache").at(entries.begin()->first);
+  const Outcome q = run("report '" + kStudy + "' --cache cache --out again --no-plots --quiet", tmp.path);
+  EXPECT_EQ(q.code, 0) << q.err;
+  EXPECT_NE(q.err.find(bad.filename().string()), std::string::npos) << q.err;
+  EXPECT_NE(q.err.find("left in place"), std::string::npos) << q.err;
+  EXPECT_EQ(cache_files(tmp.path / "cache").at(entries.begin()->first), truncated);
+  EXPECT_FALSE(fs::exists(tmp.path / "cache" / "quarantine"));
+  const auto again = tumbler_test::read_csv_rows(tmp.path / "again" / "evaluations.csv");
+  int missing = 0;
+  for (const auto& row : again) missing += row.at("status") == "not_evaluated";
+  EXPECT_EQ(missing, 1);
+  const Outcome s2 = run("sweep '" + kStudy + "' --cache cache --out report --no-plots --quiet --threads 1", tmp.path);
+  EXPECT_EQ(s2.code, 0) << s2.err;
+  EXPECT_TRUE(fs::is_directory(tmp.path / "cache" / "quarantine"));
+  EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
   if (!plots) GTEST_SKIP() << "tables checked; the plots need python3-matplotlib";
 }
 
