@@ -152,9 +152,8 @@ int run(const RunArgs& a) {
   apply_threads(a.threads);
   // A study file runs its base scene as one point (DESIGN: `run SCENE_OR_STUDY.json`); its
   // design points are the drivers' (sweep, sample, optimise).
-  const bool study_file = study::is_study_json(engine::read_json_file(a.scene, "scene or study file"));
   std::optional<study::Study> st;
-  if (study_file) st = study::read_study_file(a.scene);
+  if (study::is_study_json(engine::read_json_file(a.scene, "scene or study file"))) st = study::read_study_file(a.scene);
   engine::Scene scene = st ? study::base_scene_of(*st) : engine::read_scene_file(a.scene);
   if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
     // 0 means no snapshots; any other interval lands on the step grid, as in a scene file.
@@ -185,7 +184,7 @@ int run(const RunArgs& a) {
     options.on_snapshot = [&](const engine::Snapshot& s) { snapshots->write(s); };
   }
   if (!a.quiet) {
-    if (study_file) {
+    if (st) {
       std::cerr << "tumbler run: " << a.scene << " is a study: running its base scene '" << scene.name
                 << "' (seed " << scene.seed << ") as one point"
                 << (study_backend ? " on the study's backend" : "")

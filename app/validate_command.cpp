@@ -28,13 +28,14 @@ int repose(const ValidateArgs& a) {
   const engine::Scene s = engine::read_scene_file(a.repose_scene);
   const auto m = engine::validation::revolution_angle_of_repose(s, resolve_backend(a.backend));
   const bool measured = std::isfinite(m.angle_degrees);
+  const auto revolutions = [](std::size_t k) { return 0.6 + 0.1 * static_cast<double>(k); };  // of sample k
   if (a.json) {
     nlohmann::json j = {{"scene", s.name}, {"device", m.device}, {"particles", s.particles.count},
                         {"min_columns", m.min_columns}};
     // A sample without a fitted surface is null (JSON has no NaN), and so is the mean then.
     j["angle_degrees"] = measured ? nlohmann::json(m.angle_degrees) : nlohmann::json(nullptr);
     for (std::size_t k = 0; k < m.samples.size(); ++k) {
-      j["samples"].push_back({{"revolutions", 0.6 + 0.1 * static_cast<double>(k)},
+      j["samples"].push_back({{"revolutions", revolutions(k)},
                               {"angle_degrees", std::isfinite(m.samples[k]) ? nlohmann::json(m.samples[k])
                                                                              : nlohmann::json(nullptr)}});
     }
@@ -42,9 +43,9 @@ int repose(const ValidateArgs& a) {
   } else {
     for (std::size_t k = 0; k < m.samples.size(); ++k) {
       if (std::isfinite(m.samples[k])) {
-        std::printf("after %.2f revolutions: %.3f deg\n", 0.6 + 0.1 * static_cast<double>(k), m.samples[k]);
+        std::printf("after %.2f revolutions: %.3f deg\n", revolutions(k), m.samples[k]);
       } else {
-        std::printf("after %.2f revolutions: no bed surface to fit\n", 0.6 + 0.1 * static_cast<double>(k));
+        std::printf("after %.2f revolutions: no bed surface to fit\n", revolutions(k));
       }
     }
     if (measured) {

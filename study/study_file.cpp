@@ -634,6 +634,19 @@ Study read_study_file(const std::string& path) {
   return s;
 }
 
+namespace {
+
+// A point's scene JSON with its seed set, at the study's fidelity level, resolved (an
+// InputError from `source` if it is out of range): the last steps of every study point.
+engine::Scene resolved_at_fidelity(const Study& s, json scene, std::uint64_t seed, const std::string& source) {
+  scene["seed"] = seed;
+  if (!s.fidelity.empty())
+    scene = apply_fidelity(fidelity_level(s.fidelity, s.file, "/fidelity"), scene, source);
+  return engine::scene_from_json(scene, source);
+}
+
+}  // namespace
+
 engine::Scene scene_for_point(const Study& s, const std::vector<double>& values,
                               std::uint64_t seed) {
   if (values.size() != s.parameters.size())
@@ -644,19 +657,11 @@ engine::Scene scene_for_point(const Study& s, const std::vector<double>& values,
   json scene = s.base_scene;
   for (std::size_t i = 0; i < values.size(); ++i)
     set_field(scene, s.parameters[i].pointer, point_value(s.parameters[i], values[i], source));
-  scene["seed"] = seed;
-  if (!s.fidelity.empty())
-    scene = apply_fidelity(fidelity_level(s.fidelity, s.file, "/fidelity"), scene, source);
-  return engine::scene_from_json(scene, source);
+  return resolved_at_fidelity(s, std::move(scene), seed, source);
 }
 
 engine::Scene base_scene_of(const Study& s) {
-  const std::string source = s.file + " base scene";
-  json scene = s.base_scene;
-  scene["seed"] = s.base_seed;
-  if (!s.fidelity.empty())
-    scene = apply_fidelity(fidelity_level(s.fidelity, s.file, "/fidelity"), scene, source);
-  return engine::scene_from_json(scene, source);
+  return resolved_at_fidelity(s, s.base_scene, s.base_seed, s.file + " base scene");
 }
 
 bool is_study_json(const json& j) {
