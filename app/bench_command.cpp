@@ -48,7 +48,6 @@ struct BenchArgs {
   int blocks_per_sm = 0;  // 0: the default register budget
   bool pooled = false;    // CudaExecution::pooled
   bool shuffled = false;  // every bed in a random particle order (shuffle_particles)
-  bool sort_by_cell = false;  // CudaExecution::sort_by_cell
   std::vector<double> sizes;
   std::vector<int> concurrent;
   bool phases = false;
@@ -239,7 +238,6 @@ int bench(const BenchArgs& a) {
   const engine::Scene eighth = eighth_scene(base);
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                   a.pooled};
-  automatic.sort_by_cell = a.sort_by_cell;
   check_cuda_options(automatic);
   const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
   // --shuffled: every timed bed's particles in a random order, the same for every case.
@@ -354,16 +352,12 @@ Command add_bench_command(CLI::App& root) {
                 "(graph and plain paths, 1 or 4 threads per particle, default budget)");
   cmd->add_flag("--shuffled", args->shuffled,
                   "time every bed with its particles in a random order (the memory layout of a "
-                  "bed that has mixed), not the settled lattice's nearly spatial one; the CPU backend, "
-                  "and the CUDA backend with --sort-by-cell, sort it by cell before timing unless "
-                  "--reorder-every 0");
+                  "bed that has mixed), not the settled lattice's nearly spatial one; both backends "
+                  "sort it by cell before timing unless --reorder-every 0");
   cmd->add_option("--reorder-every", args->reorder_every,
                   "sort the particles by cell every N neighbour rebuilds (0: never; default: the "
                   "scene's neighbours.reorder_every)")
       ->check(finite_non_negative());
-  cmd->add_flag("--sort-by-cell", args->sort_by_cell,
-                "CUDA: sort the particles by cell every neighbours.reorder_every rebuilds, as the "
-                "CPU backend does (off by default until its device test has passed)");
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7)")

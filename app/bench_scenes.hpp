@@ -29,8 +29,8 @@ BedState tile_along_axis(const engine::Snapshot& bed, int copies, double length)
 // anywhere in the arrays, instead of the settled lattice's nearly spatial order (bench
 // --shuffled), as a long mixing run leaves it without sorts (scripts/particle_order.py).
 // The CPU backend sorts its particles by cell at its first rebuild and every
-// neighbours.reorder_every after, and so does the CUDA backend with --sort-by-cell
-// (before its first step), so the shuffle lasts only until then; `--reorder-every 0`
+// neighbours.reorder_every after, and the CUDA backend before its first step and then at
+// the same cadence, so the shuffle lasts only until then; `--reorder-every 0`
 // keeps it.
 void shuffle_particles(BedState& bed, unsigned seed);
 

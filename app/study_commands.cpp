@@ -584,9 +584,6 @@ void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
                   "CUDA step path: auto (default: persistent for one point at a time of at most 2e5 "
                   "particles, else graph), graph, persistent or plain; the same results")
       ->check(CLI::IsMember({"auto", "graph", "persistent", "plain"}));
-  cmd->add_flag("--sort-by-cell", a.cuda.sort_by_cell,
-                "CUDA: sort the particles by cell every neighbours.reorder_every rebuilds, as the CPU "
-                "backend does (the same results; off by default until its device test has passed)");
   cmd->add_flag("--pooled", a.cuda.pooled,
                 "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
                 "(1 or 4 lanes, default budget; bench --pooled)");

@@ -143,10 +143,10 @@ for s in $stages; do
     # Particle order and the sort by cell: the settled lattice's nearly spatial order never
     # sorted (--reorder-every 0, the benchmark's layout before session 21), a random order
     # (bench --shuffled: the layout after mixing) sorted by cell before the first step
-    # (--sort-by-cell, neighbours.reorder_every 50), and a random order never sorted; the base
+    # (the default, neighbours.reorder_every 50), and a random order never sorted; the base
     # case, 16 concurrent base cases and 1e6 particles.
     shuffled) for o in settled shuffled unsorted; do
-           case $o in settled) opt="--reorder-every 0" ;; shuffled) opt="--shuffled --sort-by-cell" ;; unsorted) opt="--shuffled --reorder-every 0" ;; esac
+           case $o in settled) opt="--reorder-every 0" ;; shuffled) opt="--shuffled" ;; unsorted) opt="--shuffled --reorder-every 0" ;; esac
            step order_base_$o "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 $opt
            step order_16_$o "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --concurrent 16 $opt
            step order_1e6_$o "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $opt

@@ -366,8 +366,11 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
 
   // Polydisperse grains (diameter_spread 0.2): 44-slot rows, and each partner's own radius
   // and inertia gathered, moved by the sort with the rest.
+  // 10,000 of them: the loose starting lattice is spaced for the largest grain, 1.2 d, and
+  // holds 12,004 in this drum (the base case's 14,030 are refused, as they should be).
   Scene poly = s;
   poly.particles.diameter_spread = 0.2;
+  poly.particles.count = 10000;
   const Snapshot poly_bed = settled_on_device(poly);
   auto poly_cpu = started_from(poly, Backend::Cpu, poly_bed);
   poly_cpu->advance(1000);

@@ -530,7 +530,7 @@ TEST(StudyCli, ReportRefusesTheSimulationOptions) {
   TempDir tmp;
   const std::string study = std::string(TUMBLER_SOURCE_DIR) + "/studies/paper/baffle_count.json";
   for (const char* option : {"--backend cpu", "--threads 2", "--concurrent 4", "--lanes 2", "--blocks-per-sm 4",
-                             "--path graph", "--sort-by-cell", "--pooled", "--shard 0/2", "--stop-after 5",
+                             "--path graph", "--pooled", "--shard 0/2", "--stop-after 5",
                              "--checkpoint-every 5"}) {
     const Outcome o = run(std::string("report '") + study + "' --cache cache --out out --no-plots " + option, tmp.path);
     EXPECT_EQ(o.code, 2) << option << ": " << o.err;

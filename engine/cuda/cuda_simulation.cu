@@ -23,7 +23,7 @@
 // the CPU backend, and a rebuild happens at exactly the steps where the CPU backend
 // rebuilds.
 //
-// With CudaExecution::sort_by_cell, particles are sorted by cell from time to time
+// With CudaExecution::sort_by_cell (the default), particles are sorted by cell from time to time
 // (reorder_kernels.cuh), at the first chunk
 // of steps after a new state and then whenever the host has seen neighbours.reorder_every
 // more rebuilds at its checks than at the last sort: a particle's array index is then not
@@ -536,7 +536,7 @@ class CudaSimulation final : public Simulation {
     out.push_back({"neighbour rebuild (forced, 8 kernels), median", median(rebuild), "us"});
 
     // 3b. Sorts by cell (reorder_kernels.cuh), forced likewise (they change no result);
-    // only with --sort-by-cell, which stays opt-in until the sort's device test has passed.
+    // only where this simulation sorts (CudaExecution::sort_by_cell).
     if (sort_by_cell_) {
       const long long sorts_before = reorders_;
       Events sort_marks(2 * kForced);
@@ -1013,7 +1013,7 @@ class CudaSimulation final : public Simulation {
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   bool pooled_ = false;
-  bool sort_by_cell_ = false;  // CudaExecution::sort_by_cell
+  bool sort_by_cell_ = true;  // CudaExecution::sort_by_cell
   double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;
