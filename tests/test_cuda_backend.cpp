@@ -322,18 +322,25 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   ASSERT_GE(cpu_diag.reorders, 3) << "the CPU should sort at several rebuilds";
   std::map<std::uint32_t, int> cpu_species;
   for (std::size_t i = 0; i < a.id.size(); ++i) cpu_species[a.id[i]] = a.species[i];
-  for (CudaExecution e : {CudaExecution{4, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
-                          CudaExecution{1, StepPath::Plain}, CudaExecution{2, StepPath::Graph}}) {
-    e.sort_by_cell = true;
+  // The last execution never sorts (sort_by_cell false, as a scene's reorder_every 0 asks):
+  // the unsorted arrays, the default before session 26, give the same result too.
+  CudaExecution unsorted{4, StepPath::Graph};
+  unsorted.sort_by_cell = false;
+  for (const CudaExecution& e : {CudaExecution{4, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
+                                 CudaExecution{1, StepPath::Plain}, CudaExecution{2, StepPath::Graph},
+                                 unsorted}) {
     auto gpu = started_from(s, Backend::Cuda, bed, e);
     gpu->advance(steps);
     const Snapshot b = gpu->snapshot(false);
     const Diagnostics d = gpu->diagnostics();
-    std::printf("sorted by cell every rebuild, %s, %d threads/particle: %lld sorts (CPU %lld), max "
-                "relative difference %.3e\n",
-                to_string(e.path), e.threads_per_particle, d.reorders, cpu_diag.reorders,
-                max_relative_difference(a, b));
-    EXPECT_GE(d.reorders, 3);
+    std::printf("%s, %s, %d threads/particle: %lld sorts (CPU %lld), max relative difference %.3e\n",
+                e.sort_by_cell ? "sorted by cell every rebuild" : "never sorted", to_string(e.path),
+                e.threads_per_particle, d.reorders, cpu_diag.reorders, max_relative_difference(a, b));
+    if (e.sort_by_cell) {
+      EXPECT_GE(d.reorders, 3);
+    } else {
+      EXPECT_EQ(d.reorders, 0);
+    }
     EXPECT_LE(max_relative_difference(a, b), kCpuAgreement) << to_string(e.path) << ", " << e.threads_per_particle;
     EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
     EXPECT_EQ(cpu_diag.contacts, d.contacts);
@@ -345,8 +352,7 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
       ASSERT_EQ(b.species[i], cpu_species.at(b.id[i])) << "the species of particle " << i;
     }
   }
-  CudaExecution sorting;
-  sorting.sort_by_cell = true;
+  const CudaExecution sorting;  // sorts by cell, the default
   auto straight = started_from(s, Backend::Cuda, bed, sorting);
   auto first = started_from(s, Backend::Cuda, bed, sorting);
   straight->advance(1000);
@@ -374,8 +380,7 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   const Snapshot poly_bed = settled_on_device(poly);
   auto poly_cpu = started_from(poly, Backend::Cpu, poly_bed);
   poly_cpu->advance(1000);
-  CudaExecution poly_sorting{4, StepPath::Graph};
-  poly_sorting.sort_by_cell = true;
+  const CudaExecution poly_sorting{4, StepPath::Graph};
   auto poly_gpu = started_from(poly, Backend::Cuda, poly_bed, poly_sorting);
   poly_gpu->advance(1000);
   EXPECT_GE(poly_gpu->diagnostics().reorders, 1);
