@@ -103,7 +103,7 @@ for s in $stages; do
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     # Where the time goes: each single scene's step split into its parts (bench --phases),
     # at the reference and the screening fidelity, and for 1e6 particles.
-    # PHASE_SETS (default: base screening 1e6; also skin, float) picks which.
+    # PHASE_SETS (default: base screening 1e6; also skin, float, float_1e6) picks which.
     phases) for ps in ${PHASE_SETS:-base screening 1e6}; do case $ps in
            base) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases ;;
            screening) step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening ;;
@@ -116,6 +116,10 @@ for s in $stages; do
            # base case would otherwise take it (auto), mixing the path into the comparison.
            float) step phases_double_graph "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --path graph
                   step phases_float "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_float_forces.json --steps 1000 --repeats 3 --phases --path graph ;;
+           # the same at 1e6 particles (1 thread each), where the card is full and the
+           # FP64 pipe's throughput, not one warp's chain, could bound the step (session 26:
+           # float saved 2 % of the base case's step kernel); its double twin is set 1e6.
+           float_1e6) step phases_float_1e6 "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_float_forces.json --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
            *) echo "unknown phase set $ps" ;;
          esac; done ;;
     occupancy) for b in ${BLOCKS:-4 6 8}; do
