@@ -32,13 +32,6 @@ struct CudaExecution {
   // default threads per particle is chosen from the particles of all of them together,
   // the card's load, not from one scene's (threads_per_particle below).
   int concurrent_scenes = 1;
-  // Sort the particles by cell every neighbours.reorder_every rebuilds, as the CPU backend
-  // does (engine/cuda/reorder_kernels.cuh; no result changes). On by default since its
-  // device test (CudaBackend.SortingByCellChangesNoResult) passed on an H200 on 2026-12-17
-  // and a randomly ordered bed stepped 1.2x (base case) to 1.7x (1e6 particles) faster
-  // sorted (bench/RESULTS.md, session 26). A scene's neighbours.reorder_every 0 (bench
-  // --reorder-every 0) turns it off on both backends; false here is for the tests.
-  bool sort_by_cell = true;
 };
 
 // The combinations the CUDA step kernels are compiled for (step_function in

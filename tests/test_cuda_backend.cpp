@@ -322,21 +322,25 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   ASSERT_GE(cpu_diag.reorders, 3) << "the CPU should sort at several rebuilds";
   std::map<std::uint32_t, int> cpu_species;
   for (std::size_t i = 0; i < a.id.size(); ++i) cpu_species[a.id[i]] = a.species[i];
-  // The last execution never sorts (sort_by_cell false, as a scene's reorder_every 0 asks):
-  // the unsorted arrays, the default before session 26, give the same result too.
-  CudaExecution unsorted{4, StepPath::Graph};
-  unsorted.sort_by_cell = false;
-  for (const CudaExecution& e : {CudaExecution{4, StepPath::Graph}, CudaExecution{4, StepPath::Persistent},
-                                 CudaExecution{1, StepPath::Plain}, CudaExecution{2, StepPath::Graph},
-                                 unsorted}) {
-    auto gpu = started_from(s, Backend::Cuda, bed, e);
+  // The last run never sorts (the scene's reorder_every 0; the CPU reference still sorts):
+  // the unsorted arrays, the device's only order before session 26, give the same result.
+  Scene never_sorted = s;
+  never_sorted.neighbours.reorder_every = 0;
+  struct SortRun {
+    CudaExecution e;
+    bool sorts;
+  };
+  for (const auto& [e, sorts] : {SortRun{{4, StepPath::Graph}, true}, SortRun{{4, StepPath::Persistent}, true},
+                                 SortRun{{1, StepPath::Plain}, true}, SortRun{{2, StepPath::Graph}, true},
+                                 SortRun{{4, StepPath::Graph}, false}}) {
+    auto gpu = started_from(sorts ? s : never_sorted, Backend::Cuda, bed, e);
     gpu->advance(steps);
     const Snapshot b = gpu->snapshot(false);
     const Diagnostics d = gpu->diagnostics();
     std::printf("%s, %s, %d threads/particle: %lld sorts (CPU %lld), max relative difference %.3e\n",
-                e.sort_by_cell ? "sorted by cell every rebuild" : "never sorted", to_string(e.path),
+                sorts ? "sorted by cell every rebuild" : "never sorted", to_string(e.path),
                 e.threads_per_particle, d.reorders, cpu_diag.reorders, max_relative_difference(a, b));
-    if (e.sort_by_cell) {
+    if (sorts) {
       EXPECT_GE(d.reorders, 3);
     } else {
       EXPECT_EQ(d.reorders, 0);
@@ -352,7 +356,7 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
       ASSERT_EQ(b.species[i], cpu_species.at(b.id[i])) << "the species of particle " << i;
     }
   }
-  const CudaExecution sorting;  // sorts by cell, the default
+  const CudaExecution sorting;  // the default execution; s sorts at every rebuild
   auto straight = started_from(s, Backend::Cuda, bed, sorting);
   auto first = started_from(s, Backend::Cuda, bed, sorting);
   straight->advance(1000);

@@ -23,10 +23,11 @@
 // the CPU backend, and a rebuild happens at exactly the steps where the CPU backend
 // rebuilds.
 //
-// With CudaExecution::sort_by_cell (the default), particles are sorted by cell from time to time
-// (reorder_kernels.cuh), at the first chunk
+// Where neighbours.reorder_every > 0 (the default, 50; the CPU backend's cadence too),
+// particles are sorted by cell from time to time (reorder_kernels.cuh), at the first chunk
 // of steps after a new state and then whenever the host has seen neighbours.reorder_every
-// more rebuilds at its checks than at the last sort: a particle's array index is then not
+// more rebuilds at its checks than at the last sort (session 26, H200: 1.2x on a
+// randomly ordered base-case bed, 1.7x at 1e6 particles; bench/RESULTS.md): a particle's array index is then not
 // its persistent id (DeviceView::id). Snapshots and saved states are put back in id order
 // on the host; the rows stay sorted by partner id, so the sums do not change.
 #include <cuda_runtime.h>
@@ -202,7 +203,6 @@ class CudaSimulation final : public Simulation {
     }
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = execution.pooled;
-    sort_by_cell_ = execution.sort_by_cell;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
     // Everything that may refuse the scene has run: from here the stream is owned, and a
     // later failure destroys it before the exception leaves (no destructor runs then).
@@ -536,8 +536,8 @@ class CudaSimulation final : public Simulation {
     out.push_back({"neighbour rebuild (forced, 8 kernels), median", median(rebuild), "us"});
 
     // 3b. Sorts by cell (reorder_kernels.cuh), forced likewise (they change no result);
-    // only where this simulation sorts (CudaExecution::sort_by_cell).
-    if (sort_by_cell_) {
+    // only where this scene sorts (neighbours.reorder_every > 0).
+    if (scene_.neighbours.reorder_every > 0) {
       const long long sorts_before = reorders_;
       Events sort_marks(2 * kForced);
       for (int r = 0; r < kForced; ++r) {
@@ -842,7 +842,7 @@ class CudaSimulation final : public Simulation {
   // Sorts the particles by cell (reorder_kernels.cuh) when neighbours.reorder_every
   // rebuilds have been seen since the last sort, and before the first step of a state.
   void reorder_if_due() {
-    const int every = sort_by_cell_ ? scene_.neighbours.reorder_every : 0;
+    const int every = scene_.neighbours.reorder_every;
     if (every <= 0 || rebuilds_seen_ < next_reorder_at_) return;
     reorder();
     next_reorder_at_ = rebuilds_seen_ + every;
@@ -1013,7 +1013,6 @@ class CudaSimulation final : public Simulation {
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   bool pooled_ = false;
-  bool sort_by_cell_ = true;  // CudaExecution::sort_by_cell
   double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;
