@@ -12,8 +12,9 @@ one cell; ties by id), and counts per particle:
   the step kernel's phase 2 evaluates.
 Then, for warps of 32 consecutive threads, the rounds each phase runs (a loop runs to the
 warp's longest bound, step_kernels.cuh):
-- L threads per particle, per particle: phase 1 ceil(max row / L) rounds (batches of 16
-  slots, so at most 16 / L... counted here as slots / L), phase 2 ceil(max tasks / L);
+- L threads per particle: phase 1 ceil(longest row / L) rounds of the touching test (the
+  kernel issues them in batches of 16 slots; the tests are counted one round per L
+  slots), phase 2 ceil(most tasks / L) calls of the contact law;
 - pooled (--pooled): phase 2 ceil(sum of the warp's tasks / 32).
 The figure to read is the ratio of the per-particle rounds to the pooled ones: the most a
 pooled evaluation can save in phase 2's contact law (each round is one call of the law,
