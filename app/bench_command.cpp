@@ -3,9 +3,11 @@
 //
 // Cases: the base case and a 1/8-size case; with --variants, the base case for every CUDA
 // step path (graph / persistent / plain) and threads per particle (1, 2, 4, 8); with --sizes, drums
-// made longer to hold ~1e5, 1e6, 1e7 particles (copies of the settled base bed, see
+// made longer to hold ~1e5, 1e6, 1e7 particles (copies of the base bed, see
 // bench_scenes.hpp); with --concurrent, K base-case scenes advancing at once in one
 // process, one host thread and one CUDA stream each (the study layer's --concurrent).
+// Every case starts from the settled base bed, or with --flow-time from the bed the
+// turning drum leaves after that long (timed_bed), the long drums from copies of it.
 #include <omp.h>
 
 #include <algorithm>
@@ -37,6 +39,7 @@ struct BenchArgs {
   long long steps = 2000;
   int repeats = 5;
   double settle_time = 0.1;
+  double flow_time = 0.0;  // --flow-time: the drum turns this long before the timing
   bool json = false;
   int threads = 0;
   bool variants = false;
@@ -87,17 +90,38 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e, co
   return s.str();
 }
 
-// The settled base-case bed: the bed settles for settle_time (default 0.1 s, the scenes'
+// The bed a case is timed from. It settles for settle_time (default 0.1 s, the scenes'
 // minimum settling: the loose lattice has collapsed into a dense bed by then, about 3
 // contacts per particle), so the benchmark measures the contact network of a real run.
-engine::Snapshot settled_bed(const engine::Scene& scene, engine::Backend backend,
-                             const engine::CudaExecution& execution, double settle_time) {
+// With --flow-time the drum then turns for that long, the bed flowing as in a study's
+// mixing run: there a warp's grains have their contacts spread less evenly than in the
+// settled bed (about 2x more idle contact-law rounds at 1 thread per particle,
+// scripts/warp_work.py, bench/RESULTS.md session 27), which is what the pooled evaluation
+// is for. The drum's angle comes with the bed: the timed scenes are built with their
+// baffles turned by it (timed_scene), so that their plates stand where the bed left them.
+struct TimedBed {
+  engine::Snapshot snapshot;
+  double drum_angle = 0.0;  // [rad], 0 for a settled bed
+};
+TimedBed timed_bed(const engine::Scene& scene, engine::Backend backend, const engine::CudaExecution& execution,
+                   double settle_time, double flow_time) {
   engine::Scene s = scene;
   s.settling.min_time = settle_time;
   s.settling.max_time = settle_time;
   auto sim = engine::make_simulation(s, backend, execution);
   sim->settle();
-  return sim->snapshot(true);
+  if (flow_time > 0.0) {
+    sim->start_mixing();
+    sim->advance(std::max(1LL, std::llround(flow_time / s.time.dt)));
+  }
+  return {sim->snapshot(true), sim->drum_angle()};
+}
+
+// The scene a bed is timed in: its baffles turned by the drum's angle at the bed, so that a
+// new simulation, whose drum starts at angle 0, has every plate where the bed saw it.
+engine::Scene timed_scene(engine::Scene scene, const TimedBed& bed) {
+  scene.baffles = engine::baffles_turned_by(scene.baffles, bed.drum_angle);
+  return scene;
 }
 
 // Times `scenes` simulations of the same scene, each from the same bed, the drum turning.
@@ -239,13 +263,18 @@ int bench(const BenchArgs& a) {
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                   a.pooled};
   check_cuda_options(automatic);
-  const engine::Snapshot base_bed = settled_bed(base, backend, automatic, a.settle_time);
+  const TimedBed base_timed = timed_bed(base, backend, automatic, a.settle_time, a.flow_time);
+  const engine::Snapshot& base_bed = base_timed.snapshot;
+  const engine::Scene base_scene = timed_scene(base, base_timed);
   // --shuffled: every timed bed's particles in a random order, the same for every case.
   auto prepared = [&a](BedState b) {
     if (a.shuffled) shuffle_particles(b, 1u);
     return b;
   };
-  const std::string order = a.shuffled ? ", shuffled" : "";
+  std::ostringstream labels;
+  if (a.flow_time > 0.0) labels << ", flowing " << a.flow_time << " s";
+  if (a.shuffled) labels << ", shuffled";
+  const std::string order = labels.str();
   const BedState bed = prepared(as_bed(base_bed));
 
   std::vector<Figure> figures;
@@ -255,10 +284,10 @@ int bench(const BenchArgs& a) {
                               figures.back().execution.c_str(), figures.back().us_per_step);
   };
   if (!a.skip_base) {
-    add(time_scenes("base case" + order, base, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
-    engine::Snapshot eighth_bed;
+    add(time_scenes("base case" + order, base_scene, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
+    TimedBed eighth_bed;
     try {
-      eighth_bed = settled_bed(eighth, backend, automatic, a.settle_time);
+      eighth_bed = timed_bed(eighth, backend, automatic, a.settle_time, a.flow_time);
     } catch (const engine::InputError& e) {
       // The 1/8-size case is made here, not read: name the base case it comes from.
       if (!e.file().empty()) throw;
@@ -267,8 +296,8 @@ int bench(const BenchArgs& a) {
                                "length at the same fill): " + e.message() +
                                    "; give a larger base case, or --skip-base");
     }
-    add(time_scenes("1/8-size base case" + order, eighth, prepared(as_bed(eighth_bed)), backend, automatic, 1,
-                    a.steps, a.repeats));
+    add(time_scenes("1/8-size base case" + order, timed_scene(eighth, eighth_bed),
+                    prepared(as_bed(eighth_bed.snapshot)), backend, automatic, 1, a.steps, a.repeats));
   }
   if (a.variants && cuda) {
     for (const engine::StepPath path :
@@ -277,7 +306,7 @@ int bench(const BenchArgs& a) {
         // A register budget other than the default exists for 1 or 4 lanes off the
         // persistent path only; the other variants keep the default.
         const bool budget = (lanes == 1 || lanes == 4) && path != engine::StepPath::Persistent;
-        add(time_scenes("base case" + order, base, bed, backend,
+        add(time_scenes("base case" + order, base_scene, bed, backend,
                         engine::CudaExecution{lanes, path, budget ? a.blocks_per_sm : 0}, 1,
                         a.steps, a.repeats));
       }
@@ -307,7 +336,7 @@ int bench(const BenchArgs& a) {
   for (const int k : a.concurrent) {
     engine::CudaExecution shared = automatic;
     shared.concurrent_scenes = k;  // the default lanes count all k scenes' particles, as a study's
-    add(time_scenes("base case" + order, base, bed, backend, shared, k, a.steps, a.repeats));
+    add(time_scenes("base case" + order, base_scene, bed, backend, shared, k, a.steps, a.repeats));
   }
   print(figures, a, backend);
   if (cuda && !a.json) {
@@ -327,6 +356,10 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--repeats", args->repeats, "timed repeats (the median is reported)")
       ->check(finite_positive());
   cmd->add_option("--settle-time", args->settle_time, "settling before timing [s]")
+      ->check(finite_non_negative());
+  cmd->add_option("--flow-time", args->flow_time,
+                  "after settling, turn the drum this long [s] and time the flowing bed (a study's "
+                  "mixing run) instead of the settled one (default 0)")
       ->check(finite_non_negative());
   cmd->add_option("--base-case", args->base_case, "base case scene file")->check(CLI::ExistingFile);
   cmd->add_flag("--variants", args->variants,

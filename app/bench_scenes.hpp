@@ -17,7 +17,8 @@ engine::Scene eighth_scene(const engine::Scene& base);
 engine::Scene long_drum_scene(const engine::Scene& base, int copies, std::int64_t bed_particles);
 
 // The bed state for long_drum_scene: copy c shifted by c L along the axis. The flat faces
-// the end caps gave the settled bed meet without overlaps.
+// the end caps gave the bed (settled, or flowing with bench --flow-time) meet without
+// overlaps.
 struct BedState {
   std::vector<engine::Vec3> position, velocity, angular_velocity;
   std::vector<double> radius;

@@ -61,6 +61,14 @@ std::vector<Plate> resolve_plates(const BaffleSpec& b, const DrumSpec& drum) {
   return plates;
 }
 
+BaffleSpec baffles_turned_by(const BaffleSpec& baffles, double angle) {
+  const double turn = std::remainder(angle, 2.0 * kPi);
+  BaffleSpec out = baffles;
+  out.phase += turn;
+  for (Plate& p : out.plates) p.phi += turn;
+  return out;
+}
+
 const char* to_string(Arrangement a) {
   switch (a) {
     case Arrangement::None: return "none";

@@ -158,6 +158,14 @@ std::int64_t particle_count_from_fill(double fill, double radius, double length,
 // Plates for an arrangement (SPEC §2); Custom keeps the given list.
 std::vector<Plate> resolve_plates(const BaffleSpec& baffles, const DrumSpec& drum);
 
+// The same baffles turned by `angle` [rad] about the drum's axis, the drum's sense of
+// rotation positive: the phase of a generated arrangement, or each custom plate's phi.
+// A bed taken from a simulation whose drum has turned by `angle` (Simulation::drum_angle)
+// continues in a new simulation of the turned scene, whose drum starts at angle 0, with
+// every plate where it was (tumbler bench --flow-time). The angle is reduced to
+// (-pi, pi] first, so that the phase stays as precise as the scene's own.
+BaffleSpec baffles_turned_by(const BaffleSpec& baffles, double angle);
+
 const char* to_string(Arrangement a);
 const char* to_string(SpeciesSplit s);
 const char* to_string(ForcePrecision p);

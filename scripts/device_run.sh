@@ -3,7 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
-#   mpi_multi_gpu ncu_lines shuffled
+#   mpi_multi_gpu ncu_lines shuffled flowing
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -143,6 +143,16 @@ for s in $stages; do
          for p in "" --pooled; do
            [ "${POOLED_1E6:-1}" = 0 ] && break
            step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
+         done ;;
+    # The pooled evaluation on a settled and on a flowing bed (bench --flow-time FLOW_TIME,
+    # default 0.5 s of the drum turning after the settling; bench/RESULTS.md session 27:
+    # a flowing bed's warps have more idle contact-law rounds): the base case (graph, 4
+    # lanes) and 1e6 particles (1 lane), each with and without --pooled.
+    flowing) for f in 0 ${FLOW_TIME:-0.5}; do
+           for p in "" --pooled; do
+             step flow_${f}_base${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 1000 --repeats 3 --concurrent 1 --lanes 4 --path graph $p
+             step flow_${f}_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
+           done
          done ;;
     # Particle order and the sort by cell: the settled lattice's nearly spatial order never
     # sorted (--reorder-every 0, the benchmark's layout before session 21), a random order

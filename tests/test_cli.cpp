@@ -630,6 +630,8 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
       // nan and inf settled forever; a negative time is no settling either.
       {{"bench", "--settle-time", "nan"}, "--settle-time: expected a finite number >= 0, found nan"},
       {{"bench", "--settle-time", "-1"}, "--settle-time: expected a finite number >= 0, found -1"},
+      {{"bench", "--flow-time", "inf"}, "--flow-time: expected a finite number >= 0, found inf"},
+      {{"bench", "--flow-time", "-0.5"}, "--flow-time: expected a finite number >= 0, found -0.5"},
       // Refused before the base case is settled, not answered with an empty table.
       {{"bench", "--skip-base"}, "--skip-base: expected something else to time with it: --sizes, --concurrent"},
       {{"bench", "--variants", "--backend", "cpu"}, "--variants: expected the CUDA backend"},
@@ -764,6 +766,34 @@ TEST(CliBench, BaseCaseTooSmallForItsEighthNamesTheFile) {
   EXPECT_EQ(o.code, 2) << o;
   EXPECT_TRUE(contains(o.err, scene + ": /particles: the benchmark's 1/8-size case")) << o;
   EXPECT_TRUE(contains(o.err, "--skip-base")) << o;
+  EXPECT_TRUE(dir_is_empty(cwd.path()));
+}
+
+// bench --flow-time times the bed after the drum has turned for that long, and the cases
+// say so. That the flow is simulated shows in the contacts: 0.005 s after the loose lattice
+// is let go no grain has landed yet, while 0.2 s more, the drum turning, lay the grains in
+// a bed (a flow time ignored would leave the first figure). That the plates stand where
+// the flow left them is EngineInvariants.TurnedBafflesContinueARunFromDrumAngleZero.
+TEST(CliBench, FlowTimeTimesTheBedTheTurningDrumLeaves) {
+  TempDir cwd;
+  const std::string scene = std::string(TUMBLER_SOURCE_DIR) + "/studies/demo_small.json";
+  auto bench = [&](const std::string& flow) {
+    const Outcome o = tumbler({"bench", "--base-case", scene, "--backend", "cpu", "--threads", "2", "--steps", "20",
+                               "--repeats", "1", "--json", "--settle-time", "0.005", "--flow-time", flow,
+                               "--skip-base", "--concurrent", "1"},
+                              cwd.path());
+    EXPECT_EQ(o.code, 0) << o;
+    json j;
+    EXPECT_NO_THROW(j = json::parse(o.out)) << o;
+    return j.at("cases").at(0);
+  };
+  const json still = bench("0");
+  const json flowing = bench("0.2");
+  EXPECT_EQ(still.at("name").get<std::string>(), "base case");
+  EXPECT_EQ(flowing.at("name").get<std::string>(), "base case, flowing 0.2 s");
+  EXPECT_EQ(still.at("particles").get<long long>(), flowing.at("particles").get<long long>());
+  EXPECT_LT(still.at("contacts_per_particle").get<double>(), 0.1) << still;
+  EXPECT_GT(flowing.at("contacts_per_particle").get<double>(), 0.5) << flowing;
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 

@@ -351,3 +351,65 @@ TEST(EngineInvariants, RollingFrictionNeverReversesSpinWithSixNeighbours) {
   expect_spin_decays_without_reversal(sim, 0, w0);
 }
 
+
+// A bed taken at drum angle theta continues in the scene with its baffles turned by theta
+// (baffles_turned_by), from angle 0: the plates stand where they stood, so the run goes
+// on as the uninterrupted one, to the rounding of phi + theta summed in another order.
+// In the scene as written the plates would jump back by theta (here about 0.09 rad, 1.9
+// mm at the drum's wall, more than half a grain): another run, or a blow-up.
+TEST(EngineInvariants, TurnedBafflesContinueARunFromDrumAngleZero) {
+  const Scene s = small_drum();
+  const double two_pi = 2.0 * 3.141592653589793238462643383279502884;
+  CpuSimulation straight(s);
+  straight.advance(2000);
+  straight.start_mixing();
+  straight.advance(1500);
+  EngineState saved = straight.state();
+  ASSERT_GT(std::abs(saved.drum_angle), 0.05);
+  EXPECT_FALSE(saved.walls.empty());
+  straight.advance(2000);
+  const std::map<std::uint32_t, Vec3> reference = positions_by_id(straight);
+
+  // The turned plates are the written ones at phi + theta (the generated arrangement's
+  // plates through resolve_plates, an independent path from the phase they come from).
+  Scene turned = s;
+  turned.baffles = baffles_turned_by(s.baffles, saved.drum_angle);
+  const std::vector<Plate> before = resolve_plates(s.baffles, s.drum);
+  const std::vector<Plate> after = resolve_plates(turned.baffles, turned.drum);
+  ASSERT_EQ(before.size(), after.size());
+  for (std::size_t k = 0; k < before.size(); ++k) {
+    EXPECT_NEAR(std::remainder(after[k].phi - before[k].phi - saved.drum_angle, two_pi), 0.0, 1e-15);
+    EXPECT_EQ(after[k].z_begin, before[k].z_begin);
+    EXPECT_EQ(after[k].r_inner, before[k].r_inner);
+  }
+  // A custom list turns plate by plate; a whole turn more changes nothing.
+  BaffleSpec custom;
+  custom.arrangement = Arrangement::Custom;
+  custom.plates = before;
+  const BaffleSpec custom_turned = baffles_turned_by(custom, saved.drum_angle + two_pi);
+  for (std::size_t k = 0; k < before.size(); ++k) {
+    EXPECT_NEAR(custom_turned.plates[k].phi, after[k].phi, 1e-15);
+  }
+
+  auto continued = [&](const Scene& scene) {
+    EngineState from_zero = saved;
+    from_zero.drum_angle = 0.0;
+    CpuSimulation sim(scene);
+    sim.restore(from_zero);
+    sim.advance(2000);
+    return positions_by_id(sim);
+  };
+  const std::map<std::uint32_t, Vec3> good = continued(turned);
+  double worst = 0.0;
+  for (const auto& [id, x] : reference) worst = std::max(worst, norm(good.at(id) - x));
+  EXPECT_LT(worst, 1e-9 * s.particles.diameter) << "the turned scene should continue the run";
+
+  double jumped = 0.0;
+  try {
+    const std::map<std::uint32_t, Vec3> bad = continued(s);
+    for (const auto& [id, x] : reference) jumped = std::max(jumped, norm(bad.at(id) - x));
+  } catch (const InstabilityError&) {
+    jumped = s.particles.diameter;  // the plates' jump blew the bed up: as different as can be
+  }
+  EXPECT_GT(jumped, 1e-3 * s.particles.diameter) << "without the turn the plates jump: the test can tell";
+}
