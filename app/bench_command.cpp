@@ -95,10 +95,13 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e, co
 // contacts per particle), so the benchmark measures the contact network of a real run.
 // With --flow-time the drum then turns for that long, the bed flowing as in a study's
 // mixing run: there a warp's grains have their contacts spread less evenly than in the
-// settled bed (about 2x more idle contact-law rounds at 1 thread per particle,
-// scripts/warp_work.py, bench/RESULTS.md session 27), which is what the pooled evaluation
-// is for. The drum's angle comes with the bed: the timed scenes are built with their
-// baffles turned by it (timed_scene), so that their plates stand where the bed left them.
+// settled bed (on a small drum's flowing bed the pooled evaluation needs half the
+// contact-law rounds per warp at 1 thread per particle, on the settled base bed 1/1.6:
+// scripts/warp_work.py, bench/RESULTS.md session 27). The drum's angle comes with the
+// bed: the timed scenes are built with their baffles turned by it (timed_scene), so that
+// their plates stand where the bed left them. The bed is made with the default CUDA
+// execution whatever the timed one (--lanes 1 would take about 3x longer on the base
+// bed; every path and lane count gives the same state bit for bit).
 struct TimedBed {
   engine::Snapshot snapshot;
   double drum_angle = 0.0;  // [rad], 0 for a settled bed
@@ -263,7 +266,8 @@ int bench(const BenchArgs& a) {
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                   a.pooled};
   check_cuda_options(automatic);
-  const TimedBed base_timed = timed_bed(base, backend, automatic, a.settle_time, a.flow_time);
+  const engine::CudaExecution bed_execution{};  // see timed_bed
+  const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time);
   const engine::Snapshot& base_bed = base_timed.snapshot;
   const engine::Scene base_scene = timed_scene(base, base_timed);
   // --shuffled: every timed bed's particles in a random order, the same for every case.
@@ -287,7 +291,7 @@ int bench(const BenchArgs& a) {
     add(time_scenes("base case" + order, base_scene, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
     TimedBed eighth_bed;
     try {
-      eighth_bed = timed_bed(eighth, backend, automatic, a.settle_time, a.flow_time);
+      eighth_bed = timed_bed(eighth, backend, bed_execution, a.settle_time, a.flow_time);
     } catch (const engine::InputError& e) {
       // The 1/8-size case is made here, not read: name the base case it comes from.
       if (!e.file().empty()) throw;

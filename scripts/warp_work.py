@@ -13,8 +13,9 @@ one cell; ties by id), and counts per particle:
 Then, for warps of 32 consecutive threads, the rounds each phase runs (a loop runs to the
 warp's longest bound, step_kernels.cuh):
 - L threads per particle: phase 1 ceil(longest row / L) rounds of the touching test (the
-  kernel issues them in batches of 16 slots; the tests are counted one round per L
-  slots), phase 2 ceil(most tasks / L) calls of the contact law;
+  kernel issues them in batches of 16 slots at 4 lanes and more, 4 L below; the tests are
+  counted one round per L slots, the walls' ceil((3 + plates) / L) rounds left out),
+  phase 2 ceil(most tasks / L) calls of the contact law;
 - pooled (--pooled): phase 2 ceil(sum of the warp's tasks / 32).
 The figure to read is the ratio of the per-particle rounds to the pooled ones: the most a
 pooled evaluation can save in phase 2's contact law (each round is one call of the law,
@@ -60,7 +61,9 @@ def main():
     walls = (rho + rad > a.radius).astype(int) + (pos[:, 2] - rad < 0) + (pos[:, 2] + rad > a.length)
     tasks = touch + walls
 
-    # The device's order after a sort by cell.
+    # The device's order after a sort by cell. Cells of d_max + skin, d_max here the
+    # frame's largest grain (the device takes diameter (1 + spread): the same for a
+    # monodisperse bed, a little larger for a polydisperse one).
     cell = 2 * rmax + a.skin
     lo = np.array([-a.radius - cell, -a.radius - cell, -cell])
     ext = np.array([2 * a.radius + 2 * cell, 2 * a.radius + 2 * cell, a.length + 2 * cell])

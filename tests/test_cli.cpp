@@ -772,8 +772,12 @@ TEST(CliBench, BaseCaseTooSmallForItsEighthNamesTheFile) {
 // bench --flow-time times the bed after the drum has turned for that long, and the cases
 // say so. That the flow is simulated shows in the contacts: 0.005 s after the loose lattice
 // is let go no grain has landed yet, while 0.2 s more, the drum turning, lay the grains in
-// a bed (a flow time ignored would leave the first figure). That the plates stand where
-// the flow left them is EngineInvariants.TurnedBafflesContinueARunFromDrumAngleZero.
+// a bed (a flow time ignored would leave the first figure). The timed scene must have its
+// baffles turned by the drum's angle (0.63 rad after 0.2 s at 30 rpm): timed in the scene
+// as written, the plates jump into the bed and the run stops at its 4th step with an
+// overlap of half a diameter (exit 3; tried on 2026-12-17 by passing the unturned scene).
+// EngineInvariants.TurnedBafflesContinueARunFromDrumAngleZero holds the turn to the
+// uninterrupted run.
 TEST(CliBench, FlowTimeTimesTheBedTheTurningDrumLeaves) {
   TempDir cwd;
   const std::string scene = std::string(TUMBLER_SOURCE_DIR) + "/studies/demo_small.json";
