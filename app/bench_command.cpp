@@ -100,8 +100,9 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e, co
 // scripts/warp_work.py, bench/RESULTS.md session 27). The drum's angle comes with the
 // bed: the timed scenes are built with their baffles turned by it (timed_scene), so that
 // their plates stand where the bed left them. The bed is made with the default CUDA
-// execution whatever the timed one (--lanes 1 would take about 3x longer on the base
-// bed; every path and lane count gives the same state bit for bit).
+// execution whatever the timed one (--lanes 1 would take about 2.6x longer on the base
+// bed: 42.6 against 16.5 µs a step, H100, bench/RESULTS.md session 11; every path and
+// lane count gives the same state bit for bit).
 struct TimedBed {
   engine::Snapshot snapshot;
   double drum_angle = 0.0;  // [rad], 0 for a settled bed

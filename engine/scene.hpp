@@ -94,8 +94,9 @@ struct NeighbourSpec {
   int rebuild_every = 0; // 0: rebuild on displacement > skin/2; k > 0: every k steps too
   // Sort the particles by cell every k rebuilds (0 = never), so that neighbours sit close
   // in memory; no result changes (rows are summed in partner-id order). CPU: at the first
-  // rebuild and every k-th after. CUDA: before the first step of a state, then at the first chunk of steps after the host's
-  // checks (diagnostics.check_interval) have seen k more rebuilds.
+  // rebuild and every k-th after. CUDA: before the first step of a state, then at the
+  // first chunk of steps after the host's checks (diagnostics.check_interval) have seen
+  // k more rebuilds.
   int reorder_every = 50;
 };
 

@@ -28,7 +28,8 @@ import argparse
 
 import h5py
 import numpy as np
-from scipy.spatial import cKDTree
+
+from particle_order import close_pairs  # scripts/: the same chunked pair search
 
 
 def main():
@@ -48,9 +49,7 @@ def main():
         raise SystemExit("no radius dataset in the frame")
     n = len(pos)
     rmax = rad.max()
-    tree = cKDTree(pos)
-    reach = 2 * rmax + a.skin
-    pairs = tree.query_pairs(reach, output_type="ndarray")
+    pairs = close_pairs(pos, 2 * rmax + a.skin)
     d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
     sumr = rad[pairs[:, 0]] + rad[pairs[:, 1]]
     cand_mask = d < sumr + a.skin

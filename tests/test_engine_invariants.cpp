@@ -351,7 +351,6 @@ TEST(EngineInvariants, RollingFrictionNeverReversesSpinWithSixNeighbours) {
   expect_spin_decays_without_reversal(sim, 0, w0);
 }
 
-
 // A bed taken at drum angle theta continues in the scene with its baffles turned by theta
 // (baffles_turned_by), from angle 0: the plates stand where they stood, so the run goes
 // on as the uninterrupted one, to the rounding of phi + theta summed in another order.

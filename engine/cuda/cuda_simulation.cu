@@ -27,8 +27,8 @@
 // particles are sorted by cell from time to time (reorder_kernels.cuh), at the first chunk
 // of steps after a new state and then whenever the host has seen neighbours.reorder_every
 // more rebuilds at its checks than at the last sort (session 26, H200: 1.2x on a
-// randomly ordered base-case bed, 1.7x at 1e6 particles; bench/RESULTS.md): a particle's array index is then not
-// its persistent id (DeviceView::id). Snapshots and saved states are put back in id order
+// randomly ordered base-case bed, 1.7x at 1e6 particles; bench/RESULTS.md): a particle's
+// array index is then not its persistent id (DeviceView::id). Snapshots and saved states are put back in id order
 // on the host; the rows stay sorted by partner id, so the sums do not change.
 #include <cuda_runtime.h>
 
