@@ -23,5 +23,8 @@ void apply_threads(int threads);  // 0 = OpenMP's default
 // combination the step kernels are not compiled for is bad input (exit 2) before anything
 // runs, whichever backend the command ends up on, rather than a failure of every point.
 void check_cuda_options(const engine::CudaExecution& e);
+// --pooled / --no-pooled (one of them at most): engine::Pooling On / Off; neither leaves
+// Auto (engine::resolved_pooled: pooled where it was measured faster).
+void add_pooling_options(CLI::App& cmd, engine::Pooling& value);
 
 }  // namespace app

@@ -49,7 +49,7 @@ struct BenchArgs {
   std::string path = "auto";
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
-  bool pooled = false;    // CudaExecution::pooled
+  engine::Pooling pooling = engine::Pooling::Auto;  // --pooled / --no-pooled
   bool shuffled = false;  // every bed in a random particle order (shuffle_particles)
   std::vector<double> sizes;
   std::vector<int> concurrent;
@@ -86,7 +86,9 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e, co
     << engine::threads_per_particle(e, particles) << " threads/particle"
     << (e.threads_per_particle == 0 ? " (auto)" : "");
   if (e.blocks_per_sm > 0) s << ", " << e.blocks_per_sm << " blocks/SM";
-  if (e.pooled) s << ", pooled";
+  if (engine::resolved_pooled(e, particles, float_forces)) {
+    s << ", pooled" << (e.pooling == engine::Pooling::Auto ? " (auto)" : "");
+  }
   return s.str();
 }
 
@@ -265,7 +267,7 @@ int bench(const BenchArgs& a) {
   if (a.reorder_every >= 0) base.neighbours.reorder_every = a.reorder_every;
   const engine::Scene eighth = eighth_scene(base);
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
-                                  a.pooled};
+                                  a.pooling};
   check_cuda_options(automatic);
   const engine::CudaExecution bed_execution{};  // see timed_bed
   const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time);
@@ -385,9 +387,7 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--blocks-per-sm", args->blocks_per_sm,
                   "CUDA: register budget of the step kernel in resident blocks per SM (4, 6, 8)")
       ->check(CLI::IsMember({0, 4, 6, 8}));
-  cmd->add_flag("--pooled", args->pooled,
-                "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
-                "(graph and plain paths, 1 or 4 threads per particle, default budget)");
+  add_pooling_options(*cmd, args->pooling);
   cmd->add_flag("--shuffled", args->shuffled,
                   "time every bed with its particles in a random order (the memory layout of a "
                   "bed that has mixed), not the settled lattice's nearly spatial one; both backends "

@@ -42,7 +42,7 @@ struct StudyArgs {
   std::string shard;  // "I/N", or from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT
   bool quiet = false;
   bool no_plots = false;
-  engine::CudaExecution cuda;  // --lanes, --blocks-per-sm, --pooled
+  engine::CudaExecution cuda;  // --lanes, --blocks-per-sm, --pooled / --no-pooled
   std::string path = "auto";   // --path: CudaExecution::path
   double stop_after = -1.0;    // --stop-after [s]; negative: never
   double checkpoint_every = 300.0;  // --checkpoint-every [s]; 0: no checkpoints
@@ -584,9 +584,7 @@ void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
                   "CUDA step path: auto (default: persistent for one point at a time of at most 2e5 "
                   "particles, else graph), graph, persistent or plain; the same results")
       ->check(CLI::IsMember({"auto", "graph", "persistent", "plain"}));
-  cmd->add_flag("--pooled", a.cuda.pooled,
-                "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them "
-                "(1 or 4 lanes, default budget; bench --pooled)");
+  add_pooling_options(*cmd, a.cuda.pooling);
   if (confirm) return;
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "

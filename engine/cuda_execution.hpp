@@ -13,6 +13,12 @@ enum class StepPath {
   Persistent,  // one cooperative kernel per 100 steps, grid-wide barriers between phases
 };
 
+enum class Pooling {
+  Auto,  // pooled where measured faster: one thread per particle on a full card (resolved_pooled)
+  On,
+  Off,
+};
+
 struct CudaExecution {
   // Threads that share one particle's contacts: 1, 2, 4 or 8; 0 = chosen from the
   // particle count (several for small, latency-bound scenes, one for large ones).
@@ -26,8 +32,9 @@ struct CudaExecution {
   // 32 at a time whichever particle owns them, instead of L at a time per particle (graph
   // and plain paths, 1 or 4 threads per particle, the default budget, double forces).
   // Fewer rounds of the contact law where a warp's particles have uneven contact counts;
-  // measured against the per-particle evaluation in bench/RESULTS.md.
-  bool pooled = false;
+  // measured against the per-particle evaluation in bench/RESULTS.md. Auto: where it was
+  // measured faster (resolved_pooled); On (--pooled), Off (--no-pooled).
+  Pooling pooling = Pooling::Auto;
   // Scenes that share the device at once (a study's --concurrent, bench --concurrent): the
   // default threads per particle is chosen from the particles of all of them together,
   // the card's load, not from one scene's (threads_per_particle below).
@@ -51,15 +58,22 @@ inline void check_cuda_execution(const CudaExecution& e) {
   if (budget && e.path == StepPath::Persistent) {
     refuse("--blocks-per-sm: the persistent path has one register budget (4 blocks per SM)");
   }
-  if (e.pooled && (l == 2 || l == 8)) refuse("--pooled: compiled for 1 or 4 threads per particle (--lanes)");
-  if (e.pooled && budget) refuse("--pooled: compiled for the default register budget (4 blocks per SM)");
-  if (e.pooled && e.path == StepPath::Persistent) refuse("--pooled: runs on the graph and plain paths");
+  const bool pooled = e.pooling == Pooling::On;  // Auto pools only where a kernel exists
+  if (pooled && (l == 2 || l == 8)) refuse("--pooled: compiled for 1 or 4 threads per particle (--lanes)");
+  if (pooled && budget) refuse("--pooled: compiled for the default register budget (4 blocks per SM)");
+  if (pooled && e.path == StepPath::Persistent) refuse("--pooled: runs on the graph and plain paths");
 }
 
 // Whether a step kernel with 2 threads per particle exists for e's other choices: the
 // pooled kernel and the 6 and 8 blocks/SM budgets are compiled for 1 and 4 lanes only.
+// (Pooling::Auto pools only where one lane is chosen, so it needs no 2-lane kernel.)
 inline bool two_lanes_compiled(const CudaExecution& e) {
-  return !e.pooled && e.blocks_per_sm != 6 && e.blocks_per_sm != 8;
+  return e.pooling != Pooling::On && e.blocks_per_sm != 6 && e.blocks_per_sm != 8;
+}
+
+// The particles on the card: a scene's times the scenes sharing it.
+inline double particles_on_card(const CudaExecution& e, long long particles) {
+  return static_cast<double>(particles) * (e.concurrent_scenes > 1 ? e.concurrent_scenes : 1);
 }
 
 // Threads per particle when CudaExecution::threads_per_particle is 0, from the particles
@@ -76,7 +90,7 @@ inline bool two_lanes_compiled(const CudaExecution& e) {
 // Where no 2-lane kernel exists (two_lanes_compiled), 1 is taken where the rule says 2.
 inline int threads_per_particle(const CudaExecution& e, long long particles) {
   if (e.threads_per_particle > 0) return e.threads_per_particle;
-  const double on_card = static_cast<double>(particles) * (e.concurrent_scenes > 1 ? e.concurrent_scenes : 1);
+  const double on_card = particles_on_card(e, particles);
   const int lanes = on_card <= 3e4 ? 4 : on_card <= 5e5 ? 2 : 1;
   return lanes == 2 && !two_lanes_compiled(e) ? 1 : lanes;
 }
@@ -90,9 +104,28 @@ inline int threads_per_particle(const CudaExecution& e, long long particles) {
 // of concurrent scenes serialise (4 base cases 65.5 µs per step of all against 42.2).
 inline StepPath resolved_step_path(const CudaExecution& e, long long particles, bool float_forces) {
   if (e.path != StepPath::Auto) return e.path;
-  const bool persistent_kernel = !float_forces && !e.pooled && (e.blocks_per_sm == 0 || e.blocks_per_sm == 4);
+  const bool persistent_kernel =
+      !float_forces && e.pooling != Pooling::On && (e.blocks_per_sm == 0 || e.blocks_per_sm == 4);
   const bool alone = e.concurrent_scenes <= 1 && particles <= 200000;
   return persistent_kernel && alone ? StepPath::Persistent : StepPath::Graph;
+}
+
+// Whether the step evaluates its contacts pooled. On and Off as asked; Auto pools where
+// it was measured faster: one thread per particle (chosen or given) with more than 5e5
+// particles on the card, on the graph or plain path, with double forces and the default
+// register budget. Measured on an H200 on 2026-12-17 (session 28, bench/RESULTS.md, two
+// runs each, medians of 3): 996,130 particles, 1 lane, 384 against 408 µs per step on the
+// settled bed and 394 against 433 after 0.5 s of flow. Left per particle: one scene of the
+// base case (4 lanes: 15.97 against 15.73 µs settled, 16.27 against 16.72 flowing, within
+// 3 % either way; the persistent path it takes alone has no pooled kernel), and 16
+// concurrent base cases (224,480 particles; pooled at 1 lane 117.7 against 115.6 µs per step
+// of all with 2 lanes settled, 116.3 against 123.6 flowing): one mixed result, 4 and 32
+// scenes not yet measured.
+inline bool resolved_pooled(const CudaExecution& e, long long particles, bool float_forces) {
+  if (e.pooling != Pooling::Auto) return e.pooling == Pooling::On;
+  if (float_forces || (e.blocks_per_sm != 0 && e.blocks_per_sm != 4)) return false;
+  if (threads_per_particle(e, particles) != 1 || particles_on_card(e, particles) <= 5e5) return false;
+  return resolved_step_path(e, particles, float_forces) != StepPath::Persistent;
 }
 
 inline const char* to_string(StepPath p) {

@@ -3,7 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
-#   mpi_multi_gpu ncu_lines shuffled flowing
+#   mpi_multi_gpu ncu_lines shuffled flowing pooled_concurrent
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -134,24 +134,34 @@ for s in $stages; do
          done ;;
     # Pooled contact evaluation against the per-particle one, in the same call: the base
     # case (one scene, 16 concurrent) with 4 and 1 lanes, and 1e6 particles with 1 lane.
+    # Both sides named (--no-pooled, --pooled): the default pools at 1e6 since session 28.
     # POOLED_LANES (default 4 1) and POOLED_1E6 (default 1; 0 leaves the 1e6 pair out).
     pooled) for l in ${POOLED_LANES:-4 1}; do
-           for p in "" --pooled; do
-             step pooled_base_${l}${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --lanes $l --concurrent 1 16 --path graph $p
+           for p in --no-pooled --pooled; do
+             step pooled_base_${l}_${p#--} "$B/tumbler" bench --backend cuda --skip-base --steps 1000 --repeats 3 --lanes $l --concurrent 1 16 --path graph $p
            done
          done
-         for p in "" --pooled; do
+         for p in --no-pooled --pooled; do
            [ "${POOLED_1E6:-1}" = 0 ] && break
-           step pooled_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
+           step pooled_1e6_${p#--} "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
          done ;;
     # The pooled evaluation on a settled and on a flowing bed (bench --flow-time FLOW_TIME,
     # default 0.5 s of the drum turning after the settling; bench/RESULTS.md session 27:
     # a flowing bed's warps have more idle contact-law rounds): the base case (graph, 4
-    # lanes) and 1e6 particles (1 lane), each with and without --pooled.
+    # lanes) and 1e6 particles (1 lane), each --no-pooled and --pooled.
     flowing) for f in 0 ${FLOW_TIME:-0.5}; do
-           for p in "" --pooled; do
-             step flow_${f}_base${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 1000 --repeats 3 --concurrent 1 --lanes 4 --path graph $p
-             step flow_${f}_1e6${p:+_pooled} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
+           for p in --no-pooled --pooled; do
+             step flow_${f}_base_${p#--} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 1000 --repeats 3 --concurrent 1 --lanes 4 --path graph $p
+             step flow_${f}_1e6_${p#--} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 300 --repeats 3 --sizes 1e6 --lanes 1 $p
+           done
+         done ;;
+    # Whether the default should pool concurrent scenes too (engine/cuda_execution.hpp
+    # resolved_pooled pools only one lane on a full card; session 28 measured 16 base cases
+    # once: pooled at 1 lane 1.8 % slower settled, 6 % faster flowing than 2 lanes per
+    # particle): 4, 16 and 32 concurrent base cases, settled and after FLOW_TIME of flow.
+    pooled_concurrent) for f in ${FLOW_TIME:-0.5} 0; do
+           for p in "--no-pooled" "--pooled --lanes 1"; do
+             step conc_${f}_${p//[ -]/} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 1000 --repeats 3 --concurrent 4 16 32 $p
            done
          done ;;
     # Particle order and the sort by cell: the settled lattice's nearly spatial order never

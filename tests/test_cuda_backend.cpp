@@ -92,9 +92,9 @@ void expect_device_matches_cpu(const Scene& s, const std::vector<CudaExecution>&
     const double diff = max_relative_difference(a, gpu->snapshot(false));
     std::printf("%s, %s, %d threads/particle%s: max relative position difference after %lld "
                 "steps: %.3e\n", label, to_string(e.path), e.threads_per_particle,
-                e.pooled ? ", pooled" : "", steps, diff);
+                e.pooling == engine::Pooling::On ? ", pooled" : "", steps, diff);
     EXPECT_LE(diff, bound) << label << ", " << to_string(e.path) << ", " << e.threads_per_particle
-                           << " lanes" << (e.pooled ? ", pooled" : "");
+                           << " lanes" << (e.pooling == engine::Pooling::On ? ", pooled" : "");
     const Diagnostics d = gpu->diagnostics();
     EXPECT_EQ(cpu_diag.rebuilds, d.rebuilds);
     EXPECT_EQ(cpu_diag.contacts, d.contacts);
@@ -183,15 +183,15 @@ TEST(CudaBackend, RebuildsMatchCpu) {
   }
 }
 
-// Pooled contact evaluation (CudaExecution::pooled): a warp's contacts 32 at a time,
+// Pooled contact evaluation (CudaExecution::pooling): a warp's contacts 32 at a time,
 // whoever owns them; each particle still adds its own contributions in its queue order, so
 // it agrees with the CPU bit for bit, over plain steps and through rebuilds. The
 // combinations it is not compiled for are refused.
 TEST(CudaBackend, PooledContactsMatchCpu) {
   REQUIRE_DEVICE();
   expect_device_matches_cpu(base_case_for_comparison(),
-                            {CudaExecution{1, StepPath::Graph, 0, true}, CudaExecution{4, StepPath::Graph, 0, true},
-                             CudaExecution{4, StepPath::Plain, 0, true}},
+                            {CudaExecution{1, StepPath::Graph, 0, engine::Pooling::On}, CudaExecution{4, StepPath::Graph, 0, engine::Pooling::On},
+                             CudaExecution{4, StepPath::Plain, 0, engine::Pooling::On}},
                             "pooled contacts");  // bit for bit, as every comparison with the CPU
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   s.settling.max_time = 0.2;
@@ -201,7 +201,7 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
   const long long before = cpu->diagnostics().rebuilds;
   cpu->advance(2000);
   ASSERT_GE(cpu->diagnostics().rebuilds - before, 3);
-  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph, 0, true}, CudaExecution{1, StepPath::Plain, 0, true}}) {
+  for (const CudaExecution e : {CudaExecution{4, StepPath::Graph, 0, engine::Pooling::On}, CudaExecution{1, StepPath::Plain, 0, engine::Pooling::On}}) {
     auto gpu = started_from(s, Backend::Cuda, settled, e);
     gpu->advance(2000);
     EXPECT_LE(max_relative_difference(cpu->snapshot(false), gpu->snapshot(false)), kCpuAgreement)
@@ -209,9 +209,9 @@ TEST(CudaBackend, PooledContactsMatchCpu) {
     EXPECT_EQ(cpu->diagnostics().rebuilds, gpu->diagnostics().rebuilds);
   }
   const Scene base = base_case_for_comparison();
-  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{2, StepPath::Graph, 0, true}), std::invalid_argument);
-  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Graph, 8, true}), std::invalid_argument);
-  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Persistent, 0, true}),
+  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{2, StepPath::Graph, 0, engine::Pooling::On}), std::invalid_argument);
+  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Graph, 8, engine::Pooling::On}), std::invalid_argument);
+  EXPECT_THROW(make_simulation(base, Backend::Cuda, CudaExecution{4, StepPath::Persistent, 0, engine::Pooling::On}),
                std::invalid_argument);
 }
 

@@ -41,7 +41,7 @@ TEST(CudaExecution, AnExplicitChoiceIsKeptAndEveryDefaultIsCompiled) {
       for (const int variant : {0, 1, 2, 3}) {
         CudaExecution c;
         c.concurrent_scenes = k;
-        c.pooled = variant == 1;
+        c.pooling = variant == 1 ? engine::Pooling::On : engine::Pooling::Auto;
         c.blocks_per_sm = variant == 2 ? 6 : variant == 3 ? 8 : 0;
         const int lanes = threads_per_particle(c, n);
         c.threads_per_particle = lanes;
@@ -69,7 +69,7 @@ TEST(CudaExecution, TheDefaultPathIsPersistentOnlyForOneSmallSceneWithAKernel) {
   shared.concurrent_scenes = 2;
   EXPECT_EQ(resolved_step_path(shared, 14030, false), StepPath::Graph);
   CudaExecution pooled = e;
-  pooled.pooled = true;
+  pooled.pooling = engine::Pooling::On;
   EXPECT_EQ(resolved_step_path(pooled, 14030, false), StepPath::Graph);
   for (const int b : {0, 4, 6, 8}) {
     CudaExecution budget = e;
@@ -86,4 +86,60 @@ TEST(CudaExecution, TheDefaultPathIsPersistentOnlyForOneSmallSceneWithAKernel) {
   }
   EXPECT_EQ(step_path_from_name("auto"), StepPath::Auto);
   EXPECT_STREQ(engine::to_string(StepPath::Auto), "auto");
+}
+
+// The default evaluation (Pooling::Auto): pooled only where it was measured faster, one
+// thread per particle with more than 5e5 particles on the card, and never where no pooled
+// kernel is compiled (the persistent path, float forces, 6 or 8 blocks/SM); On and Off are
+// kept, and every resolved combination is one check_cuda_execution accepts.
+TEST(CudaExecution, TheDefaultPoolsOnlyOneLaneOnAFullCard) {
+  using engine::Pooling;
+  using engine::resolved_pooled;
+  CudaExecution e;
+  EXPECT_EQ(e.pooling, Pooling::Auto);
+  EXPECT_FALSE(resolved_pooled(e, 14030, false));   // the base case alone: 4 lanes, persistent
+  EXPECT_FALSE(resolved_pooled(e, 98210, false));   // 2 lanes
+  EXPECT_FALSE(resolved_pooled(e, 500000, false));  // the boundary, from below
+  EXPECT_TRUE(resolved_pooled(e, 500001, false));
+  EXPECT_TRUE(resolved_pooled(e, 996130, false));
+  EXPECT_FALSE(resolved_pooled(e, 996130, true));  // float forces: no pooled kernel
+  CudaExecution shared = e;
+  shared.concurrent_scenes = 16;  // 224,480 on the card: 2 lanes, per particle
+  EXPECT_FALSE(resolved_pooled(shared, 14030, false));
+  shared.concurrent_scenes = 64;  // 897,920: one lane each, pooled
+  EXPECT_TRUE(resolved_pooled(shared, 14030, false));
+  CudaExecution four = e;
+  four.threads_per_particle = 4;  // an explicit 4 lanes stays per particle
+  EXPECT_FALSE(resolved_pooled(four, 996130, false));
+  CudaExecution one = e;
+  one.threads_per_particle = 1;  // an explicit 1 lane on a full card pools
+  EXPECT_TRUE(resolved_pooled(one, 996130, false));
+  EXPECT_FALSE(resolved_pooled(one, 14030, false));  // but not on the persistent path alone
+  for (const int b : {6, 8}) {
+    CudaExecution budget = e;
+    budget.blocks_per_sm = b;
+    EXPECT_FALSE(resolved_pooled(budget, 996130, false)) << b;
+  }
+  CudaExecution persistent = e;
+  persistent.path = StepPath::Persistent;
+  EXPECT_FALSE(resolved_pooled(persistent, 996130, false));
+  CudaExecution off = e;
+  off.pooling = Pooling::Off;
+  EXPECT_FALSE(resolved_pooled(off, 996130, false));
+  CudaExecution on = e;
+  on.pooling = Pooling::On;
+  EXPECT_TRUE(resolved_pooled(on, 14030, false));
+  // Every default that pools has a pooled kernel: 1 or 4 lanes, default budget, not persistent.
+  for (const long long n : {1754LL, 14030LL, 98210LL, 500001LL, 996130LL}) {
+    for (const int k : {1, 4, 16, 64}) {
+      CudaExecution c;
+      c.concurrent_scenes = k;
+      if (!resolved_pooled(c, n, false)) continue;
+      CudaExecution chosen = c;
+      chosen.pooling = Pooling::On;
+      chosen.threads_per_particle = threads_per_particle(c, n);
+      chosen.path = resolved_step_path(c, n, false);
+      EXPECT_NO_THROW(check_cuda_execution(chosen)) << n << " particles, " << k << " scenes";
+    }
+  }
 }

@@ -511,7 +511,7 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
   // before anything runs, on any machine, rather than stored as failed points.
   for (const char* bad : {"--lanes 3", "--blocks-per-sm 5", "--pooled --lanes 2", "--pooled --blocks-per-sm 8",
                           "--blocks-per-sm 6 --lanes 8", "--path fastest", "--pooled --path persistent",
-                          "--blocks-per-sm 8 --lanes 1 --path persistent"}) {
+                          "--blocks-per-sm 8 --lanes 1 --path persistent", "--pooled --no-pooled"}) {
     const Outcome o = run(std::string("sweep '") + study + "' --cache cache --out out " + bad, tmp.path);
     EXPECT_EQ(o.code, 2) << bad << ": " << o.err;
     const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));
@@ -530,7 +530,7 @@ TEST(StudyCli, ReportRefusesTheSimulationOptions) {
   TempDir tmp;
   const std::string study = std::string(TUMBLER_SOURCE_DIR) + "/studies/paper/baffle_count.json";
   for (const char* option : {"--backend cpu", "--threads 2", "--concurrent 4", "--lanes 2", "--blocks-per-sm 4",
-                             "--path graph", "--pooled", "--shard 0/2", "--stop-after 5",
+                             "--path graph", "--pooled", "--no-pooled", "--shard 0/2", "--stop-after 5",
                              "--checkpoint-every 5"}) {
     const Outcome o = run(std::string("report '") + study + "' --cache cache --out out --no-plots " + option, tmp.path);
     EXPECT_EQ(o.code, 2) << option << ": " << o.err;

@@ -183,7 +183,7 @@ class CudaSimulation final : public Simulation {
     }
     check_cuda_execution(execution);
     float_forces_ = scene.numerics.force_precision == ForcePrecision::Float;
-    if (float_forces_ && (execution.pooled || execution.blocks_per_sm == 6 || execution.blocks_per_sm == 8)) {
+    if (float_forces_ && (execution.pooling == Pooling::On || execution.blocks_per_sm == 6 || execution.blocks_per_sm == 8)) {
       throw InputError("scene \"" + scene.name + "\"", "/numerics/force_precision",
                        "float forces run with the default register budget and without --pooled; use "
                        "\"double\" or leave out --pooled and --blocks-per-sm 6|8");
@@ -202,7 +202,7 @@ class CudaSimulation final : public Simulation {
       path_ = StepPath::Graph;  // the default falls back; an explicit persistent path is refused below
     }
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
-    pooled_ = execution.pooled;
+    pooled_ = resolved_pooled(execution, static_cast<long long>(n), float_forces_);
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
     // Everything that may refuse the scene has run: from here the stream is owned, and a
     // later failure destroys it before the exception leaves (no destructor runs then).
