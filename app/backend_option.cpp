@@ -41,7 +41,15 @@ void add_threads_option(CLI::App& cmd, int& value) {
       ->check(finite_non_negative());
 }
 
-engine::Backend resolve_backend(const std::string& value) {
+engine::Backend resolve_backend(const std::string& value, const std::string& source, const std::string& field) {
+  if (value == "cuda") {
+    std::string why;
+    if (!engine::cuda_backend_available(&why)) {
+      throw engine::InputError(source, field,
+                               "expected a backend this machine can run, found \"cuda\": " + why +
+                                   " (use \"cpu\", or \"auto\": CUDA where a device is present)");
+    }
+  }
   return engine::backend_from_name(value);
 }
 

@@ -17,7 +17,12 @@ void add_threads_option(CLI::App& cmd, int& value);
 // range's upper end, the largest double, in 309 digits.
 CLI::Validator finite_non_negative();
 CLI::Validator finite_positive();
-engine::Backend resolve_backend(const std::string& value);
+// The backend named by `value` (cpu, cuda, auto). One this machine cannot run (cuda without
+// a device, or in a build without the CUDA backend) is bad input (engine::InputError,
+// exit 2) naming where the choice came from: `source` and `field` (the command line's
+// --backend by default, a study file's /backend).
+engine::Backend resolve_backend(const std::string& value, const std::string& source = "command line",
+                                const std::string& field = "--backend");
 void apply_threads(int threads);  // 0 = OpenMP's default
 // --lanes, --blocks-per-sm, --pooled together (engine::check_cuda_execution): a
 // combination the step kernels are not compiled for is bad input (exit 2) before anything

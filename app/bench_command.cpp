@@ -191,7 +191,8 @@ BedState as_bed(const engine::Snapshot& s) { return tile_along_axis(s, 1, 0.0); 
 // level evaluates it: softened grains, the level's time step.
 engine::Scene scene_at_fidelity(const std::string& file, const std::string& level_name) {
   const nlohmann::json user = engine::read_json_file(file, "scene");
-  const study::FidelityLevel& level = study::fidelity_level(level_name, file, "--fidelity");
+  // The level is the command line's choice: an unknown one is its error, not the scene file's.
+  const study::FidelityLevel& level = study::fidelity_level(level_name, "command line", "--fidelity");
   return engine::scene_from_json(study::apply_fidelity(level, user, file), file);
 }
 
@@ -256,6 +257,22 @@ int bench(const BenchArgs& a) {
     throw engine::InputError("command line", "--variants",
                              "expected the CUDA backend (--backend cuda, or auto on a machine with a GPU): "
                              "the variants are its step paths and threads per particle");
+  }
+  // The CUDA backend's execution options mean nothing on the CPU: refused like --variants
+  // rather than silently ignored, so a CPU row is never read as a timing of one of them.
+  if (!cuda) {
+    const char* cuda_only = a.phases                             ? "--phases"
+                            : a.pooling == engine::Pooling::On  ? "--pooled"
+                            : a.pooling == engine::Pooling::Off ? "--no-pooled"
+                            : a.lanes != 0                       ? "--lanes"
+                            : a.blocks_per_sm != 0               ? "--blocks-per-sm"
+                            : a.path != "auto"                   ? "--path"
+                                                                 : nullptr;
+    if (cuda_only) {
+      throw engine::InputError("command line", cuda_only,
+                               "expected the CUDA backend (--backend cuda, or auto on a machine with a GPU): "
+                               "it chooses how the CUDA backend runs a step");
+    }
   }
   if (a.skip_base && !a.variants && a.sizes.empty() && a.concurrent.empty()) {
     throw engine::InputError("command line", "--skip-base",

@@ -167,7 +167,8 @@ int run(const RunArgs& a) {
     return kExitOk;
   }
   const bool study_backend = st && a.backend_option && a.backend_option->count() == 0;
-  const engine::Backend backend = resolve_backend(study_backend ? st->backend : a.backend);
+  const engine::Backend backend = study_backend ? resolve_backend(st->backend, a.scene, "/backend")
+                                                : resolve_backend(a.backend);
   const std::filesystem::path out =
       a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
   // The default directory comes from the scene's name, so an error there is the scene's.
@@ -230,6 +231,8 @@ Command add_run_command(CLI::App& root) {
           ->check(finite_non_negative());
   add_backend_option(*cmd, args->backend);
   args->backend_option = cmd->get_option("--backend");
+  cmd->get_option("--backend")->description("cpu, cuda, or auto (CUDA where a device is present); default cpu, "
+                                    "and for a study file the study's backend");
   add_threads_option(*cmd, args->threads);
   return [args] { return run(*args); };
 }

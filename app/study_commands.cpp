@@ -42,6 +42,7 @@ struct StudyArgs {
   std::string shard;  // "I/N", or from SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT
   bool quiet = false;
   bool no_plots = false;
+  bool quarantine_corrupt = false;  // --quarantine-corrupt: Evaluator::set_quarantine_corrupt
   engine::CudaExecution cuda;  // --lanes, --blocks-per-sm, --pooled / --no-pooled
   std::string path = "auto";   // --path: CudaExecution::path
   double stop_after = -1.0;    // --stop-after [s]; negative: never
@@ -68,6 +69,7 @@ engine::CudaExecution cuda_execution(const StudyArgs& a) {
 
 void configure_evaluator(const StudyArgs& a, study::Evaluator& ev) {
   ev.set_quiet(a.quiet);
+  ev.set_quarantine_corrupt(a.quarantine_corrupt);
   ev.set_cuda_execution(cuda_execution(a));
   ev.set_checkpoint_interval(a.checkpoint_every);
   if (a.stop_after < 0.0 || !(a.stop_after < 1e9)) return;
@@ -296,8 +298,18 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
   return report_files(a, s, run);
 }
 
+// Where the study's backend was chosen: --backend, else the study file's /backend.
+void check_study_backend(const StudyArgs& a, const study::Study& s) {
+  if (a.backend.empty()) {
+    resolve_backend(s.backend, s.file, "/backend");
+  } else {
+    resolve_backend(s.backend);
+  }
+}
+
 int run_study_serial(const StudyArgs& a, const StudySetup& st) {
   const study::Study& s = st.study;
+  check_study_backend(a, s);  // bad input (exit 2) before the evaluator or any output
   study::Evaluator ev(s);
   configure_evaluator(a, ev);
   // Progress within a point only when one point runs at a time (lines would interleave).
@@ -386,7 +398,8 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
         const int device = engine::select_cuda_device_for_local_rank(w.local_rank);
         if (device >= 0) where = "CUDA device " + std::to_string(device);
       }
-      ev.emplace(st->study);  // backend cuda without a device fails here, before any work
+      check_study_backend(a, st->study);  // backend cuda without a device: exit 2, before any work
+      ev.emplace(st->study);
       configure_evaluator(a, *ev);  // --stop-after by each worker's clock; the ranks start together
     } catch (...) {
       failure = std::current_exception();
@@ -473,6 +486,7 @@ int run_report(const StudyArgs& a) {
   study::Evaluator ev(s);
   ev.set_cache_only(true);
   ev.set_read_only(true);
+  ev.set_quarantine_corrupt(a.quarantine_corrupt);
   ev.set_quiet(a.quiet);
   const DriverRun run = run_driver(s, ev, {}, 1, points_of(s, {0, 1}));
   int missing = 0;
@@ -512,6 +526,7 @@ int run_confirm(const ConfirmArgs& c) {
   study::Evaluator reader(s);
   reader.set_cache_only(true);
   reader.set_read_only(true);
+  reader.set_quarantine_corrupt(a.quarantine_corrupt);
   reader.set_quiet(true);
   const DriverRun screened = run_driver(s, reader, {}, 1, points_of(s, {0, 1}));
   const std::vector<study::DesignSummary> best = study::best_designs(screened.evaluations, c.best);
@@ -557,6 +572,10 @@ void add_study_files(CLI::App* cmd, StudyArgs& a, const char* out_default = "res
   cmd->add_option("--out", a.out, std::string("report directory (default ") + out_default + ")");
   cmd->add_flag("--quiet", a.quiet, "no progress on stderr");
   cmd->add_flag("--no-plots", a.no_plots, "write the tables only");
+  cmd->add_flag("--quarantine-corrupt", a.quarantine_corrupt,
+                "a corrupt cache file is moved to CACHE/quarantine/ and its point evaluated again "
+                "(report: listed as missing, the file left in place); default: stop, exit 2, "
+                "naming the file and leaving it untouched");
 }
 
 // The commands that simulate: the files, then how and where the points run. confirm has

@@ -25,13 +25,18 @@ class InputError : public std::runtime_error {
 };
 
 // The integration blew up or drifted: NaN, overlap above the limit, energy growth, or a
-// particle outside the drum. what() names the cause, the step and a time step to try.
+// particle outside the drum. what() names the cause, the step and a time step to try. The
+// step counts from the start of the run (settling included); the time is the scene's
+// clock (Simulation::time), which restarts at 0 when the mixing starts, so the message
+// says so rather than let the two look like one clock.
 class InstabilityError : public std::runtime_error {
  public:
   InstabilityError(std::string cause, long long step, double time, double suggested_dt,
                    const std::string& detail)
       : std::runtime_error("unstable: " + cause + " at step " + std::to_string(step) +
-                           " (t = " + std::to_string(time) + " s): " + detail +
+                           " of the run (t = " + std::to_string(time) +
+                           " s on the scene's clock, which starts again at 0 when the drum starts "
+                           "turning): " + detail +
                            "; try dt <= " + format_dt(suggested_dt) + " s"),
         cause_(std::move(cause)),
         step_(step),

@@ -76,7 +76,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   e.request = p;
   const engine::Scene scene = scene_for_point(study_, p.values, p.seed);
   e.cache_key = cache_key(scene);
-  CacheLookup found = cache_.lookup(scene, read_only_);
+  CacheLookup found = cache_.lookup(scene, read_only_, !quarantine_corrupt_);
   // A failure is not a result of the point: it is reported from the cache (cache-only
   // evaluations), but evaluating retries it, keeping the old record under failed/.
   if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed &&
@@ -85,7 +85,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     if (moved && !quiet_)
       std::fprintf(stderr, "cache: point %s had failed (%s); evaluating again, the record is in '%s'\n",
                    e.cache_key.c_str(), found.result->message.c_str(), moved->c_str());
-    found = cache_.lookup(scene);  // a result another process stored meanwhile is a hit
+    found = cache_.lookup(scene, false, !quarantine_corrupt_);  // another process's result meanwhile is a hit
     if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed)
       found = CacheLookup{};  // its set-aside failed: evaluate anyway, store replaces it
   }

@@ -59,6 +59,10 @@ class Evaluator {
   // read-only or shared cache can be read. The MPI manager, which reads back what its
   // workers stored, is cache-only but not read-only.
   void set_read_only(bool on) { read_only_ = on; }
+  // A corrupt cache file: by default bad input (PointCache::lookup's stop_on_corrupt, exit
+  // 2, the file untouched); on, it is moved to the quarantine (left in place when read-only)
+  // and the point evaluated again (--quarantine-corrupt).
+  void set_quarantine_corrupt(bool on) { quarantine_corrupt_ = on; }
   void set_quiet(bool on) { quiet_ = on; }
   // Progress within one point (settling, mixing, ETA), for the default runner.
   void set_run_progress(std::function<void(const RunProgress&)> f) { run_progress_ = std::move(f); }
@@ -92,6 +96,7 @@ class Evaluator {
   Runner runner_;
   bool cache_only_ = false;
   bool read_only_ = false;
+  bool quarantine_corrupt_ = false;
   bool quiet_ = false;
   mutable std::mutex mutex_;  // guards the counters and the history
   int hits_ = 0, misses_ = 0;

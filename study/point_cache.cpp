@@ -189,7 +189,7 @@ std::string PointCache::path_for(const engine::Scene& scene) const {
   return (fs::path(dir_) / (cache_key(scene) + ".h5")).string();
 }
 
-CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only) const {
+CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool stop_on_corrupt) const {
   const std::string canonical = canonical_scene_json(scene);
   const std::string key = key_of_scene(scene, canonical);
   const std::string path = (fs::path(dir_) / (key + ".h5")).string();
@@ -216,6 +216,15 @@ CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only) const
     if (attempt < 3 && (!before || !after || !(*before == *after))) continue;
 
     CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
+    if (stop_on_corrupt) {
+      throw engine::InputError(path, "",
+                               "expected a valid cache record: " + why +
+                                   ". It was left in place and nothing was evaluated: move it out of "
+                                   "the cache (or delete it) and run again, or run with "
+                                   "--quarantine-corrupt, which moves such files to '" +
+                                   (fs::path(dir_) / "quarantine").string() +
+                                   "' and evaluates their points again (report: lists them as missing)");
+    }
     if (read_only) {
       out.message = why + "; left in place (this command only reads the cache; the next study "
                           "that evaluates the point moves it to the quarantine)";

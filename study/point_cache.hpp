@@ -94,7 +94,10 @@ class PointCache {
   // Evaluator::set_read_only)
   // leaves a corrupt file where it is, so a read-only or shared cache can be reported; the
   // message says so, and the next evaluation of the point moves it.
-  CacheLookup lookup(const engine::Scene& scene, bool read_only = false) const;
+  // stop_on_corrupt (what the study verbs do unless --quarantine-corrupt): a corrupt file
+  // is bad input instead, engine::InputError naming it and what was wrong (exit 2), the
+  // file left untouched and nothing evaluated, read-only or not.
+  CacheLookup lookup(const engine::Scene& scene, bool read_only = false, bool stop_on_corrupt = false) const;
 
   // A stored Failed result (an exception in the engine or the machine, not a property of
   // the design point) is kept for the report but retried by the next evaluation: this

@@ -551,6 +551,15 @@ Study read_study_file(const std::string& path) {
   Study s;
   s.file = path;
   const json j = engine::read_json_file(path, "study file");
+  // A scene file given where a study is expected (its drum or particles block, no driver):
+  // say so, rather than list the study's keys against the scene's first one.
+  if (j.is_object() && !j.contains("driver") && !j.contains("base_scene") &&
+      (j.contains("drum") || j.contains("particles") || j.contains("baffles"))) {
+    throw engine::InputError(path, "",
+                             "expected a study file (driver, parameters, base_scene, ...), found a scene "
+                             "file (it has a drum, particles or baffles block): run one scene with "
+                             "`tumbler run`, or write a study whose base_scene is this file");
+  }
   const Obj root(j, "", path,
                  {"name", "base_scene", "scene_overrides", "parameters", "objective", "backend",
                   "replicates", "base_seed", "cache_dir", "driver", "optimise", "sweep", "sample",

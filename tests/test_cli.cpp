@@ -610,6 +610,21 @@ TEST(CliCommandLine, HelpExitsZero) {
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 
+// `run --backend cuda` on a machine without a CUDA device (CI) is bad input, exit 2, naming
+// --backend and what to use instead, with nothing written; where a device is present the
+// run goes ahead and the test skips.
+TEST(CliRun, CudaBackendWithoutADeviceExitsTwo) {
+  TempDir cwd;
+  const std::string scene = kSourceDir + "/tests/scenes/tiny_baffled.json";
+  const Outcome o = tumbler({"run", scene, "--backend", "cuda", "--out", "out", "--quiet"}, cwd.path());
+  if (o.code == 0) GTEST_SKIP() << "a CUDA device is present: the scene ran";
+  EXPECT_EQ(o.code, 2) << o;
+  EXPECT_TRUE(contains(o.err, "command line: --backend: expected a backend this machine can run, found \"cuda\""))
+      << o;
+  EXPECT_TRUE(contains(o.err, "use \"cpu\"")) << o;
+  EXPECT_TRUE(dir_is_empty(cwd.path())) << o;
+}
+
 // Each bad command line is exit 2 with a message in the form of every other bad input
 // ("tumbler: error: command line: ...") that names what was wrong (the option or word, or
 // what was expected) and the help to read, and nothing is written.
@@ -635,6 +650,13 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
       // Refused before the base case is settled, not answered with an empty table.
       {{"bench", "--skip-base"}, "--skip-base: expected something else to time with it: --sizes, --concurrent"},
       {{"bench", "--variants", "--backend", "cpu"}, "--variants: expected the CUDA backend"},
+      {{"bench", "--phases", "--backend", "cpu"}, "--phases: expected the CUDA backend"},
+      {{"bench", "--fidelity", "ultra"}, "command line: --fidelity: expected one of the fidelity levels"},
+      {{"bench", "--pooled", "--backend", "cpu"}, "--pooled: expected the CUDA backend"},
+      {{"bench", "--no-pooled", "--backend", "cpu"}, "--no-pooled: expected the CUDA backend"},
+      {{"bench", "--lanes", "4", "--backend", "cpu"}, "--lanes: expected the CUDA backend"},
+      {{"bench", "--blocks-per-sm", "6", "--backend", "cpu"}, "--blocks-per-sm: expected the CUDA backend"},
+      {{"bench", "--path", "graph", "--backend", "cpu"}, "--path: expected the CUDA backend"},
       {{"confirm", kBaseCase, "--shard", "0/2"}, "'tumbler confirm' does not take these arguments: --shard 0/2"},
       // Quoted where a word holds a space, so the words can be told apart.
       {{"run", kBaseCase, "x y"}, "'tumbler run' does not take this argument: 'x y'"},

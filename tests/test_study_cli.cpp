@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <functional>
 #include <map>
 #include <random>
@@ -95,9 +96,11 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
 
-  // A corrupt entry: report (which only reads the cache) says so even under --quiet,
-  // lists the point as missing and leaves the file as it is; the next sweep moves it to
-  // the quarantine and evaluates the point again.
+  // A corrupt entry is bad input by default: report and sweep stop with exit 2 naming the
+  // file, leave it byte for byte as it is and evaluate nothing. With --quarantine-corrupt,
+  // report (which only reads the cache) says so even under --quiet, lists the point as
+  // missing and leaves the file as it is; the sweep moves it to the quarantine and
+  // evaluates the point again.
   const auto entries = cache_files(tmp.path / "cache");
   ASSERT_EQ(entries.size(), 4u);
   const fs::path bad = tmp.path / "cache" / entries.begin()->first;
@@ -106,7 +109,23 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
     f << entries.begin()->second.substr(0, entries.begin()->second.size() / 2);
   }
   const std::string truncated = cache_files(tmp.path / "cache").at(entries.begin()->first);
-  const Outcome q = run("report '" + kStudy + "' --cache cache --out again --no-plots --quiet", tmp.path);
+  for (const char* verb : {"report", "sweep"}) {
+    const Outcome stop = run(std::string(verb) + " '" + kStudy + "' --cache cache --out stopped --no-plots --quiet" +
+                                 (std::string(verb) == "sweep" ? " --threads 1" : ""),
+                             tmp.path);
+    EXPECT_EQ(stop.code, 2) << verb << ": " << stop.err;
+    // The file as the command names it: under --cache cache, relative to the working directory.
+    EXPECT_NE(stop.err.find((fs::path("cache") / bad.filename()).string() + ": /: expected a valid cache record"),
+              std::string::npos)
+        << stop.err;
+    EXPECT_NE(stop.err.find("--quarantine-corrupt"), std::string::npos) << stop.err;
+    EXPECT_EQ(cache_files(tmp.path / "cache").at(entries.begin()->first), truncated) << verb;
+    EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u) << verb;
+    EXPECT_FALSE(fs::exists(tmp.path / "cache" / "quarantine")) << verb;
+    EXPECT_FALSE(fs::exists(tmp.path / "stopped" / "evaluations.csv")) << verb;
+  }
+  const Outcome q =
+      run("report '" + kStudy + "' --cache cache --out again --no-plots --quiet --quarantine-corrupt", tmp.path);
   EXPECT_EQ(q.code, 0) << q.err;
   EXPECT_NE(q.err.find(bad.filename().string()), std::string::npos) << q.err;
   EXPECT_NE(q.err.find("left in place"), std::string::npos) << q.err;
@@ -116,7 +135,8 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   int missing = 0;
   for (const auto& row : again) missing += row.at("status") == "not_evaluated";
   EXPECT_EQ(missing, 1);
-  const Outcome s2 = run("sweep '" + kStudy + "' --cache cache --out report --no-plots --quiet --threads 1", tmp.path);
+  const Outcome s2 = run("sweep '" + kStudy + "' --cache cache --out report --no-plots --quiet --threads 1 --quarantine-corrupt",
+                        tmp.path);
   EXPECT_EQ(s2.code, 0) << s2.err;
   EXPECT_TRUE(fs::is_directory(tmp.path / "cache" / "quarantine"));
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
@@ -521,6 +541,31 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
     }
     EXPECT_FALSE(fs::exists(tmp.path / "cache")) << bad;
   }
+}
+
+// A CUDA backend the machine cannot run (no device here, as in CI) is bad input: exit 2
+// naming where the choice came from (the study file's /backend, or --backend), and
+// nothing written; on a machine with a GPU the same commands run, and the test skips.
+TEST(StudyCli, ACudaBackendWithoutADeviceExitsTwoNamingItsSource) {
+  TempDir tmp;
+  nlohmann::json study = nlohmann::json::parse(std::ifstream(kStudy));
+  study["base_scene"] = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json";
+  study["backend"] = "cuda";
+  const fs::path file = tmp.path / "cuda_study.json";
+  std::ofstream(file) << study.dump(2);
+  const Outcome from_file = run("sweep '" + file.string() + "' --cache cache --out out --stop-after 0", tmp.path);
+  if (from_file.code == 4) GTEST_SKIP() << "a CUDA device is present: the study started";
+  EXPECT_EQ(from_file.code, 2) << from_file.err;
+  EXPECT_NE(from_file.err.find(file.string() + ": /backend: expected a backend this machine can run, found \"cuda\""),
+            std::string::npos)
+      << from_file.err;
+  const Outcome from_option = run("sweep '" + kStudy + "' --backend cuda --cache cache --out out", tmp.path);
+  EXPECT_EQ(from_option.code, 2) << from_option.err;
+  EXPECT_NE(from_option.err.find("command line: --backend: expected a backend this machine can run"),
+            std::string::npos)
+      << from_option.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "cache"));
+  EXPECT_FALSE(fs::exists(tmp.path / "out"));
 }
 
 // `report` simulates nothing, so the options of how points run are not its options: given

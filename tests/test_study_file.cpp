@@ -255,6 +255,7 @@ const std::map<std::string, Expected>& table() {
       {"start_outside_bounds.json", {"/optimise/start/1", "bounds"}},
       {"sweep_without_values.json", {"/parameters/1", "values"}},
       {"syntax_error.json", {"", "line 4"}},
+      {"scene_given_as_study.json", {"", "found a scene file"}},  // a scene where a study belongs
       {"unknown_algorithm.json", {"/optimise/algorithm", "LN_BOBYQA"}},
       {"unknown_backend.json", {"/backend", "\"auto\""}},
       {"unknown_derived_name.json", {"/parameters/0/name", "\"W_b/R\""}},

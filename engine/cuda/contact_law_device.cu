@@ -23,7 +23,11 @@ bool device_available(std::string* why_not) {
   int count = 0;
   const cudaError_t e = cudaGetDeviceCount(&count);
   if (e != cudaSuccess || count == 0) {
-    if (why_not) *why_not = e != cudaSuccess ? cudaGetErrorString(e) : "no CUDA device";
+    if (why_not) {
+      *why_not = e != cudaSuccess ? std::string("no usable CUDA device (cudaGetDeviceCount: ") +
+                                        cudaGetErrorString(e) + ")"
+                                  : std::string("no CUDA device");
+    }
     cudaGetLastError();  // clear the sticky error of a missing driver
     return false;
   }
