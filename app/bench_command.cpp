@@ -50,6 +50,7 @@ struct BenchArgs {
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
   engine::Pooling pooling = engine::Pooling::Auto;  // --pooled / --no-pooled
+  std::string cell_order = "xyz";  // --cell-order: CudaExecution::cell_order
   bool shuffled = false;  // every bed in a random particle order (shuffle_particles)
   std::vector<double> sizes;
   std::vector<int> concurrent;
@@ -89,6 +90,7 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e, co
   if (engine::resolved_pooled(e, particles, float_forces)) {
     s << ", pooled" << (e.pooling == engine::Pooling::Auto ? " (auto)" : "");
   }
+  if (e.cell_order == engine::CellOrder::Axial) s << ", cells axial";
   return s.str();
 }
 
@@ -267,6 +269,7 @@ int bench(const BenchArgs& a) {
                             : a.lanes != 0                       ? "--lanes"
                             : a.blocks_per_sm != 0               ? "--blocks-per-sm"
                             : a.path != "auto"                   ? "--path"
+                            : a.cell_order != "xyz"              ? "--cell-order"
                                                                  : nullptr;
     if (cuda_only) {
       throw engine::InputError("command line", cuda_only,
@@ -285,6 +288,7 @@ int bench(const BenchArgs& a) {
   const engine::Scene eighth = eighth_scene(base);
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                   a.pooling};
+  if (a.cell_order == "axial") automatic.cell_order = engine::CellOrder::Axial;
   check_cuda_options(automatic);
   const engine::CudaExecution bed_execution{};  // see timed_bed
   const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time);
@@ -405,6 +409,11 @@ Command add_bench_command(CLI::App& root) {
                   "CUDA: register budget of the step kernel in resident blocks per SM (4, 6, 8)")
       ->check(CLI::IsMember({0, 4, 6, 8}));
   add_pooling_options(*cmd, args->pooling);
+  cmd->add_option("--cell-order", args->cell_order,
+                  "CUDA: how the device numbers its cells, so the particles' order after a sort by "
+                  "cell: xyz (x fastest; the default) or axial (along the drum's axis first, the "
+                  "initial lattice's order; an experiment, engine/cuda/cell_grid.hpp)")
+      ->check(CLI::IsMember({"xyz", "axial"}));
   cmd->add_flag("--shuffled", args->shuffled,
                   "time every bed with its particles in a random order (the memory layout of a "
                   "bed that has mixed), not the settled lattice's nearly spatial one; both backends "

@@ -523,6 +523,7 @@ int run_confirm(const ConfirmArgs& c) {
   const study::Study s = load(a, CacheUse::Store, "_confirm");
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);
+  check_study_backend(a, s);  // backend cuda without a device: exit 2, before any work
   study::Evaluator reader(s);
   reader.set_cache_only(true);
   reader.set_read_only(true);

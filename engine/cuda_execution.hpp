@@ -19,6 +19,14 @@ enum class Pooling {
   Off,
 };
 
+// How the device numbers its cells, which sets the particles' order after a sort by cell
+// (engine/cuda/cell_grid.hpp): x fastest (the default), or along the drum's axis first (an
+// experiment, bench --cell-order axial). The same results either way.
+enum class CellOrder {
+  Xyz,
+  Axial,  // z fastest, then x, then y: the initial lattice's order
+};
+
 struct CudaExecution {
   // Threads that share one particle's contacts: 1, 2, 4 or 8; 0 = chosen from the
   // particle count (several for small, latency-bound scenes, one for large ones).
@@ -39,6 +47,7 @@ struct CudaExecution {
   // default threads per particle is chosen from the particles of all of them together,
   // the card's load, not from one scene's (threads_per_particle below).
   int concurrent_scenes = 1;
+  CellOrder cell_order = CellOrder::Xyz;
 };
 
 // The combinations the CUDA step kernels are compiled for (step_function in
@@ -113,9 +122,10 @@ inline StepPath resolved_step_path(const CudaExecution& e, long long particles, 
 // Whether the step evaluates its contacts pooled. On and Off as asked; Auto pools where
 // it was measured faster: one thread per particle (chosen or given) with more than 5e5
 // particles on the card, on the graph or plain path, with double forces and the default
-// register budget. Measured on an H200 on 2026-12-17 (session 28, bench/RESULTS.md, two
+// register budget. Measured on an H200 on 2026-12-17 (session 28, bench/RESULTS.md, three
 // runs each, medians of 3): 996,130 particles, 1 lane, 384 against 408 µs per step on the
-// settled bed and 394 against 433 after 0.5 s of flow. Left per particle: one scene of the
+// settled bed and 394 against 433 after 0.5 s of flow. So more than 35 concurrent base
+// cases (over 5e5 particles on the card, one lane each) pool too: not measured. Left per particle: one scene of the
 // base case (4 lanes: 15.97 against 15.73 µs settled, 16.27 against 16.72 flowing, within
 // 3 % either way; the persistent path it takes alone has no pooled kernel), and 16
 // concurrent base cases (224,480 particles; pooled at 1 lane 117.7 against 115.6 µs per step

@@ -11,7 +11,9 @@
 #   contraction).
 #   AB_CASES (default "base c16 1e6"): base = the base case with --phases, c16 = 16
 #   concurrent base cases (c16l1: with 1 thread per particle), 1e6 = 996,130 particles with
-#   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--pooled");
+#   1 thread per particle. AB_ARGS: more bench options for B only (e.g. "--pooled"; against
+#   an A pack from before commit 3a6f079, which pools nothing by default and knows no
+#   --no-pooled, give B "--no-pooled" so that the 1e6 case compares the same kernel);
 #   AB_TAG: a suffix for the log names and the archive (ab$AB_TAG.tgz), to run it twice.
 #   AB_PATH (default graph): the step path of both sides, so that a pack whose default
 #   path differs (auto since session 21) compares the same path.

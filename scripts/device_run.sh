@@ -3,7 +3,7 @@
 # .devpack/ or .devpack.tar.xz carried (scripts/device_pack.sh): the named stages (default: all), logs to $OUT (tarred at the end).
 #   cuda_tests cuda_tests_new pooled speed_accuracy validate bench sizes sizes_persistent concurrent concurrent_persistent ncu
 #   overheads phases occupancy ncu_settled sanitizers sync_probe cpu_tests bench_cpu bed paper mpi_one_gpu
-#   mpi_multi_gpu ncu_lines shuffled flowing pooled_concurrent
+#   mpi_multi_gpu ncu_lines shuffled flowing pooled_concurrent cell_order
 # paper and speed_accuracy pass --checkpoint-every CKPT (default 120 s): once the CUDA
 # backend saves its state (after its device test), a point cut off by a call's limit
 # continues in the next call from results/.../cache/checkpoints/ (which travels back in the
@@ -103,11 +103,15 @@ for s in $stages; do
     validate) step validate_cuda "$B/tumbler" validate --backend cuda ;;
     # Where the time goes: each single scene's step split into its parts (bench --phases),
     # at the reference and the screening fidelity, and for 1e6 particles.
-    # PHASE_SETS (default: base screening 1e6; also skin, float, float_1e6) picks which.
+    # PHASE_SETS (default: base screening 1e6; also pooled_1e6, skin, float, float_1e6) picks which.
     phases) for ps in ${PHASE_SETS:-base screening 1e6}; do case $ps in
            base) step phases_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases ;;
            screening) step phases_screening "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --phases --fidelity screening ;;
-           1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases ;;
+           # --no-pooled: the per-particle kernel, whose phase 1 can be timed alone and which
+           # the float step (no pooled kernel) is compared with; the pooled default is set
+           # pooled_1e6.
+           1e6) step phases_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases --no-pooled ;;
+           pooled_1e6) step phases_pooled_1e6 "$B/tumbler" bench --backend cuda --skip-base --steps 500 --repeats 3 --sizes 1e6 --lanes 1 --phases --pooled ;;
            # the base case with half the Verlet skin (studies/bench/README.md)
            skin) step phases_skin "$B/tumbler" bench --backend cuda --base-case studies/bench/base_case_skin_0.1d.json --steps 1000 --repeats 3 --phases ;;
            # the base case with the contact law in float (studies/bench/README.md) against
@@ -129,7 +133,8 @@ for s in $stages; do
            for l in ${LANES_1E6:-1 2}; do
              # 6 and 8 blocks/SM are compiled for 1 and 4 lanes only
              [ $b -ne 4 ] && [ $l -ne 1 ] && [ $l -ne 4 ] && continue
-             step occupancy_1e6_${l}_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes $l --blocks-per-sm $b
+             # --no-pooled: every budget on the same (per-particle) kernel
+             step occupancy_1e6_${l}_$b "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes $l --blocks-per-sm $b --no-pooled
            done
          done ;;
     # Pooled contact evaluation against the per-particle one, in the same call: the base
@@ -163,6 +168,16 @@ for s in $stages; do
            for p in "--no-pooled" "--pooled --lanes 1"; do
              step conc_${f}_${p//[ -]/} "$B/tumbler" bench --backend cuda --skip-base --flow-time $f --steps 1000 --repeats 3 --concurrent 4 16 32 $p
            done
+         done ;;
+    # The cells numbered x fastest (the default) against along the drum's axis first
+    # (bench --cell-order axial, engine/cuda/cell_grid.hpp: the initial lattice's order,
+    # which stepped 6 % faster at 1e6 unsorted than the same bed sorted x fastest in
+    # session 28), on a shuffled bed (both sort it before the first step) and after
+    # FLOW_TIME of flow: 1e6 particles, the base case and 16 concurrent base cases.
+    cell_order) for o in xyz axial; do
+           step cells_${o}_1e6_shuffled "$B/tumbler" bench --backend cuda --skip-base --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --shuffled --cell-order $o
+           step cells_${o}_1e6_flow "$B/tumbler" bench --backend cuda --skip-base --flow-time ${FLOW_TIME:-0.5} --steps 300 --repeats 3 --sizes 1e6 --lanes 1 --cell-order $o
+           step cells_${o}_base "$B/tumbler" bench --backend cuda --steps 1000 --repeats 3 --shuffled --concurrent 16 --cell-order $o
          done ;;
     # Particle order and the sort by cell: the settled lattice's nearly spatial order never
     # sorted (--reorder-every 0, the benchmark's layout before session 21), a random order
@@ -231,8 +246,8 @@ for s in $stages; do
       step synccheck_plain compute-sanitizer --tool synccheck --error-exitcode 9 $S --path plain --lanes 4
       STOP_ON_FAIL= step synccheck_graph compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 $S --path graph --lanes 4
       sync_probe
-      # The pooled kernel's warp-level exchanges run only under --pooled (tumbler run uses the
-      # default kernel): racecheck and synccheck see them through bench on the same scene.
+      # The pooled kernel's warp-level exchanges run on a tiny scene only under --pooled (the
+      # default pools above 5e5 particles): racecheck and synccheck see them through bench.
       P="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --pooled"
       step racecheck_pooled4 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 4
       step synccheck_pooled4 compute-sanitizer --tool synccheck --error-exitcode 9 $P --lanes 4

@@ -50,10 +50,11 @@ std::string objective_text(const std::string& objective, double value) {
 Evaluator::Evaluator(const Study& study, Runner runner)
     : study_(study), cache_(study.cache_dir), runner_(std::move(runner)) {
   if (!runner_) {
-    const engine::Backend backend = engine::backend_from_name(study.backend);
-    runner_ = [this, backend](const engine::Scene& scene) {
+    // The backend is resolved when the first point runs, not here: a cache-only reader
+    // (`report` of a CUDA study on a machine without a GPU) simulates nothing and needs none.
+    runner_ = [this](const engine::Scene& scene) {
       RunOptions options;
-      options.backend = backend;
+      options.backend = engine::backend_from_name(study_.backend);
       options.cuda = cuda_;
       if (run_progress_) options.on_progress = run_progress_;
       if (checkpoint_interval_ > 0.0) {
@@ -76,7 +77,20 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   e.request = p;
   const engine::Scene scene = scene_for_point(study_, p.values, p.seed);
   e.cache_key = cache_key(scene);
-  CacheLookup found = cache_.lookup(scene, read_only_, !quarantine_corrupt_);
+  // A corrupt cache file is bad input (unless --quarantine-corrupt): the lookup throws,
+  // and the stop time is set to now, so the points of other threads (other N_b searches
+  // of optimise --concurrent) start nothing more and the command ends soon with exit 2
+  // (the first error is the one reported, study/drivers.cpp parallel_in_order).
+  auto look_up = [&](bool read_only) {
+    try {
+      return cache_.lookup(scene, read_only, !quarantine_corrupt_);
+    } catch (const engine::InputError&) {
+      stop_at_.store(std::chrono::steady_clock::time_point::min().time_since_epoch().count(),
+                     std::memory_order_relaxed);
+      throw;
+    }
+  };
+  CacheLookup found = look_up(read_only_);
   // A failure is not a result of the point: it is reported from the cache (cache-only
   // evaluations), but evaluating retries it, keeping the old record under failed/.
   if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed &&
@@ -85,7 +99,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     if (moved && !quiet_)
       std::fprintf(stderr, "cache: point %s had failed (%s); evaluating again, the record is in '%s'\n",
                    e.cache_key.c_str(), found.result->message.c_str(), moved->c_str());
-    found = cache_.lookup(scene, false, !quarantine_corrupt_);  // another process's result meanwhile is a hit
+    found = look_up(false);  // a result another process stored meanwhile is a hit
     if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed)
       found = CacheLookup{};  // its set-aside failed: evaluate anyway, store replaces it
   }

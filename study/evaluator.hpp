@@ -54,9 +54,9 @@ class Evaluator {
 
   // Cache-only mode (`tumbler report`): misses are returned with evaluated = false.
   void set_cache_only(bool on) { cache_only_ = on; }
-  // A command that stores nothing (report, confirm's look at the screening): a corrupt
-  // cache file is reported and left in place (PointCache::lookup's read_only), so a
-  // read-only or shared cache can be read. The MPI manager, which reads back what its
+  // A command that stores nothing (report, confirm's look at the screening): with
+  // set_quarantine_corrupt, a corrupt cache file is reported and left in place
+  // (PointCache::lookup's read_only), so a read-only or shared cache can be read. The MPI manager, which reads back what its
   // workers stored, is cache-only but not read-only.
   void set_read_only(bool on) { read_only_ = on; }
   // A corrupt cache file: by default bad input (PointCache::lookup's stop_on_corrupt, exit

@@ -219,8 +219,9 @@ CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool 
     if (stop_on_corrupt) {
       throw engine::InputError(path, "",
                                "expected a valid cache record: " + why +
-                                   ". It was left in place and nothing was evaluated: move it out of "
-                                   "the cache (or delete it) and run again, or run with "
+                                   ". It was left in place and its point was not evaluated (nor any "
+                                   "point not started yet): move it out of the cache (or delete "
+                                   "it) and run again, or run with "
                                    "--quarantine-corrupt, which moves such files to '" +
                                    (fs::path(dir_) / "quarantine").string() +
                                    "' and evaluates their points again (report: lists them as missing)");

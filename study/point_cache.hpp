@@ -16,7 +16,9 @@
 // scene's canonical JSON and its physics_version is the current one. Anything else at that
 // path is Corrupt.
 //
-// Corrupt files are never trusted and never deleted: lookup() renames them to
+// Corrupt files are never trusted and never deleted. The study commands stop on one (bad
+// input, exit 2, the file untouched: lookup's stop_on_corrupt); with --quarantine-corrupt,
+// lookup() renames it to
 //     DIR/quarantine/<key>.<UTC timestamp, microseconds>.<pid>.h5
 // (e.g. quarantine/0123456789abcdef.20250101T120000.123456Z.4711.h5), so nothing that was
 // ever cached is lost and a person can inspect it, and the caller evaluates the point again.

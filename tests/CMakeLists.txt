@@ -41,6 +41,7 @@ tumbler_test(unit_tests unit
   test_paper_studies.cpp
   test_pool_entry.cpp
   test_cell_order.cpp
+  test_cell_grid.cpp
   test_checkpoint.cpp
   test_cuda_execution.cpp
 )

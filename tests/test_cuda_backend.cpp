@@ -189,9 +189,14 @@ TEST(CudaBackend, RebuildsMatchCpu) {
 // combinations it is not compiled for are refused.
 TEST(CudaBackend, PooledContactsMatchCpu) {
   REQUIRE_DEVICE();
+  // The default execution with 40 scenes' particles on the card (561,200: one lane, and
+  // pooled by Pooling::Auto, resolved_pooled), as a study with --concurrent 40 runs it.
+  CudaExecution crowded;
+  crowded.concurrent_scenes = 40;
+  ASSERT_TRUE(engine::resolved_pooled(crowded, 14030, false));
   expect_device_matches_cpu(base_case_for_comparison(),
                             {CudaExecution{1, StepPath::Graph, 0, engine::Pooling::On}, CudaExecution{4, StepPath::Graph, 0, engine::Pooling::On},
-                             CudaExecution{4, StepPath::Plain, 0, engine::Pooling::On}},
+                             CudaExecution{4, StepPath::Plain, 0, engine::Pooling::On}, crowded},
                             "pooled contacts");  // bit for bit, as every comparison with the CPU
   Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   s.settling.max_time = 0.2;
@@ -330,16 +335,21 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
     CudaExecution e;
     bool sorts;
   };
+  // One sorted run numbers its cells along the drum's axis first (CellOrder::Axial, an
+  // experiment): another order of the arrays, the same result.
+  CudaExecution axial{4, StepPath::Graph};
+  axial.cell_order = engine::CellOrder::Axial;
   for (const auto& [e, sorts] : {SortRun{{4, StepPath::Graph}, true}, SortRun{{4, StepPath::Persistent}, true},
                                  SortRun{{1, StepPath::Plain}, true}, SortRun{{2, StepPath::Graph}, true},
-                                 SortRun{{4, StepPath::Graph}, false}}) {
+                                 SortRun{axial, true}, SortRun{{4, StepPath::Graph}, false}}) {
     auto gpu = started_from(sorts ? s : never_sorted, Backend::Cuda, bed, e);
     gpu->advance(steps);
     const Snapshot b = gpu->snapshot(false);
     const Diagnostics d = gpu->diagnostics();
-    std::printf("%s, %s, %d threads/particle: %lld sorts (CPU %lld), max relative difference %.3e\n",
+    std::printf("%s, %s, %d threads/particle%s: %lld sorts (CPU %lld), max relative difference %.3e\n",
                 sorts ? "sorted by cell every rebuild" : "never sorted", to_string(e.path),
-                e.threads_per_particle, d.reorders, cpu_diag.reorders, max_relative_difference(a, b));
+                e.threads_per_particle, e.cell_order == engine::CellOrder::Axial ? ", cells axial" : "",
+                d.reorders, cpu_diag.reorders, max_relative_difference(a, b));
     if (sorts) {
       EXPECT_GE(d.reorders, 3);
     } else {

@@ -203,6 +203,7 @@ class CudaSimulation final : public Simulation {
     }
     blocks_per_sm_ = execution.blocks_per_sm > 0 ? execution.blocks_per_sm : kStepBlocksPerSm;
     pooled_ = resolved_pooled(execution, static_cast<long long>(n), float_forces_);
+    cell_order_ = execution.cell_order;
     step_function(lanes_, blocks_per_sm_, float_forces_, pooled_);  // the lanes chosen by size too
     // Everything that may refuse the scene has run: from here the stream is owned, and a
     // later failure destroys it before the exception leaves (no destructor runs then).
@@ -668,6 +669,9 @@ class CudaSimulation final : public Simulation {
       grid_.dims[a] = static_cast<int>(std::floor(ext[a] / cell)) + 1;
     }
     grid_.cell = cell;
+    if (cell_order_ == CellOrder::Axial) {  // z fastest, then x, then y (cell_grid.hpp)
+      grid_.order[0] = 2, grid_.order[1] = 0, grid_.order[2] = 1;
+    }
     cell_start_ = DeviceArray<int>(cell_entries(grid_));
     particle_cell_ = DeviceArray<int>(n);
     particle_rank_ = DeviceArray<int>(n);
@@ -1013,6 +1017,7 @@ class CudaSimulation final : public Simulation {
   double graph_omega_[2] = {0.0, 0.0};
   int n_ = 0, k_max_ = 0, cur_ = 0, lanes_ = 1, blocks_per_sm_ = kStepBlocksPerSm;
   bool pooled_ = false;
+  CellOrder cell_order_ = CellOrder::Xyz;
   double uniform_radius_ = 0.0, uniform_inv_inertia_ = 0.0;  // see DeviceView
   bool float_forces_ = false;  // numerics.force_precision "float" (step_kernels.cuh)
   std::vector<RebuildKernel> rebuild_kernels_;

@@ -4,6 +4,7 @@
 #include <cuda_runtime.h>
 
 #include "engine/core/vec3.hpp"
+#include "engine/cuda/cell_grid.hpp"
 #include "engine/physics/contact_law.hpp"
 #include "engine/physics/stability.hpp"
 #include "engine/physics/walls.hpp"
@@ -21,15 +22,9 @@ constexpr int kMaxNeighbours = 44;
 constexpr int kWallBit = kMaxNeighbours;
 static_assert(kWallBit + kFixedWalls + kMaxPlates <= 64, "one 64-bit mask per particle");
 
-// Uniform grid of cubic cells over the drum's box (x fastest, then y, then z). The
+// The uniform grid of cubic cells over the drum's box is GridSpec (cell_grid.hpp). The
 // particles are counting-sorted by cell at each rebuild (neighbour_kernels.cuh): no
 // capacity that a dense cell could overflow.
-struct GridSpec {
-  double origin[3];
-  double cell;
-  int dims[3];
-  __host__ __device__ int cells() const { return dims[0] * dims[1] * dims[2]; }
-};
 
 struct DeviceView {
   int n, k_max, plates;
@@ -74,18 +69,6 @@ __device__ inline double radius_of(const DeviceView& d, unsigned j) {
 }
 __device__ inline double inv_inertia_of(const DeviceView& d, unsigned j) {
   return d.uniform_inv_inertia > 0.0 ? d.uniform_inv_inertia : d.inv_inertia[j];
-}
-
-__device__ inline int cell_coord(const GridSpec& g, double v, int axis) {
-  const double c = floor((v - g.origin[axis]) / g.cell);
-  if (!(c >= 0.0)) return 0;
-  if (c >= g.dims[axis] - 1) return g.dims[axis] - 1;
-  return static_cast<int>(c);
-}
-
-__device__ inline int cell_of(const GridSpec& g, Vec3 x) {
-  return (cell_coord(g, x.z, 2) * g.dims[1] + cell_coord(g, x.y, 1)) * g.dims[0] +
-         cell_coord(g, x.x, 0);
 }
 
 // Contact of a sphere with wall wi (0..2 the fixed walls, then the plates at the step's

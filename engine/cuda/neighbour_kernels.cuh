@@ -120,17 +120,16 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
   const GridSpec& g = d.grid;
   const Vec3 xi = d.x[cur][i];
   const double ri = radius_of(d, i);
-  const int cx = cell_coord(g, xi.x, 0), cy = cell_coord(g, xi.y, 1), cz = cell_coord(g, xi.z, 2);
-  const int x_lo = max(cx - 1, 0), x_hi = min(cx + 1, g.dims[0] - 1);
-  // The 9 runs of cells (z, y) x [x_lo, x_hi]: all bounds loaded before any is used.
+  const int c[3] = {cell_coord(g, xi.x, 0), cell_coord(g, xi.y, 1), cell_coord(g, xi.z, 2)};
+  // The 9 runs of consecutive cells around i's (cell_run: 3 cells along the grid's fastest
+  // axis each): all bounds loaded before any is used.
   int lo[9], hi[9];
 #pragma unroll
   for (int q = 0; q < 9; ++q) {
-    const int z = cz - 1 + q / 3, y = cy - 1 + q % 3;
-    const bool inside = z >= 0 && z < g.dims[2] && y >= 0 && y < g.dims[1];
-    const int row = (z * g.dims[1] + y) * g.dims[0];
-    lo[q] = inside ? d.cell_start[row + x_lo] : 0;
-    hi[q] = inside ? d.cell_start[row + x_hi + 1] : 0;
+    int first = 0, last = -1;
+    const bool inside = cell_run(g, c, q, first, last);
+    lo[q] = inside ? d.cell_start[first] : 0;
+    hi[q] = inside ? d.cell_start[last + 1] : 0;
   }
   // Only a touching contact carries history (a slot whose touched bit is clear has zero
   // history: the step zeroes a contact's history when it ends), so only those are read.

@@ -65,7 +65,7 @@ struct StepShared<1> {
   unsigned char queue[kBlock][kMaxTasks];
 };
 
-// The pooled evaluation (CudaExecution::pooled): the touching contacts of all 32 / L
+// The pooled evaluation (CudaExecution::pooling): the touching contacts of all 32 / L
 // particles of a warp are evaluated 32 at a time, whichever particle owns them, so a warp
 // pays ceil(sum of its particles' contacts / 32) rounds of the contact law instead of the
 // largest particle's ceil(contacts / L). end[tile]: the inclusive prefix of the warp's task
@@ -427,7 +427,7 @@ __global__ void __launch_bounds__(kBlock, B) step_kernel(DeviceView d, int cur, 
   if (i < d.n) step_particle<L, Real>(d, cur, table_row, omega, sig, i, tid, sh, tile);
 }
 
-// The step kernel with pooled contact evaluation (PoolShared; CudaExecution::pooled): the
+// The step kernel with pooled contact evaluation (PoolShared; CudaExecution::pooling): the
 // default register budget, every thread of the grid in step_particle (see Pool there).
 template <int L, class Real = double>
 __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
