@@ -28,8 +28,6 @@ struct GridSpec {
   TUMBLER_HD int cells() const { return dims[0] * dims[1] * dims[2]; }
 };
 
-TUMBLER_HD double axis_component(Vec3 v, int axis) { return axis == 0 ? v.x : axis == 1 ? v.y : v.z; }
-
 // The cell coordinate of v along `axis`, clamped to the grid (a grain outside the box,
 // which the instability check stops, still lands in a cell).
 TUMBLER_HD int cell_coord(const GridSpec& g, double v, int axis) {
