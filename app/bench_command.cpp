@@ -50,7 +50,7 @@ struct BenchArgs {
   int lanes = 0;  // 0: chosen from the particle count
   int blocks_per_sm = 0;  // 0: the default register budget
   engine::Pooling pooling = engine::Pooling::Auto;  // --pooled / --no-pooled
-  std::string cell_order = "xyz";  // --cell-order: CudaExecution::cell_order
+  std::string cell_order = "xyz";  // --cell-order: CudaExecution::cell_order (cell_order_of)
   bool shuffled = false;  // every bed in a random particle order (shuffle_particles)
   std::vector<double> sizes;
   std::vector<int> concurrent;
@@ -249,6 +249,11 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
   }
 }
 
+// --cell-order's name (checked by the option) as the engine's choice.
+engine::CellOrder cell_order_of(const BenchArgs& a) {
+  return a.cell_order == "axial" ? engine::CellOrder::Axial : engine::CellOrder::Xyz;
+}
+
 int bench(const BenchArgs& a) {
   apply_threads(a.threads);
   const engine::Backend backend = resolve_backend(a.backend);
@@ -269,7 +274,7 @@ int bench(const BenchArgs& a) {
                             : a.lanes != 0                       ? "--lanes"
                             : a.blocks_per_sm != 0               ? "--blocks-per-sm"
                             : a.path != "auto"                   ? "--path"
-                            : a.cell_order != "xyz"              ? "--cell-order"
+                            : cell_order_of(a) != engine::CellOrder::Xyz ? "--cell-order"
                                                                  : nullptr;
     if (cuda_only) {
       throw engine::InputError("command line", cuda_only,
@@ -287,8 +292,7 @@ int bench(const BenchArgs& a) {
   if (a.reorder_every >= 0) base.neighbours.reorder_every = a.reorder_every;
   const engine::Scene eighth = eighth_scene(base);
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
-                                  a.pooling};
-  if (a.cell_order == "axial") automatic.cell_order = engine::CellOrder::Axial;
+                                  a.pooling, 1, cell_order_of(a)};
   check_cuda_options(automatic);
   const engine::CudaExecution bed_execution{};  // see timed_bed
   const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time);

@@ -657,6 +657,7 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
       {{"bench", "--lanes", "4", "--backend", "cpu"}, "--lanes: expected the CUDA backend"},
       {{"bench", "--blocks-per-sm", "6", "--backend", "cpu"}, "--blocks-per-sm: expected the CUDA backend"},
       {{"bench", "--path", "graph", "--backend", "cpu"}, "--path: expected the CUDA backend"},
+      {{"bench", "--cell-order", "axial", "--backend", "cpu"}, "--cell-order: expected the CUDA backend"},
       {{"confirm", kBaseCase, "--shard", "0/2"}, "'tumbler confirm' does not take these arguments: --shard 0/2"},
       // Quoted where a word holds a space, so the words can be told apart.
       {{"run", kBaseCase, "x y"}, "'tumbler run' does not take this argument: 'x y'"},
