@@ -26,6 +26,7 @@
 #include "engine/scene_file.hpp"
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
+#include "expect_case_within_tolerance.hpp"
 
 namespace {
 
@@ -369,15 +370,17 @@ TEST(CliRun, TinySceneEndToEnd) {
   EXPECT_NEAR(times[1], 0.1, 1e-6);
   EXPECT_NEAR(times[2], 0.2, 1e-6);
 
-  // scripts/plot_bed.py draws the last frame (where Debian's h5py and matplotlib exist).
-  if (std::system("/usr/bin/python3 -c 'import h5py, matplotlib' > /dev/null 2>&1") == 0) {
-    const fs::path png = tmp / "bed.png";
-    const std::string cmd = "/usr/bin/python3 '" + std::string(TUMBLER_SOURCE_DIR) +
-                            "/scripts/plot_bed.py' '" + png.string() + "' '" + out.string() +
-                            "' > /dev/null 2>&1";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-    EXPECT_TRUE(fs::exists(png) && fs::file_size(png) > 1000) << png;
-  }
+  // scripts/plot_bed.py draws the last frame. Without Debian's h5py and matplotlib
+  // (scripts/setup.sh installs them) that part cannot run, and the test says so as a skip
+  // rather than passing (the checks above have run by then).
+  if (std::system("/usr/bin/python3 -c 'import h5py, matplotlib' > /dev/null 2>&1") != 0)
+    GTEST_SKIP() << "python3 h5py / matplotlib missing: scripts/plot_bed.py not checked";
+  const fs::path png = tmp / "bed.png";
+  const std::string cmd = "/usr/bin/python3 '" + std::string(TUMBLER_SOURCE_DIR) +
+                          "/scripts/plot_bed.py' '" + png.string() + "' '" + out.string() +
+                          "' > /dev/null 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  EXPECT_TRUE(fs::exists(png) && fs::file_size(png) > 1000) << png;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -560,7 +563,10 @@ TEST(CliValidate, JsonTableAllPass) {
     for (const char* key : {"expected", "measured", "tolerance"})
       EXPECT_TRUE(c.contains(key) && c[key].is_number()) << key;
     ASSERT_TRUE(c.contains("pass") && c["pass"].is_boolean());
-    EXPECT_TRUE(c["pass"].get<bool>());
+    ASSERT_TRUE(c.contains("tolerance_is_relative") && c["tolerance_is_relative"].is_boolean());
+    expect_case_within_tolerance(c["name"].get<std::string>(), c["expected"].get<double>(),
+                                 c["measured"].get<double>(), c["tolerance"].get<double>(),
+                                 c["tolerance_is_relative"].get<bool>(), c["pass"].get<bool>());
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }

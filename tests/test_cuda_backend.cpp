@@ -14,6 +14,7 @@
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/validation/validation_cases.hpp"
+#include "expect_case_within_tolerance.hpp"
 #include "require_device.hpp"
 
 using namespace engine;
@@ -406,7 +407,7 @@ TEST(CudaBackend, ValidationCasesPassOnTheDevice) {
   const auto cases =
       validation::run_all(Backend::Cuda, std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   for (const auto& c : cases) {
-    EXPECT_TRUE(c.pass) << c.name << ": expected " << c.expected << ", measured " << c.measured;
+    expect_case_within_tolerance(c.name, c.expected, c.measured, c.tolerance, c.relative, c.pass);
   }
 }
 

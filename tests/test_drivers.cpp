@@ -280,9 +280,16 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
   a.set_quiet(true);
   b.set_quiet(true);
   const OptimiseResult ra = run_optimise(seq, a, {}, 1);
+  const int sequential_calls = calls.exchange(0);
   most = 0;
   const OptimiseResult rb = run_optimise(par, b, {}, 3);
   EXPECT_GE(most.load(), 2);  // the three searches really overlapped
+  // Each point simulated once in either run: the concurrent searches simulate no point
+  // twice, and a repeat of a search is answered from its cache alone.
+  EXPECT_GT(sequential_calls, 3);
+  EXPECT_EQ(calls.exchange(0), sequential_calls);
+  run_optimise(par, b, {}, 3);
+  EXPECT_EQ(calls.load(), 0);
   ASSERT_EQ(ra.searches.size(), rb.searches.size());
   for (std::size_t i = 0; i < ra.searches.size(); ++i) {
     EXPECT_EQ(ra.searches[i].best_values, rb.searches[i].best_values);
@@ -293,7 +300,9 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
 
   std::vector<PointRequest> batch;
   for (int k = 0; k < 12; ++k) batch.push_back({{0.2 + 0.05 * k, 0.5, 2.0 + k % 3}, 1});
-  Evaluator c(par, runner);
+  TempDir batch_dir;  // a cache of its own: none of the searches' points in it
+  const Study fresh = read_study_file(write_study(batch_dir.path, block));
+  Evaluator c(fresh, runner);
   c.set_quiet(true);
   std::vector<int> order;
   const auto evals = evaluate_points(batch, c, [&](int i, int, const Evaluation&) { order.push_back(i); }, 4);
@@ -303,6 +312,9 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
     EXPECT_EQ(evals[k].objective, analytic(batch[k].values[0], 0.5, static_cast<int>(batch[k].values[2])));
     EXPECT_EQ(order[k], static_cast<int>(k));  // reported in request order
   }
+  EXPECT_EQ(calls.exchange(0), 12);  // twelve distinct points, each simulated once
+  evaluate_points(batch, c, [](int, int, const Evaluation&) {}, 4);
+  EXPECT_EQ(calls.load(), 0);  // and then cached
 }
 
 // --threads N sets OpenMP's count on the calling thread only; the threads that run

@@ -5,7 +5,8 @@
 // window is a sanity range only: a factor-2 error in either friction law stays inside it
 // (mu_s halved: 30.9 degrees, no rolling friction: 35.2; CPU backend on the 2-vCPU
 // development VM, 2026-12-16), so the
-// second test asks for the angle's response to friction, which a broken law would not give.
+// test also asks for the angle's response to either friction, which a law that ignored it
+// would not give.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -45,4 +46,15 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
   const double lower = validation::revolution_angle_of_repose(slippery, Backend::Cpu).angle_degrees;
   std::printf("with half the sliding friction: %.1f deg\n", lower);
   EXPECT_LT(lower, angle - 4.0);
+
+  // Without rolling friction the angle must fall too: by at least 1.7 degrees, half of what
+  // this scene measured (38.6 -> 35.2; the CPU run is deterministic at one thread, so the
+  // margin is against a change of the physics, not against noise). A law that dropped the
+  // rolling torque, or whose cap kept it from acting, would not lower it.
+  Scene free_rolling = s;
+  free_rolling.particle_particle.rolling_friction = 0.0;
+  free_rolling.particle_wall.rolling_friction = 0.0;
+  const double rolling_off = validation::revolution_angle_of_repose(free_rolling, Backend::Cpu).angle_degrees;
+  std::printf("without rolling friction: %.1f deg\n", rolling_off);
+  EXPECT_LT(rolling_off, angle - 1.7);
 }

@@ -187,6 +187,10 @@ TEST(EngineInvariants, ContinuingFromASavedStateIsTheUninterruptedRun) {
     ASSERT_EQ(sa.position[i].y, sb.position[i].y) << "particle " << i;
     ASSERT_EQ(sa.position[i].z, sb.position[i].z) << "particle " << i;
     ASSERT_EQ(sa.velocity[i].x, sb.velocity[i].x) << "particle " << i;
+    ASSERT_EQ(sa.velocity[i].y, sb.velocity[i].y) << "particle " << i;
+    ASSERT_EQ(sa.velocity[i].z, sb.velocity[i].z) << "particle " << i;
+    ASSERT_EQ(sa.angular_velocity[i].x, sb.angular_velocity[i].x) << "particle " << i;
+    ASSERT_EQ(sa.angular_velocity[i].y, sb.angular_velocity[i].y) << "particle " << i;
     ASSERT_EQ(sa.angular_velocity[i].z, sb.angular_velocity[i].z) << "particle " << i;
     ASSERT_EQ(sa.species[i], sb.species[i]) << "particle " << i;
   }
@@ -297,7 +301,8 @@ TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
 
 // SPEC §4: the rolling torque must never reverse the relative rotation in one step, also
 // when several contacts act on the same spin (each takes a share of the cap). Rolling
-// friction alone (mu_s = 0): the spin may only shrink and never change sign.
+// friction alone (mu_s = 0): the spin may only shrink and never change sign. It must also
+// shrink: a law without rolling torque would keep the spin and pass the first two checks.
 namespace {
 void expect_spin_decays_without_reversal(CpuSimulation& sim, std::size_t index, Vec3 w0) {
   double last = norm(w0);
@@ -308,6 +313,7 @@ void expect_spin_decays_without_reversal(CpuSimulation& sim, std::size_t index, 
     ASSERT_LE(norm(w), last * (1 + 1e-12)) << "grew at step " << step;
     last = norm(w);
   }
+  EXPECT_LT(last, 0.5 * norm(w0)) << "the rolling torque did not slow the spin";
 }
 }  // namespace
 
@@ -347,6 +353,9 @@ TEST(EngineInvariants, RollingFrictionNeverReversesSpinWithSixNeighbours) {
   std::vector<Vec3> w(7);
   w[0] = w0;
   CpuSimulation sim(s);
+  sim.set_state(x, std::vector<Vec3>(7), w, std::vector<double>(7, kR));
+  sim.advance(1);
+  ASSERT_EQ(sim.diagnostics().contacts, 6);  // the six pairs (counted once each)
   sim.set_state(x, std::vector<Vec3>(7), w, std::vector<double>(7, kR));
   expect_spin_decays_without_reversal(sim, 0, w0);
 }

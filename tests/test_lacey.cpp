@@ -41,7 +41,7 @@ TEST(Lacey, SegregatedBedIsZero) {
   const auto r = lacey_index_cells(pos, sp, R, L, C, 10);
   EXPECT_EQ(r.counted_cells, 1000);
   EXPECT_NEAR(r.p, 0.5, 1e-12);
-  EXPECT_LT(std::abs(r.index), 0.02);
+  EXPECT_LT(std::abs(r.index), 1e-12);  // every cell pure: s^2 = s0^2 exactly, M = 0
 }
 
 TEST(Lacey, RandomLabelsGiveOneWithinSamplingError) {

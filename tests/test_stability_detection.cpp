@@ -370,16 +370,21 @@ TEST(StabilityDetection, TwelveHertzStepsAreCaughtWithinTheLanding) {
 }
 
 // dt_H / 10 and 3 dt_H run clean through the landing and a turn of the drum; 3 dt_H
-// survives because its stability number stays below 1/2 (0.45 over 0.4 s; dt_H is a Hertz
-// estimate with a safety factor of 0.1, the grains' actual contacts are softer than its
-// 0.1 R overlap).
+// survives because its stability number stays below the criterion's 1 (it measured 0.45
+// over 0.4 s, docs/speed_accuracy.md; dt_H is a Hertz estimate with a safety factor of 0.1,
+// the grains' actual contacts are softer than its 0.1 R overlap). The number is
+// dt (dt + 2 gamma_n) sum k / 4m (engine/scene.hpp): here dt_H is about 4e-5 s and gamma_n
+// 1e-5 s, so at a tenth of dt_H the factor dt (dt + 2 gamma_n) is 1/175 of that at 3 dt_H,
+// and with contacts of about the same stiffness the number stays below 1/175 of what 3 dt_H
+// may reach without being caught (0.01 leaves room for the stiffer contacts of another
+// trajectory).
 TEST(StabilityDetection, TenthAndThreeHertzStepsRunClean) {
   const Outcome tenth = run_for(tiny_baffled(0.1), 0.1);
   EXPECT_FALSE(tenth.caught) << tenth.cause << " at step " << tenth.step;
   EXPECT_LT(tenth.largest_stability_number, 0.01);
   const Outcome three = run_for(tiny_baffled(3.0), 0.1);
   EXPECT_FALSE(three.caught) << three.cause << " at step " << three.step;
-  EXPECT_LT(three.largest_stability_number, 0.5);
+  EXPECT_LT(three.largest_stability_number, 1.0);
   EXPECT_GT(three.largest_stability_number, 0.0);  // contacts were there to measure
 }
 

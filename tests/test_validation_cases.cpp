@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "engine/validation/validation_cases.hpp"
+#include "expect_case_within_tolerance.hpp"
 
 using namespace engine;
 using namespace engine::validation;
@@ -15,6 +16,29 @@ constexpr double kR = 0.0015, kM = 2500.0 * 4.0 / 3.0 * kPi * kR * kR * kR;
 constexpr double kG = 9.81;
 const ContactSpec kSpec{};  // the base-case material (SPEC §5)
 }  // namespace
+
+// judge(), which `tumbler validate` and the device tests report, on cases whose verdict is
+// known: inside and outside a relative and an absolute tolerance, and a measurement that
+// is not finite.
+TEST(Validation, JudgePassesWithinTheToleranceOnly) {
+  auto verdict = [](double expected, double measured, double tolerance, bool relative) {
+    CaseResult c;
+    c.expected = expected;
+    c.measured = measured;
+    c.tolerance = tolerance;
+    c.relative = relative;
+    c.pass = !judge(c).pass;  // judge must overwrite whatever came in
+    return judge(c).pass;
+  };
+  EXPECT_TRUE(verdict(2.0, 2.019, 0.01, true));   // 0.95 % off, 1 % allowed
+  EXPECT_FALSE(verdict(2.0, 2.021, 0.01, true));  // 1.05 % off
+  EXPECT_FALSE(verdict(-2.0, -1.97, 0.01, true));  // relative to |expected|
+  EXPECT_TRUE(verdict(0.0, 4e-10, 1e-9, false));  // absolute
+  EXPECT_FALSE(verdict(0.0, 2e-9, 1e-9, false));
+  EXPECT_FALSE(verdict(0.0, 1e-300, 0.5, true));   // relative to an expected 0: exact only
+  EXPECT_FALSE(verdict(1.0, std::nan(""), 1e9, false));
+  EXPECT_FALSE(verdict(1.0, INFINITY, INFINITY, false));
+}
 
 TEST(Validation, RestitutionMatchesIndependentIntegrationAndFallsWithSpeed) {
   double last_pp = 1.0, last_pw = 1.0;
@@ -75,7 +99,7 @@ TEST(Validation, SphereRestingInDrumDoesNotCreepAndSitsAtHertzOverlap) {
 
 TEST(Validation, BaseCaseCountAndTimeStepCriteria) {
   for (const CaseResult& c : base_case_checks(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json")) {
-    EXPECT_TRUE(c.pass) << c.name << ": expected " << c.expected << ", measured " << c.measured;
+    expect_case_within_tolerance(c.name, c.expected, c.measured, c.tolerance, c.relative, c.pass);
   }
 }
 
