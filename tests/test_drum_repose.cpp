@@ -3,7 +3,7 @@
 // regime of glass beads at Froude ~ 0.05; literature values for such beads lie in 20-35,
 // this scene's softened grains with mu_s = 0.3 and rolling friction measure 38.6). That
 // window is a sanity range only: a factor-2 error in either friction law stays inside it
-// (mu_s halved: 30.9 degrees, no rolling friction: 35.2; CPU backend on the 2-vCPU
+// (mu_s halved: 30.9 degrees, no rolling friction: 35.1; CPU backend on the 2-vCPU
 // development VM, 2026-12-16), so the
 // test also asks for the angle's response to either friction, which a law that ignored it
 // would not give.
@@ -48,7 +48,7 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
   EXPECT_LT(lower, angle - 4.0);
 
   // Without rolling friction the angle must fall too: by at least 1.7 degrees, half of what
-  // this scene measured (38.6 -> 35.2; the CPU run is deterministic at one thread, so the
+  // this scene measured (38.6 -> 35.1; the CPU run is deterministic at one thread, so the
   // margin is against a change of the physics, not against noise). A law that dropped the
   // rolling torque, or whose cap kept it from acting, would not lower it.
   Scene free_rolling = s;
