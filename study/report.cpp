@@ -92,23 +92,31 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     const auto result = [&e](double v) { return e.evaluated ? v : NAN; };
     t.put("t90_raw_s", result(r.mixing.t_raw));
     t.put("t90_fit_s", result(r.mixing.t_fit));
+    // SPEC §6: the mixing times in seconds and in revolutions of the drum.
+    t.put("t90_raw_revolutions", result(r.mixing.t_raw_revolutions));
     t.put("t90_fit_revolutions", result(r.mixing.t_fit_revolutions));
     t.put("t95_raw_s", result(r.mixing95.t_raw));
     t.put("t95_fit_s", result(r.mixing95.t_fit));
+    t.put("t95_raw_revolutions", result(r.mixing95.t_raw_revolutions));
+    t.put("t95_fit_revolutions", result(r.mixing95.t_fit_revolutions));
     t.put("k_per_s", result(r.mixing.k));
     t.put("m0", result(r.mixing.m0));
     t.put("fit_rms", result(r.mixing.fit_rms));
     t.put("censored", result(r.mixing.censored ? 1.0 : 0.0));
     t.put("particle_count", result(static_cast<double>(r.particle_count)));
     t.put("dt_s", scene_number(scene, "/time/dt"));
-    double dt_hertz = NAN;
+    // SPEC §4: both time-step criteria of every scene evaluated.
+    double dt_hertz = NAN, dt_rayleigh = NAN;
     if (scene.is_object() && !scene.empty()) {
       try {
-        dt_hertz = engine::time_step_criteria(engine::scene_from_json(scene, "cache")).hertz;
+        const engine::TimeStepCriteria c = engine::time_step_criteria(engine::scene_from_json(scene, "cache"));
+        dt_hertz = c.hertz;
+        dt_rayleigh = c.rayleigh;
       } catch (const std::exception&) {
-        // a scene from another schema: leave the criterion unknown
+        // a scene from another schema: leave the criteria unknown
       }
     }
+    t.put("dt_rayleigh_s", dt_rayleigh);
     t.put("dt_hertz_s", dt_hertz);
     t.put("dt_over_dt_hertz", scene_number(scene, "/time/dt") / dt_hertz);
     t.put("youngs_modulus_pa", scene_number(scene, "/particles/youngs_modulus"));

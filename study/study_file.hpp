@@ -30,8 +30,9 @@
 //   (the first 2000 combinations; study_file.cpp, check_points_together).
 // - The blocks "optimise", "sweep", "sample" are optional, but only the block of the
 //   chosen driver may appear. optimise needs at least one continuous parameter; its
-//   "start" defaults to the midpoint of the bounds; an empty "initial_step" leaves the
-//   step to NLopt. maxeval counts the evaluations of one continuous search (there is one
+//   "start" defaults to the midpoint of the bounds; an empty "initial_step" gives a
+//   quarter of each bound's range (study/drivers.cpp; not NLopt's own guess, which depends
+//   on how far the start lies from the bounds; GN_DIRECT_L takes no step). maxeval counts the evaluations of one continuous search (there is one
 //   search per combination of the integer parameters).
 // - A parameter may also name a string field ("path": "/numerics/force_precision") with
 //   "values" a list of its allowed strings: a categorical parameter (see Parameter).

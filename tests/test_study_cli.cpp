@@ -629,6 +629,21 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
     const double dt = std::stod(row.at("dt_s")), dt_h = std::stod(row.at("dt_hertz_s"));
     EXPECT_LE(dt, 0.08 * dt_h * (1 + 1e-12));
     EXPECT_GT(dt, 0.08 * dt_h / 2.5);  // the next 1-2-5 value down is at most 2.5x smaller
+    // Both criteria are reported (SPEC §4). For one material they scale alike with Y, R and
+    // rho, so their ratio is nu's alone: dt_R / dt_H = pi sqrt(2 (1 + nu)) /
+    // ((0.8766 + 0.163 nu) 0.1 sqrt(20 pi (1 - nu^2))), 7.2385 at this scene's nu = 0.3
+    // (SPEC §4's two formulas; the walls are of the grains' material).
+    const double nu = 0.3, pi = 3.141592653589793;
+    const double ratio = pi * std::sqrt(2 * (1 + nu)) / ((0.8766 + 0.163 * nu) * 0.1 * std::sqrt(20 * pi * (1 - nu * nu)));
+    EXPECT_NEAR(std::stod(row.at("dt_rayleigh_s")) / dt_h, ratio, 1e-9 * ratio);
+    // The mixing times in revolutions too (SPEC §6): seconds x omega / 2 pi, the same
+    // factor for every column of the row.
+    const double per_s = std::stod(row.at("t90_fit_revolutions")) / std::stod(row.at("t90_fit_s"));
+    EXPECT_NEAR(per_s, 30.0 / 60.0, 1e-12);  // 30 rpm
+    EXPECT_NEAR(std::stod(row.at("t95_fit_revolutions")), per_s * std::stod(row.at("t95_fit_s")), 1e-9);
+    if (!row.at("t90_raw_s").empty()) {
+      EXPECT_NEAR(std::stod(row.at("t90_raw_revolutions")), per_s * std::stod(row.at("t90_raw_s")), 1e-9);
+    }
   }
   EXPECT_EQ(seeds, (std::vector<std::string>{"1", "2"}));
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 6u);  // 4 screened + 2 confirmed
