@@ -72,7 +72,7 @@ void add_pooling_options(CLI::App& cmd, engine::Pooling& value) {
       "--pooled", [&value] { value = engine::Pooling::On; },
       "CUDA: evaluate the contacts of a warp's particles 32 at a time, whoever owns them (1 or 4 "
       "lanes, graph or plain path, default budget); default: pooled where measured faster (one "
-      "lane with more than 5e5 particles on the card, engine/cuda_execution.hpp resolved_pooled)");
+      "lane with more than 7e4 particles on the card, engine/cuda_execution.hpp pools_by_default)");
   CLI::Option* off = cmd.add_flag_callback(
       "--no-pooled", [&value] { value = engine::Pooling::Off; },
       "CUDA: evaluate each particle's contacts by its own threads (the per-particle evaluation)");

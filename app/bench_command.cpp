@@ -84,7 +84,7 @@ std::string describe(engine::Backend backend, const engine::CudaExecution& e, co
   const bool float_forces = scene.numerics.force_precision == engine::ForcePrecision::Float;
   s << engine::to_string(engine::resolved_step_path(e, particles, float_forces))
     << (e.path == engine::StepPath::Auto ? " (auto)" : "") << ", "
-    << engine::threads_per_particle(e, particles) << " threads/particle"
+    << engine::threads_per_particle(e, particles, float_forces) << " threads/particle"
     << (e.threads_per_particle == 0 ? " (auto)" : "");
   if (e.blocks_per_sm > 0) s << ", " << e.blocks_per_sm << " blocks/SM";
   if (engine::resolved_pooled(e, particles, float_forces)) {

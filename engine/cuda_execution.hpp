@@ -14,7 +14,7 @@ enum class StepPath {
 };
 
 enum class Pooling {
-  Auto,  // pooled where measured faster: one thread per particle on a full card (resolved_pooled)
+  Auto,  // pooled where measured faster: one thread per particle above 7e4 particles on the card (pools_by_default)
   On,
   Off,
 };
@@ -80,62 +80,83 @@ inline bool two_lanes_compiled(const CudaExecution& e) {
   return e.pooling != Pooling::On && e.blocks_per_sm != 6 && e.blocks_per_sm != 8;
 }
 
+
+// Above this many particles on the card (a scene's times concurrent_scenes) the default
+// evaluation is pooled at one thread per particle, on the graph path (pools_by_default).
+// Measured on an H100 on 2026-12-17 (session 29, bench/RESULTS.md; concurrent base cases
+// after 0.5 s of flow, µs per step of all, pooled at 1 lane against the per-particle
+// default of 2 lanes, two runs each): 4 scenes (56,120 particles) 36.5 against 32.2
+// (pooled 13 % slower; settled 34.3 against 30.5), 6 (84,180) 49.8 and 48.8 against 49.8
+// and 49.7 (equal), 8 (112,240) 58.8 and 59.7 against 66.1 and 66.2 (1.11x), 12, 16 and
+// 24 within 3 % either way, 28 215 against 230 and 32 244 against 264 (1.08x); one
+// 98,210-particle drum 58.0 against 63.7 µs on the persistent path it took before
+// (1.10x); 996,130 particles 384 against 408 µs settled and 394 against 433 flowing (H200,
+// session 28). The boundary lies between the 4 and the 6 scenes; nothing measured closer.
+inline constexpr double kPooledAbove = 7e4;
+
 // The particles on the card: a scene's times the scenes sharing it.
 inline double particles_on_card(const CudaExecution& e, long long particles) {
   return static_cast<double>(particles) * (e.concurrent_scenes > 1 ? e.concurrent_scenes : 1);
 }
 
+// Whether the defaults choose the pooled evaluation at one lane on the graph path: pooling,
+// lanes and path left to the defaults (or chosen as one lane, a path other than the
+// persistent one), double forces and the default register budget (where the pooled
+// kernel exists), and more than kPooledAbove particles on the card.
+inline bool pools_by_default(const CudaExecution& e, long long particles, bool float_forces) {
+  return e.pooling == Pooling::Auto && !float_forces && (e.blocks_per_sm == 0 || e.blocks_per_sm == 4) &&
+         (e.threads_per_particle == 0 || e.threads_per_particle == 1) && e.path != StepPath::Persistent &&
+         particles_on_card(e, particles) > kPooledAbove;
+}
+
 // Threads per particle when CudaExecution::threads_per_particle is 0, from the particles
-// on the card (a scene's particles times concurrent_scenes). Few particles leave the card
-// latency-bound and want several threads per particle; many fill it, and one thread per
-// particle does the least work per particle-step. Measured on an H200 on 2026-12-16
-// (session 20, bench/RESULTS.md): one base case (14,030 particles) 15.7 µs per step with 4 lanes,
-// 19.8 with 2; 4, 16 and 32 concurrent base cases fastest with 2 lanes (29.3, 111.5,
-// 217.6 µs per step of all, against 32.8, 132.8, 264.0 with 4 and 36.0, 114.3, 232.4
-// with 1); 98,210 particles 55.2 µs (1 lane), 55.9 (2), 65.8 (4); 996,130 particles
-// 381 (1), 470 (2). The 3e4 boundary lies between the one- and four-scene measurements
-// (nothing measured closer), 5e5 between 32 base cases (4.5e5, 2 best) and 1e6 (1 best);
-// at 98,210 particles 1 and 2 lanes are within 1.2 %.
+// on the card. Few particles leave the card latency-bound and want several threads per
+// particle; many fill it, and one thread per particle does the least work per
+// particle-step, pooled where the default pools (pools_by_default above). Measured on an
+// H200 on 2026-12-16 (session 20, bench/RESULTS.md, per particle): one base case (14,030
+// particles) 15.7 µs per step with 4 lanes, 19.8 with 2; 4, 16 and 32 concurrent base
+// cases fastest with 2 lanes (29.3, 111.5, 217.6 µs per step of all, against 32.8, 132.8,
+// 264.0 with 4 and 36.0, 114.3, 232.4 with 1); 98,210 particles 55.2 µs (1 lane), 55.9
+// (2), 65.8 (4); 996,130 particles 381 (1), 470 (2). The 3e4 boundary lies between the
+// one- and four-scene measurements (nothing measured closer). Without pooling (float
+// forces, --no-pooled, a register budget or path without a pooled kernel) 2 lanes are
+// kept up to 5e5, between 32 base cases (4.5e5, 2 best) and 1e6 (1 best).
 // Where no 2-lane kernel exists (two_lanes_compiled), 1 is taken where the rule says 2.
-inline int threads_per_particle(const CudaExecution& e, long long particles) {
+inline int threads_per_particle(const CudaExecution& e, long long particles, bool float_forces) {
   if (e.threads_per_particle > 0) return e.threads_per_particle;
+  if (pools_by_default(e, particles, float_forces)) return 1;
   const double on_card = particles_on_card(e, particles);
   const int lanes = on_card <= 3e4 ? 4 : on_card <= 5e5 ? 2 : 1;
   return lanes == 2 && !two_lanes_compiled(e) ? 1 : lanes;
 }
 
-// The step path when CudaExecution::path is Auto: the persistent kernel for a scene alone
-// on the card (concurrent_scenes 1) of at most 2e5 particles where one is compiled
-// (double forces, not pooled, the default register budget), else the graph. Why, measured
-// (bench/RESULTS.md): one base case 16.4 µs per step persistent against 19.1 graph (H100,
-// 2026-12-14), 12.84 against 15.70 (H200, 2026-12-16); 98,210 particles 81.6 against
-// 85.8, but 996,130 particles 655 against 614 (H100, 2026-12-14); and cooperative launches
-// of concurrent scenes serialise (4 base cases 65.5 µs per step of all against 42.2).
+// The step path when CudaExecution::path is Auto: the graph where the default pools
+// (pools_by_default: the pooled kernel runs on the graph and plain paths); else the
+// persistent kernel for a scene alone on the card (concurrent_scenes 1) of at most 2e5
+// particles where one is compiled (double forces, not pooled, the default register
+// budget), else the graph. Why, measured (bench/RESULTS.md): one base case 16.4 µs per
+// step persistent against 19.1 graph (H100, 2026-12-14), 12.84 against 15.70 (H200,
+// 2026-12-16); 98,210 particles 81.6 against 85.8, but 996,130 particles 655 against 614
+// (H100, 2026-12-14); and cooperative launches of concurrent scenes serialise (4 base
+// cases 65.5 µs per step of all against 42.2).
 inline StepPath resolved_step_path(const CudaExecution& e, long long particles, bool float_forces) {
   if (e.path != StepPath::Auto) return e.path;
+  if (pools_by_default(e, particles, float_forces)) return StepPath::Graph;
   const bool persistent_kernel =
       !float_forces && e.pooling != Pooling::On && (e.blocks_per_sm == 0 || e.blocks_per_sm == 4);
   const bool alone = e.concurrent_scenes <= 1 && particles <= 200000;
   return persistent_kernel && alone ? StepPath::Persistent : StepPath::Graph;
 }
 
-// Whether the step evaluates its contacts pooled. On and Off as asked; Auto pools where
-// it was measured faster: one thread per particle (chosen or given) with more than 5e5
-// particles on the card, on the graph or plain path, with double forces and the default
-// register budget. Measured on an H200 on 2026-12-17 (session 28, bench/RESULTS.md, three
-// runs each, medians of 3): 996,130 particles, 1 lane, 384 against 408 µs per step on the
-// settled bed and 394 against 433 after 0.5 s of flow. So more than 35 concurrent base
-// cases (over 5e5 particles on the card, one lane each) pool too: not measured. Left per particle: one scene of the
-// base case (4 lanes: 15.97 against 15.73 µs settled, 16.27 against 16.72 flowing, within
-// 3 % either way; the persistent path it takes alone has no pooled kernel), and 16
-// concurrent base cases (224,480 particles; pooled at 1 lane 117.7 against 115.6 µs per step
-// of all with 2 lanes settled, 116.3 against 123.6 flowing): one mixed result, 4 and 32
-// scenes not yet measured.
+// Whether the step evaluates its contacts pooled: On and Off as asked; Auto where the
+// defaults pool (pools_by_default: one lane, more than kPooledAbove particles on the
+// card, graph or plain path, double forces, the default register budget). Left per
+// particle by Auto: up to 5 concurrent base cases (4 measured 13 % slower pooled), one
+// base case alone (4 lanes on the persistent path, 12.9-13.4 µs against about 16 pooled on
+// the graph; the persistent path has no pooled kernel).
 inline bool resolved_pooled(const CudaExecution& e, long long particles, bool float_forces) {
   if (e.pooling != Pooling::Auto) return e.pooling == Pooling::On;
-  if (float_forces || (e.blocks_per_sm != 0 && e.blocks_per_sm != 4)) return false;
-  if (threads_per_particle(e, particles) != 1 || particles_on_card(e, particles) <= 5e5) return false;
-  return resolved_step_path(e, particles, float_forces) != StepPath::Persistent;
+  return pools_by_default(e, particles, float_forces);
 }
 
 inline const char* to_string(StepPath p) {

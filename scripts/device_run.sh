@@ -247,7 +247,7 @@ for s in $stages; do
       STOP_ON_FAIL= step synccheck_graph compute-sanitizer --tool synccheck --error-exitcode 9 --print-limit 4 $S --path graph --lanes 4
       sync_probe
       # The pooled kernel's warp-level exchanges run on a tiny scene only under --pooled (the
-      # default pools above 5e5 particles): racecheck and synccheck see them through bench.
+      # default pools above 7e4 particles on the card): racecheck and synccheck see them through bench.
       P="$B/tumbler bench --backend cuda --base-case tests/scenes/sanitizer_tiny.json --skip-base --settle-time 0.001 --steps 100 --repeats 1 --concurrent 1 --path plain --pooled"
       step racecheck_pooled4 compute-sanitizer --tool racecheck --error-exitcode 9 $P --lanes 4
       step synccheck_pooled4 compute-sanitizer --tool synccheck --error-exitcode 9 $P --lanes 4

@@ -190,10 +190,10 @@ TEST(CudaBackend, RebuildsMatchCpu) {
 // combinations it is not compiled for are refused.
 TEST(CudaBackend, PooledContactsMatchCpu) {
   REQUIRE_DEVICE();
-  // The default execution with 40 scenes' particles on the card (561,200: one lane, and
-  // pooled by Pooling::Auto, resolved_pooled), as a study with --concurrent 40 runs it.
+  // The default execution with 8 scenes' particles on the card (112,240: one lane, and
+  // pooled by Pooling::Auto, pools_by_default), as a study with --concurrent 8 runs it.
   CudaExecution crowded;
-  crowded.concurrent_scenes = 40;
+  crowded.concurrent_scenes = 8;
   ASSERT_TRUE(engine::resolved_pooled(crowded, 14030, false));
   expect_device_matches_cpu(base_case_for_comparison(),
                             {CudaExecution{1, StepPath::Graph, 0, engine::Pooling::On}, CudaExecution{4, StepPath::Graph, 0, engine::Pooling::On},

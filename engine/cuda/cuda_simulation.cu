@@ -196,7 +196,7 @@ class CudaSimulation final : public Simulation {
     walls_ = make_wall_set(scene);
     InitialPacking packing = initial_packing(scene);
     const std::size_t n = packing.position.size();
-    lanes_ = threads_per_particle(execution, n);
+    lanes_ = threads_per_particle(execution, n, float_forces_);
     path_ = resolved_step_path(execution, static_cast<long long>(n), float_forces_);
     if (path_ == StepPath::Persistent && execution.path == StepPath::Auto && !cooperative_launch()) {
       path_ = StepPath::Graph;  // the default falls back; an explicit persistent path is refused below
