@@ -11,26 +11,21 @@
 # TUMBLER_CUDA_FMAD, engine/cuda/CMakeLists.txt), built in build-fmad/ and packed as
 # .devpack_fmad.tar.xz (holding .devpack/, like the main pack), the A side of
 # `AB_A=.devpack_fmad scripts/device_ab.sh`; carry it beside .devpack.tar.xz.
-# --prefetch: likewise with the experiment TUMBLER_CUDA_PREFETCH (phase 1 asks L1 for a
-# touching contact's partner state), in build-prefetch/, packed as .devpack_prefetch.tar.xz
-# for `AB_A=.devpack_prefetch scripts/device_ab.sh`.
-#   bash scripts/device_pack.sh [--cpu-tests | --fmad | --prefetch]
+#   bash scripts/device_pack.sh [--cpu-tests | --fmad]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 devpack=../shared/device/devpack
 [ -x "$devpack" ] || { echo "device_pack.sh: $devpack not found (../shared/GPU.md)" >&2; exit 2; }
 export PATH=/usr/local/cuda/bin:$PATH
-bdir=build fmad=OFF prefetch=OFF stage=. archive=.devpack.tar.xz other=.devpack_fmad.tar.xz cpu_tests=
+bdir=build fmad=OFF stage=. archive=.devpack.tar.xz other=.devpack_fmad.tar.xz cpu_tests=
 case "$*" in
   "") ;;
   --cpu-tests) cpu_tests=1 ;;
   --fmad) bdir=build-fmad fmad=ON stage=build-fmad/stage archive=.devpack_fmad.tar.xz other=.devpack.tar.xz
           mkdir -p "$stage" ;;
-  --prefetch) bdir=build-prefetch prefetch=ON stage=build-prefetch/stage archive=.devpack_prefetch.tar.xz
-              other=.devpack.tar.xz; mkdir -p "$stage" ;;
-  *) echo "usage: bash scripts/device_pack.sh [--cpu-tests | --fmad | --prefetch]" >&2; exit 2 ;;
+  *) echo "usage: bash scripts/device_pack.sh [--cpu-tests | --fmad]" >&2; exit 2 ;;
 esac
-cmake -S . -B "$bdir" -DCMAKE_BUILD_TYPE=Release -DTUMBLER_CUDA=ON -DTUMBLER_CUDA_FMAD=$fmad -DTUMBLER_CUDA_PREFETCH=$prefetch > /dev/null
+cmake -S . -B "$bdir" -DCMAKE_BUILD_TYPE=Release -DTUMBLER_CUDA=ON -DTUMBLER_CUDA_FMAD=$fmad > /dev/null
 bins="app/tumbler tests/cuda_tests tests/synccheck_conditional_probe"
 [ -n "$cpu_tests" ] && bins="$bins tests/unit_tests tests/physics_tests tests/cli_tests"
 targets=$(for b in $bins; do basename "$b"; done)

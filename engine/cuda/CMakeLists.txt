@@ -14,11 +14,6 @@ if(TUMBLER_CUDA_FMAD)
 else()
   set(tumbler_fmad --fmad=false)
 endif()
-# TUMBLER_CUDA_PREFETCH=ON (off by default): phase 1 of the step asks L1 for the state a
-# touching contact's evaluation will load (engine/cuda/step_kernels.cuh, prefetch_l1). An
-# experiment written in session 28, not yet timed on a GPU (scripts/device_pack.sh
-# --prefetch, scripts/device_ab.sh); the results are the same either way.
-option(TUMBLER_CUDA_PREFETCH "prefetch touching contacts' partner state into L1 in the step kernel (experiment)" OFF)
 find_package(CUDAToolkit REQUIRED)
 add_library(tumbler_cuda
   bandwidth_probe.cu
@@ -28,7 +23,4 @@ add_library(tumbler_cuda
 target_link_libraries(tumbler_cuda PUBLIC tumbler_engine CUDA::cudart_static PRIVATE tumbler_warnings)
 target_compile_options(tumbler_cuda PRIVATE
   $<$<COMPILE_LANGUAGE:CUDA>:${tumbler_fmad} -lineinfo -Xptxas=-v --expt-relaxed-constexpr>)
-if(TUMBLER_CUDA_PREFETCH)
-  target_compile_definitions(tumbler_cuda PRIVATE TUMBLER_CUDA_PREFETCH=1)
-endif()
 set_target_properties(tumbler_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)

@@ -77,20 +77,6 @@ struct PoolShared {
   double part[kBlock / 32][32][8];
 };
 
-// Asks the SM's L1 for the line holding p, without waiting for it: what a touching
-// contact's evaluation will load (the partner's velocity, spin and contact count, the
-// pair's history) is requested as soon as phase 1 finds the contact, so that phase 2's
-// dependent loads hit L1 instead of waiting on L2 (ncu at 1e6 particles, session 28: 46 %
-// of the step kernel's stall cycles wait on L1TEX, the first use of a partner's state
-// most). The lane that evaluates the contact (per tile or pooled) is on the same SM.
-// The experiment TUMBLER_CUDA_PREFETCH (engine/cuda/CMakeLists.txt) compiles it in; not yet
-// timed on a GPU, so off by default. It changes no result: a prefetch loads nothing.
-__device__ inline void prefetch_l1([[maybe_unused]] const void* p) {
-#ifdef TUMBLER_CUDA_PREFETCH
-  asm volatile("prefetch.global.L1 [%0];" ::"l"(p));
-#endif
-}
-
 // One queued contact of particle i (state si), entry p of its tile's queue (block-level
 // tile index `slot`): its kinematics (a pair or a wall), the shared law with the contact's
 // history updated in place, and the overlap / d it reached. Both evaluations of phase 2 (per
@@ -301,12 +287,6 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
         const int p = tasks + __popc(m & below);
         queue[tid][p] = static_cast<unsigned char>(k);
         if constexpr (L > 1) sh.partner[tid][p] = cand[q];
-        if constexpr (!TouchOnly) {
-          prefetch_l1(&d.v[cur][cand[q]]);
-          prefetch_l1(&d.w[cur][cand[q]]);
-          prefetch_l1(&d.contacts[cur][cand[q]]);
-          prefetch_l1(&d.hist[k * n + i]);
-        }
       }
       tasks += __popc(m);
       now |= static_cast<unsigned long long>(m) << base;
