@@ -416,7 +416,7 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--cell-order", args->cell_order,
                   "CUDA: how the device numbers its cells, so the particles' order after a sort by "
                   "cell: xyz (x fastest; the default) or axial (along the drum's axis first, the "
-                  "initial lattice's order; an experiment, engine/cuda/cell_grid.hpp)")
+                  "initial lattice's order; measured mixed, engine/cuda/cell_grid.hpp)")
       ->check(CLI::IsMember({"xyz", "axial"}));
   cmd->add_flag("--shuffled", args->shuffled,
                   "time every bed with its particles in a random order (the memory layout of a "

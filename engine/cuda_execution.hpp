@@ -20,8 +20,10 @@ enum class Pooling {
 };
 
 // How the device numbers its cells, which sets the particles' order after a sort by cell
-// (engine/cuda/cell_grid.hpp): x fastest (the default), or along the drum's axis first (an
-// experiment, bench --cell-order axial). The same results either way.
+// (engine/cuda/cell_grid.hpp): x fastest (the default), or along the drum's axis first
+// (bench --cell-order axial; measured mixed on an H100 in session 29, bench/RESULTS.md:
+// 3-4 % faster on shuffled base-case beds, 1-4 % slower on flowing ones and at 1e6
+// particles, so not the default). The same results either way.
 enum class CellOrder {
   Xyz,
   Axial,  // z fastest, then x, then y: the initial lattice's order

@@ -9,9 +9,11 @@
 // drum's axis, fastest, then x, then y) makes a warp a row along the axis, the order of the
 // initial lattice (engine/packing.cpp): at 996,130 particles the settled lattice's order
 // stepped 6 % faster than the same bed sorted x fastest (bench/RESULTS.md, session 28),
-// and a row along the axis keeps a warp's grains at one distance from the shell. An
-// experiment (`tumbler bench --cell-order axial`); the order changes no result, since the
-// neighbour rows are sorted by partner id whatever the arrays' order.
+// and a row along the axis keeps a warp's grains at one distance from the shell. Timed in
+// session 29 (H100, `tumbler bench --cell-order axial`, bench/RESULTS.md): 3-4 % faster on
+// shuffled base-case beds, 1-4 % slower after 0.5 s of flow and at 1e6 particles, so x
+// fastest stays the default. The order changes no result, since the neighbour rows are
+// sorted by partner id whatever the arrays' order.
 #include <cmath>
 
 #include "engine/core/hd.hpp"
