@@ -20,6 +20,7 @@
 #include "app/progress_printer.hpp"
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
+#include "engine/scene.hpp"
 #include "study/confirm.hpp"
 #include "study/drivers.hpp"
 #include "study/farm_drivers.hpp"
@@ -298,6 +299,19 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
   return report_files(a, s, run);
 }
 
+// A study at a fidelity level runs at the time step the level sets, which may lie above
+// min(dt_R, dt_H) (screening: 1.6 dt_H; study/fidelity_levels.cpp): choosing the level is
+// the explicit request SPEC §4 asks for, and this line makes it visible before any point
+// runs, with the base scene's criteria (a parameter such as the grain size moves them).
+void print_fidelity_step(const study::Study& s) {
+  if (s.fidelity.empty()) return;
+  const engine::Scene base = study::base_scene_of(s);
+  const engine::TimeStepCriteria c = engine::time_step_criteria(base);
+  std::fprintf(stderr, "fidelity %s: dt = %g s, %.3g dt_H (base scene: dt_H = %g s, dt_R = %g s)%s\n",
+               s.fidelity.c_str(), base.time.dt, base.time.dt / c.hertz, c.hertz, c.rayleigh,
+               base.time.dt > c.limit() ? "; above min(dt_R, dt_H), as the level allows" : "");
+}
+
 // Where the study's backend was chosen: --backend, else the study file's /backend.
 void check_study_backend(const StudyArgs& a, const study::Study& s) {
   if (a.backend.empty()) {
@@ -310,6 +324,7 @@ void check_study_backend(const StudyArgs& a, const study::Study& s) {
 int run_study_serial(const StudyArgs& a, const StudySetup& st) {
   const study::Study& s = st.study;
   check_study_backend(a, s);  // bad input (exit 2) before the evaluator or any output
+  if (!a.quiet) print_fidelity_step(s);
   study::Evaluator ev(s);
   configure_evaluator(a, ev);
   // Progress within a point only when one point runs at a time (lines would interleave).
@@ -411,6 +426,7 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
     if (manager) {
       std::fprintf(stderr, "MPI: %d ranks; rank 0 (%s) hands out the work, %d workers x %d at once; cache %s\n",
                    w.size, w.host.c_str(), w.size - 1, a.concurrent, s.cache_dir.c_str());
+      print_fidelity_step(s);
     } else {
       std::fprintf(stderr, "MPI: rank %d on %s (local rank %d): %s\n", w.rank, w.host.c_str(),
                    w.local_rank, where.c_str());
@@ -539,6 +555,7 @@ int run_confirm(const ConfirmArgs& c) {
   const study::Study cs = study::confirmation_study(s, best, c.fidelity, c.replicates);
   if (!a.quiet) print_designs(("the best of " + s.name + " (" + (s.fidelity.empty() ? "as given" : s.fidelity) +
                                "), to confirm at " + cs.fidelity).c_str(), s, best);
+  if (!a.quiet) print_fidelity_step(cs);
   StudyArgs ca = a;
   ca.out = a.out.empty() ? (std::filesystem::path("results") / cs.name).string() : a.out;
   StudySetup st;

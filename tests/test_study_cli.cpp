@@ -303,6 +303,20 @@ TEST(StudyCli, StopAfterStartsNoPointLaterAndExitsFour) {
   EXPECT_TRUE(cache_files(tmp.path / "cache").empty());
   EXPECT_FALSE(fs::exists(tmp.path / "report" / "evaluations.csv"));
 
+  // A study of the base case at the screening level says, before any point runs, that its
+  // step lies above the Hertz criterion (1.6 dt_H, study/fidelity_levels.cpp: 2e-5 s against
+  // dt_H = 1.27e-5 s, SPEC §5) as the level allows.
+  const fs::path screening = tmp.path / "screening.json";
+  std::ofstream(screening) << R"({"name": "screening", "base_scene": ")" << TUMBLER_SOURCE_DIR
+                           << R"(/studies/base_case.json", "fidelity": "screening",
+      "parameters": [{"name": "N_b", "values": [2, 4]}],
+      "backend": "cpu", "driver": "sweep", "sweep": {}})";
+  const Outcome level = run("sweep '" + screening.string() + "' --cache cache --out screened --no-plots --stop-after 0", tmp.path);
+  EXPECT_EQ(level.code, 4) << level.err;
+  EXPECT_NE(level.err.find("fidelity screening: dt = 2e-05 s, 1.58 dt_H"), std::string::npos) << level.err;
+  EXPECT_NE(level.err.find("above min(dt_R, dt_H), as the level allows"), std::string::npos) << level.err;
+  EXPECT_TRUE(cache_files(tmp.path / "cache").empty());
+
   ASSERT_EQ(run("sweep '" + kStudy + "' --cache cache --out report --no-plots --threads 1", tmp.path).code, 0);
   fs::remove_all(tmp.path / "report");
   const Outcome hits =
@@ -621,6 +635,9 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
 
   const Outcome o = run("confirm '" + kStudy + "' --cache cache --out conf --best 1 --replicates 2 --no-plots --threads 2", tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;
+  // The level's time step is said before any point runs; production's is below both criteria.
+  EXPECT_NE(o.err.find("fidelity production: dt = "), std::string::npos) << o.err;
+  EXPECT_EQ(o.err.find("above min(dt_R, dt_H)"), std::string::npos) << o.err;
   std::vector<std::string> seeds;
   for (const auto& row : read_csv_rows(conf / "evaluations.csv")) {
     EXPECT_EQ(row.at("L_b/L"), best_l);
