@@ -122,22 +122,10 @@ void write_checkpoint(const std::string& path, const RunCheckpoint& c) {
   r.axial.present = true;
   r.axial.series = c.tracker.series;
   auto held = h5::lock();
-  const std::string tmp = temp_sibling_path(path);
-  try {
-    {
-      h5::File f = h5::File::create(tmp);
-      write_result_into(f, r);
-      write_body(f.create_group("checkpoint"), c);
-      f.flush();
-      f.close();
-    }
-    fsync_file(tmp);
-    rename_file(tmp, path);
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
-  fsync_parent_dir(path);
+  h5::File f = h5::File::create_in_memory(path);
+  write_result_into(f, r);
+  write_body(f.create_group("checkpoint"), c);
+  f.write_atomically(path);
 }
 
 std::optional<RunCheckpoint> read_checkpoint(const std::string& path, const std::string& scene_json,

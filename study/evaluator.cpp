@@ -112,9 +112,13 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   const std::filesystem::path checkpoint =
       std::filesystem::path(study_.cache_dir) / "checkpoints" / (e.cache_key + ".h5");
   if (found.kind == CacheLookup::Kind::Hit) {
-    // A checkpoint left behind (its process stopped after storing the result) has served.
-    std::error_code ec;
-    std::filesystem::remove(checkpoint, ec);
+    // A checkpoint left behind (its process stopped after storing the result) has served,
+    // unless the record is a failure (a retry continues from it) or this evaluator only
+    // reads the cache (`report` changes nothing in it).
+    if (!read_only_ && found.result->status != RunStatus::Failed) {
+      std::error_code ec;
+      std::filesystem::remove(checkpoint, ec);
+    }
     e.cache_hit = true;
     e.evaluated = true;
     e.result = *found.result;
@@ -153,10 +157,16 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
       e.result.provenance.started_utc = e.result.provenance.finished_utc = utc_now();
       e.result.provenance.host = host_name();
     }
-    cache_.store(scene, e.result);
+    if (!cache_.store(scene, e.result) && !quiet_) {
+      std::fprintf(stderr, "cache: point %s failed here (%s); another process stored its record "
+                   "meanwhile, which is kept\n", e.cache_key.c_str(), e.result.message.c_str());
+    }
     // Stored: the point's checkpoint (if it had one) has served; the result supersedes it.
-    std::error_code ec;
-    std::filesystem::remove(checkpoint, ec);
+    // A failure keeps it, so that the retry continues from it instead of from the start.
+    if (e.result.status != RunStatus::Failed) {
+      std::error_code ec;
+      std::filesystem::remove(checkpoint, ec);
+    }
     e.evaluated = true;
   }
   e.objective = e.evaluated ? objective_value(e.result, study_.objective) : kNaN;

@@ -415,6 +415,47 @@ File File::create(const std::string& path) {
   return File(std::move(f), path, "/");
 }
 
+File File::create_in_memory(const std::string& path) {
+  silence_errors();
+  Handle fapl = strong_close_fapl(path);
+  // 1 MiB growth steps; no backing store: the image is written by write_atomically.
+  if (H5Pset_fapl_core(fapl.get(), 1 << 20, 0) < 0) throw_error("H5Pset_fapl_core", path, "/");
+  // A unique name: HDF5 identifies open files by name, and two writers of one path (two
+  // threads storing the same point) must not meet.
+  const std::string name = temp_sibling_path(path) + ".mem";
+  Handle f(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
+  if (!f.valid()) throw_error("H5Fcreate (in memory)", path, "/");
+  return File(std::move(f), path, "/");
+}
+
+std::vector<unsigned char> File::image_and_close() {
+  flush();
+  const ssize_t size = H5Fget_file_image(id(), nullptr, 0);
+  if (size < 0) fail("H5Fget_file_image", "/");
+  std::vector<unsigned char> image(static_cast<std::size_t>(size));
+  if (H5Fget_file_image(id(), image.data(), image.size()) != size) fail("H5Fget_file_image", "/");
+  close();
+  return image;
+}
+
+bool File::write_atomically(const std::string& path, bool replace) {
+  const std::vector<unsigned char> image = image_and_close();
+  const std::string tmp = write_temporary(path, image.data(), image.size());
+  try {
+    if (replace) {
+      rename_file(tmp, path);
+    } else if (!rename_file_unless_present(tmp, path)) {
+      ::unlink(tmp.c_str());
+      return false;
+    }
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  fsync_parent_dir(path);
+  return true;
+}
+
 File File::open(const std::string& path, unsigned flags, const char* op) {
   silence_errors();
   Handle fapl = strong_close_fapl(path);
@@ -447,6 +488,35 @@ std::string temp_sibling_path(const std::string& path) {
   return s.str();
 }
 
+std::string write_temporary(const std::string& path, const void* data, std::size_t size) {
+  const std::string tmp = temp_sibling_path(path);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) throw std::system_error(errno, std::generic_category(), "create '" + tmp + "'");
+  auto fail = [&](const char* what) {
+    const int e = errno;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw std::system_error(e, std::generic_category(), std::string(what) + " '" + tmp + "' (for '" + path + "')");
+  };
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::write(fd, bytes + done, size - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      fail("write");
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) fail("fsync");  // data on disk before a name points at it
+  if (::close(fd) != 0) {
+    const int e = errno;
+    ::unlink(tmp.c_str());
+    throw std::system_error(e, std::generic_category(), "close '" + tmp + "' (for '" + path + "')");
+  }
+  return tmp;
+}
+
 void fsync_file(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw std::system_error(errno, std::generic_category(), "open '" + path + "'");
@@ -473,6 +543,20 @@ void rename_file(const std::string& from, const std::string& to) {
   if (std::rename(from.c_str(), to.c_str()) != 0)
     throw std::system_error(errno, std::generic_category(),
                             "rename '" + from + "' -> '" + to + "'");
+}
+
+bool rename_file_unless_present(const std::string& from, const std::string& to) {
+  if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_NOREPLACE) == 0) return true;
+  if (errno == EEXIST) return false;
+  if (errno != EINVAL && errno != ENOSYS)
+    throw std::system_error(errno, std::generic_category(), "rename '" + from + "' -> '" + to + "'");
+  // No RENAME_NOREPLACE here: a hard link is made only where no name exists.
+  if (::link(from.c_str(), to.c_str()) != 0) {
+    if (errno == EEXIST) return false;
+    throw std::system_error(errno, std::generic_category(), "link '" + from + "' -> '" + to + "'");
+  }
+  ::unlink(from.c_str());
+  return true;
 }
 
 }  // namespace study

@@ -151,6 +151,20 @@ class Group : public Object {
 class File : public Group {
  public:
   static File create(const std::string& path);  // fails if the file already exists
+  // A file built in memory (the core driver without a backing store), named `path` in
+  // messages: nothing reaches the disk until write_atomically. The atomic writers (results,
+  // checkpoints, the report's table) use it so that a full disk is an ordinary write error:
+  // HDF5 writing to disk itself, a failing H5Fclose (ENOSPC) left the file open in the
+  // library, whose clean-up at exit then crashed (exit 139 after a study that had
+  // succeeded; found in a review in session 29).
+  static File create_in_memory(const std::string& path);
+  // This in-memory file's bytes, the file closed.
+  std::vector<unsigned char> image_and_close();
+  // Writes the image to a unique temporary beside `path` (write_temporary) and renames it
+  // to `path` (replace), or only where no file is there yet (replace false: false
+  // returned, nothing left behind). Throws std::system_error naming the file (the
+  // temporary removed) or Hdf5Error.
+  bool write_atomically(const std::string& path, bool replace = true);
   static File open_read_only(const std::string& path);
   static File open_read_write(const std::string& path);
 
@@ -174,7 +188,14 @@ std::string temp_sibling_path(const std::string& path);
 // fsync a file, then the directory holding `path` (so a rename into it is durable).
 void fsync_file(const std::string& path);
 void fsync_parent_dir(const std::string& path);
+// Writes size bytes to a new unique temporary beside `path` (temp_sibling_path) and fsyncs
+// it; returns its name. Throws std::system_error naming it (nothing left behind).
+std::string write_temporary(const std::string& path, const void* data, std::size_t size);
 // rename(2), throwing std::system_error; atomic within one file system.
 void rename_file(const std::string& from, const std::string& to);
+// The same, but only where `to` does not exist: false (and `from` left in place) if it
+// does. renameat2(RENAME_NOREPLACE), else link(2) + unlink(2) on file systems without it;
+// either way a file already at `to` is never replaced.
+bool rename_file_unless_present(const std::string& from, const std::string& to);
 
 }  // namespace study

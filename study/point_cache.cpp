@@ -265,7 +265,7 @@ std::optional<std::string> PointCache::set_aside_failed(const engine::Scene& sce
   }
 }
 
-void PointCache::store(const engine::Scene& scene, RunResult r) const {
+bool PointCache::store(const engine::Scene& scene, RunResult r) const {
   const std::string canonical = canonical_scene_json(scene);
   if (!r.scene_json.empty() && r.scene_json != canonical &&
       !describes_scene(r.scene_json, canonical))
@@ -279,7 +279,8 @@ void PointCache::store(const engine::Scene& scene, RunResult r) const {
                                 std::to_string(r.provenance.physics_version) + ", expected " +
                                 std::to_string(engine::kPhysicsVersion));
   fs::create_directories(dir_);
-  write_result((fs::path(dir_) / (key_of_scene(scene, canonical) + ".h5")).string(), r);
+  return write_result((fs::path(dir_) / (key_of_scene(scene, canonical) + ".h5")).string(), r,
+                      r.status != RunStatus::Failed);
 }
 
 std::vector<RunResult> PointCache::all(

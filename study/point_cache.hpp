@@ -28,7 +28,8 @@
 // in DIR, fsyncs it and rename()s it over DIR/<key>.h5. rename is atomic, so a reader always
 // opens either no file, the previous complete file or a new complete file; when two writers
 // race, the last rename wins and both files were valid results for that scene, so either
-// outcome is correct. Readers keep the file they opened even if it is renamed over. HDF5
+// outcome is correct. A Failed record is never renamed over a file (store): a shard's
+// failure cannot replace another shard's result. Readers keep the file they opened even if it is renamed over. HDF5
 // itself is serialised within one process by result_record's lock.
 #include <cstdint>
 #include <functional>
@@ -108,13 +109,16 @@ class PointCache {
   // failure (a result replaced it meanwhile, or another process moved it first).
   std::optional<std::string> set_aside_failed(const engine::Scene& scene) const;
 
-  // Stores atomically under path_for(scene), replacing any file there. result.scene_json
+  // Stores atomically under path_for(scene). A result replaces any file there (a fresh
+  // result supersedes an older one or a failure); a Failed result is stored only where no
+  // file exists, so that a point another process evaluated meanwhile (a shard of the same
+  // study) keeps its record: false then, and nothing written. result.scene_json
   // may be empty or describe this scene (canonically, or as scene_to_json(scene).dump()
   // with "derived"); it is stored as canonical_scene_json(scene). A zero
   // provenance.physics_version is set to engine::kPhysicsVersion. Throws
   // std::invalid_argument if the result names another scene or physics version, and
   // whatever write_result throws.
-  void store(const engine::Scene& scene, RunResult result) const;
+  bool store(const engine::Scene& scene, RunResult result) const;
 
   // Every valid result file directly in dir, in file-name order. Temporaries and the
   // quarantine are skipped; a *.h5 that does not read, is of another physics version, or

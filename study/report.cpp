@@ -7,9 +7,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <system_error>
+#include <utility>
+#include <vector>
 
 #include "engine/scene_file.hpp"
-#include "study/atomic_text_file.hpp"
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
 
@@ -167,14 +168,14 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
   const std::filesystem::path d(dir);
   ReportFiles files{(d / "evaluations.csv").string(), (d / "evaluations.h5").string(),
                     (d / "curves.csv").string()};
-  write_text_atomically(files.evaluations_csv, csv.str());
-  write_text_atomically(files.curves_csv, curves.str());
-
-  // A unique temporary, as for the text files: another reporter's is never touched.
-  const std::string tmp = temp_sibling_path(files.evaluations_h5);
-  try {
+  // All three files are written to unique temporaries first (another reporter's are never
+  // touched) and renamed into place only once all are on disk, so a failure (a full disk)
+  // leaves the previous report whole rather than a mix of old and new files. The table's
+  // HDF5 file is built in memory (h5::File::create_in_memory).
+  std::vector<unsigned char> image;
+  {
     const auto guard = h5::lock();
-    h5::File f = h5::File::create(tmp);
+    h5::File f = h5::File::create_in_memory(files.evaluations_h5);
     f.write_string_attribute("schema", "tumbler-evaluations");
     f.write_string_attribute("study", s.name);
     f.write_string_attribute("columns", nlohmann::json(t.names).dump());
@@ -189,14 +190,28 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
         g.write_string_attribute(name, nlohmann::json(t.texts[c]).dump());
       }
     }
-    f.close();
-    fsync_file(tmp);
-    rename_file(tmp, files.evaluations_h5);
+    image = f.image_and_close();
+  }
+  const std::string csv_text = csv.str(), curves_text = curves.str();
+  std::vector<std::pair<std::string, std::string>> staged;  // temporary, final name
+  try {
+    staged.emplace_back(write_temporary(files.evaluations_csv, csv_text.data(), csv_text.size()),
+                        files.evaluations_csv);
+    staged.emplace_back(write_temporary(files.curves_csv, curves_text.data(), curves_text.size()),
+                        files.curves_csv);
+    staged.emplace_back(write_temporary(files.evaluations_h5, image.data(), image.size()), files.evaluations_h5);
+    for (auto& [tmp, final_name] : staged) {
+      rename_file(tmp, final_name);
+      tmp.clear();  // renamed: nothing to remove
+    }
   } catch (...) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
+    for (const auto& [tmp, final_name] : staged) {
+      std::error_code ec;
+      if (!tmp.empty()) std::filesystem::remove(tmp, ec);
+    }
     throw;
   }
+  fsync_parent_dir(files.evaluations_h5);
   return files;
 }
 

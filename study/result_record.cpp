@@ -394,25 +394,13 @@ RunResult read_result_from(const h5::File& f, const std::string& path) {
   }
 }
 
-void write_result(const std::string& path, const RunResult& r) {
+bool write_result(const std::string& path, const RunResult& r, bool replace) {
   check_curve(r.curve);
   check_axial(r.axial);
   auto held = h5::lock();
-  const std::string tmp = temp_sibling_path(path);
-  try {
-    {
-      h5::File f = h5::File::create(tmp);
-      write_all_with_digest(f, r);
-      f.flush();
-      f.close();
-    }
-    fsync_file(tmp);  // data on disk before the name points at it
-    rename_file(tmp, path);
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
-  fsync_parent_dir(path);
+  h5::File f = h5::File::create_in_memory(path);
+  write_all_with_digest(f, r);
+  return f.write_atomically(path, replace);
 }
 
 RunResult read_result(const std::string& path) {

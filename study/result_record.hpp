@@ -78,8 +78,9 @@ class CorruptResult : public std::runtime_error {
 // fsyncs it, then renames it over `path`. A crash leaves either the old file or the new
 // one at `path` (at worst a stray temporary), never a half-written result. Throws
 // Hdf5Error / std::system_error (the temporary is removed) or std::invalid_argument for an
-// inconsistent curve.
-void write_result(const std::string& path, const RunResult& r);
+// inconsistent curve. With replace false a file already at `path` is kept and nothing is
+// written (false returned; rename_file_unless_present).
+bool write_result(const std::string& path, const RunResult& r, bool replace = true);
 
 // Reads a whole record or throws CorruptResult; never returns a partial record.
 RunResult read_result(const std::string& path);

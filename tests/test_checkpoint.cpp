@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <stdexcept>
 #include <string>
 
 #include "engine/scene_file.hpp"
@@ -187,4 +188,24 @@ TEST(Checkpoint, TheEvaluatorContinuesAPointFromItsCheckpointAndRemovesIt) {
   EXPECT_FALSE(fs::exists(path)) << "the checkpoint outlived the stored result";
   EXPECT_TRUE(fs::exists(tmp.path / "cache" / (cache_key(s) + ".h5")));
   EXPECT_TRUE(ev.evaluate(point).cache_hit);
+
+  // A reader of the cache (`report`: read-only, cache-only) changes nothing in it, not even
+  // a checkpoint its hit has made obsolete.
+  std::ofstream(path) << "a checkpoint left behind";
+  Evaluator reader(st);
+  reader.set_quiet(true);
+  reader.set_cache_only(true);
+  reader.set_read_only(true);
+  EXPECT_TRUE(reader.evaluate(point).cache_hit);
+  EXPECT_TRUE(fs::exists(path)) << "report removed a file from the cache";
+
+  // A point whose run fails keeps its checkpoint: the retry (a failure is retried) goes on
+  // from it instead of from the start.
+  const PointRequest other{{0.5, 2.0}, 2};
+  const std::string other_path = (dir / (cache_key(scene_for_point(st, other.values, other.seed)) + ".h5")).string();
+  std::ofstream(other_path) << "the checkpoint of a long run";
+  Evaluator failing(st, [](const engine::Scene&) -> RunResult { throw std::runtime_error("device lost"); });
+  failing.set_quiet(true);
+  EXPECT_EQ(failing.evaluate(other).result.status, RunStatus::Failed);
+  EXPECT_TRUE(fs::exists(other_path)) << "a failed point lost its checkpoint";
 }

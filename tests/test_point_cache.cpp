@@ -174,6 +174,33 @@ TEST(PointCache, MissThenStoreThenHit) {
   expect_same(r, *hit.result);
 }
 
+// Two processes evaluated the same point: one stored a result, the other's run failed. The
+// failure must not replace the result (a later evaluation would set it aside and simulate
+// again, and the result would be gone); a result does replace a stored failure.
+TEST(PointCache, AFailureNeverReplacesAStoredRecord) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  RunResult ok = result();
+  RunResult failed = result();
+  failed.status = study::RunStatus::Failed;
+  failed.message = "out of memory on the other shard";
+  ASSERT_TRUE(cache.store(s, ok));
+  EXPECT_FALSE(cache.store(s, failed));
+  const CacheLookup kept = cache.lookup(s);
+  ASSERT_EQ(kept.kind, Kind::Hit) << kept.message;
+  EXPECT_EQ(kept.result->status, ok.status);
+  EXPECT_EQ(kept.result->mixing.t_fit, ok.mixing.t_fit);
+  std::size_t files = 0;  // and no temporary left behind
+  for (const auto& e : fs::directory_iterator(tmp.path)) files += e.is_regular_file() ? 1 : 0;
+  EXPECT_EQ(files, 1u);
+
+  const engine::Scene other = scene(2);
+  ASSERT_TRUE(cache.store(other, failed));  // an empty slot takes a failure
+  ASSERT_TRUE(cache.store(other, ok));      // and a result replaces it
+  EXPECT_EQ(cache.lookup(other).result->status, ok.status);
+}
+
 TEST(PointCache, StoreAcceptsRunSceneJsonAndRejectsAnotherScene) {
   TempDir tmp;
   const PointCache cache(tmp.path.string());
