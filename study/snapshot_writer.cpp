@@ -151,19 +151,15 @@ void SnapshotWriter::write_xdmf() const {
        "  </Domain>\n"
        "</Xdmf>\n";
 
-  const std::string tmp = temp_sibling_path(xdmf_path_);
+  const std::string text = x.str();
+  const std::string tmp = write_temporary(xdmf_path_, text.data(), text.size());  // fsynced
   try {
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << x.str();
-      out.close();
-      if (!out) throw std::system_error(errno, std::generic_category(), "write '" + tmp + "'");
-    }
     rename_file(tmp, xdmf_path_);
   } catch (...) {
     std::remove(tmp.c_str());
     throw;
   }
+  fsync_parent_dir(xdmf_path_);
 }
 
 }  // namespace study
