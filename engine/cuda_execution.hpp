@@ -82,15 +82,14 @@ inline bool two_lanes_compiled(const CudaExecution& e) {
   return e.pooling != Pooling::On && e.blocks_per_sm != 6 && e.blocks_per_sm != 8;
 }
 
-
 // Above this many particles on the card (a scene's times concurrent_scenes) the default
 // evaluation is pooled at one thread per particle, on the graph path (pools_by_default).
 // Measured on an H100 on 2026-12-17 (session 29, bench/RESULTS.md; concurrent base cases
 // after 0.5 s of flow, µs per step of all, pooled at 1 lane against the per-particle
 // default of 2 lanes, two runs each): 4 scenes (56,120 particles) 36.5 against 32.2
 // (pooled 13 % slower; settled 34.3 against 30.5), 6 (84,180) 49.8 and 48.8 against 49.8
-// and 49.7 (equal), 8 (112,240) 58.8 and 59.7 against 66.1 and 66.2 (1.11x), 12, 16 and
-// 24 within 3 % either way, 28 215 against 230 and 32 244 against 264 (1.08x); one
+// and 49.7 (equal), 8 (112,240) 58.8 and 59.7 against 66.1 and 66.2 (1.11x), 12 to 24
+// within 5 % either way, 28 215 against 230 and 32 244 against 264 (1.08x); one
 // 98,210-particle drum 58.0 against 63.7 µs on the persistent path it took before
 // (1.10x); 996,130 particles 384 against 408 µs settled and 394 against 433 flowing (H200,
 // session 28). The boundary lies between the 4 and the 6 scenes; nothing measured closer.

@@ -101,7 +101,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
                    e.cache_key.c_str(), found.result->message.c_str(), moved->c_str());
     found = look_up(false);  // a result another process stored meanwhile is a hit
     if (found.kind == CacheLookup::Kind::Hit && found.result->status == RunStatus::Failed)
-      found = CacheLookup{};  // its set-aside failed: evaluate anyway, store replaces it
+      found = CacheLookup{};  // its set-aside failed: evaluate anyway (a result then replaces it)
   }
   // Even under --quiet: a file moved out of the cache is something the user must hear of.
   if (found.kind == CacheLookup::Kind::Corrupt) {

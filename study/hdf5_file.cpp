@@ -440,20 +440,7 @@ std::vector<unsigned char> File::image_and_close() {
 
 bool File::write_atomically(const std::string& path, bool replace) {
   const std::vector<unsigned char> image = image_and_close();
-  const std::string tmp = write_temporary(path, image.data(), image.size());
-  try {
-    if (replace) {
-      rename_file(tmp, path);
-    } else if (!rename_file_unless_present(tmp, path)) {
-      ::unlink(tmp.c_str());
-      return false;
-    }
-  } catch (...) {
-    ::unlink(tmp.c_str());
-    throw;
-  }
-  fsync_parent_dir(path);
-  return true;
+  return write_file_atomically(path, image.data(), image.size(), replace);
 }
 
 File File::open(const std::string& path, unsigned flags, const char* op) {
@@ -517,15 +504,21 @@ std::string write_temporary(const std::string& path, const void* data, std::size
   return tmp;
 }
 
-void fsync_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw std::system_error(errno, std::generic_category(), "open '" + path + "'");
-  if (::fsync(fd) != 0) {
-    const int e = errno;
-    ::close(fd);
-    throw std::system_error(e, std::generic_category(), "fsync '" + path + "'");
+bool write_file_atomically(const std::string& path, const void* data, std::size_t size, bool replace) {
+  const std::string tmp = write_temporary(path, data, size);
+  try {
+    if (replace) {
+      rename_file(tmp, path);
+    } else if (!rename_file_unless_present(tmp, path)) {
+      ::unlink(tmp.c_str());
+      return false;
+    }
+  } catch (...) {
+    ::unlink(tmp.c_str());
+    throw;
   }
-  ::close(fd);
+  fsync_parent_dir(path);  // the rename survives a power cut too
+  return true;
 }
 
 void fsync_parent_dir(const std::string& path) {

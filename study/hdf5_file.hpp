@@ -160,10 +160,8 @@ class File : public Group {
   static File create_in_memory(const std::string& path);
   // This in-memory file's bytes, the file closed.
   std::vector<unsigned char> image_and_close();
-  // Writes the image to a unique temporary beside `path` (write_temporary) and renames it
-  // to `path` (replace), or only where no file is there yet (replace false: false
-  // returned, nothing left behind). Throws std::system_error naming the file (the
-  // temporary removed) or Hdf5Error.
+  // The image written with write_file_atomically (replace false: only where no file is
+  // there yet, false otherwise). Throws std::system_error naming the file or Hdf5Error.
   bool write_atomically(const std::string& path, bool replace = true);
   static File open_read_only(const std::string& path);
   static File open_read_write(const std::string& path);
@@ -185,12 +183,15 @@ class File : public Group {
 // File-system helpers shared by the atomic writers (result files, XDMF).
 // A unique sibling of `path` for a temporary: path + ".tmp.<pid>.<random hex>".
 std::string temp_sibling_path(const std::string& path);
-// fsync a file, then the directory holding `path` (so a rename into it is durable).
-void fsync_file(const std::string& path);
+// fsync the directory holding `path` (so a rename into it is durable; best effort).
 void fsync_parent_dir(const std::string& path);
 // Writes size bytes to a new unique temporary beside `path` (temp_sibling_path) and fsyncs
 // it; returns its name. Throws std::system_error naming it (nothing left behind).
 std::string write_temporary(const std::string& path, const void* data, std::size_t size);
+// The atomic writers' one commit: write_temporary, then rename it to `path` (replace), or
+// only where no file is there yet (replace false: false returned, nothing left behind),
+// then fsync_parent_dir. Throws std::system_error naming the file (the temporary removed).
+bool write_file_atomically(const std::string& path, const void* data, std::size_t size, bool replace = true);
 // rename(2), throwing std::system_error; atomic within one file system.
 void rename_file(const std::string& from, const std::string& to);
 // The same, but only where `to` does not exist: false (and `from` left in place) if it

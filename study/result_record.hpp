@@ -74,8 +74,9 @@ class CorruptResult : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Atomic: writes path + ".tmp.<pid>.<random>" in the same directory, flushes, closes and
-// fsyncs it, then renames it over `path`. A crash leaves either the old file or the new
+// Atomic: builds the file in memory (h5::File::create_in_memory), writes it to
+// path + ".tmp.<pid>.<random>" in the same directory, fsyncs it, then renames it over
+// `path` (h5::File::write_atomically). A crash leaves either the old file or the new
 // one at `path` (at worst a stray temporary), never a half-written result. Throws
 // Hdf5Error / std::system_error (the temporary is removed) or std::invalid_argument for an
 // inconsistent curve. With replace false a file already at `path` is kept and nothing is

@@ -152,14 +152,7 @@ void SnapshotWriter::write_xdmf() const {
        "</Xdmf>\n";
 
   const std::string text = x.str();
-  const std::string tmp = write_temporary(xdmf_path_, text.data(), text.size());  // fsynced
-  try {
-    rename_file(tmp, xdmf_path_);
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
-  fsync_parent_dir(xdmf_path_);
+  write_file_atomically(xdmf_path_, text.data(), text.size());
 }
 
 }  // namespace study

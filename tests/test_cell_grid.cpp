@@ -19,7 +19,7 @@ GridSpec grid(engine::CellOrder order) {
   g.origin[0] = -0.1, g.origin[1] = -0.2, g.origin[2] = 0.0;
   g.cell = 0.01;
   g.dims[0] = 5, g.dims[1] = 4, g.dims[2] = 7;  // unequal, so a swapped axis shows
-  if (order == engine::CellOrder::Axial) g.order[0] = 2, g.order[1] = 0, g.order[2] = 1;
+  set_cell_order(g, order);  // the engine's numbering of either order
   return g;
 }
 

@@ -18,6 +18,7 @@
 
 #include "engine/core/hd.hpp"
 #include "engine/core/vec3.hpp"
+#include "engine/cuda_execution.hpp"
 
 namespace engine::cuda {
 
@@ -29,6 +30,13 @@ struct GridSpec {
   int order[3] = {0, 1, 2};
   TUMBLER_HD int cells() const { return dims[0] * dims[1] * dims[2]; }
 };
+
+// Numbers g's cells in the order `o` names: x, y, z (x fastest) or z, x, y (axial).
+inline void set_cell_order(GridSpec& g, CellOrder o) {
+  const int xyz[3] = {0, 1, 2}, axial[3] = {2, 0, 1};
+  const int* order = o == CellOrder::Axial ? axial : xyz;
+  for (int a = 0; a < 3; ++a) g.order[a] = order[a];
+}
 
 // The cell coordinate of v along `axis`, clamped to the grid (a grain outside the box,
 // which the instability check stops, still lands in a cell).

@@ -669,9 +669,7 @@ class CudaSimulation final : public Simulation {
       grid_.dims[a] = static_cast<int>(std::floor(ext[a] / cell)) + 1;
     }
     grid_.cell = cell;
-    if (cell_order_ == CellOrder::Axial) {  // z fastest, then x, then y (cell_grid.hpp)
-      grid_.order[0] = 2, grid_.order[1] = 0, grid_.order[2] = 1;
-    }
+    set_cell_order(grid_, cell_order_);
     cell_start_ = DeviceArray<int>(cell_entries(grid_));
     particle_cell_ = DeviceArray<int>(n);
     particle_rank_ = DeviceArray<int>(n);
