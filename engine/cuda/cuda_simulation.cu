@@ -618,10 +618,9 @@ class CudaSimulation final : public Simulation {
  private:
   void allocate(std::size_t n) {
     n_ = static_cast<int>(n);
-    // Neighbour row capacity: a monodisperse dense bed has at most about 12-14 centres
-    // within d + skin (0.2 d); 20 leaves room for compressed beds. A full row is reported,
+    // Neighbour row capacity (kMonoNeighbours, device_view.cuh). A full row is reported,
     // never silently truncated (flags[1]).
-    k_max_ = scene_.particles.diameter_spread > 0.0 ? kMaxNeighbours : 20;
+    k_max_ = scene_.particles.diameter_spread > 0.0 ? kMaxNeighbours : kMonoNeighbours;
     const int walls = walls_.count();
     for (int b = 0; b < 2; ++b) {
       x_[b] = DeviceArray<Vec3>(n);

@@ -16,6 +16,12 @@ constexpr int kBlock = 128;
 // local memory while it merges the history): the polydisperse bound; monodisperse scenes
 // use fewer slots at run time (DeviceView::k_max).
 constexpr int kMaxNeighbours = 44;
+// The row capacity of a monodisperse scene (a dense bed has at most about 12-14 centres
+// within d + skin (0.2 d); 20 leaves room for compressed beds). Every scene's rows have at
+// least this many slots, which the step kernel relies on when it reads a row's first
+// slots before the row's length has arrived (step_kernels.cuh, phase 1).
+constexpr int kMonoNeighbours = 20;
+static_assert(kMonoNeighbours <= kMaxNeighbours, "the monodisperse row fits the bound");
 // Bit k < kWallBit of DeviceView::touched: pair slot k touched at the last step (its history
 // may be nonzero); bit kWallBit + wi: wall wi did. A contact that ends has its history
 // zeroed once, instead of every non-touching slot being rewritten every step.

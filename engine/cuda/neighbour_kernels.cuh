@@ -184,9 +184,8 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
   d.x_build[i] = xi;
 }
 
-// The row capacity the scene needs: the monodisperse bound or the polydisperse one.
-constexpr int kMonoNeighbours = 20;
-static_assert(kMonoNeighbours <= kMaxNeighbours, "the monodisperse row fits the bound");
+// The row capacity the scene needs: the monodisperse bound or the polydisperse one
+// (device_view.cuh).
 
 __device__ inline void build_row_any(const DeviceView& d, int cur, int i) {
   if (d.k_max <= kMonoNeighbours) {
