@@ -259,15 +259,6 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
   const int rounds_count = L == 1 ? count : __reduce_max_sync(lanes, count);
   unsigned long long now = 0;
   int tasks = 0;
-  // The first batch's slots are read at once, beside the row's length rather than after
-  // it, so that the chain length -> indices -> positions loses a link: every row has at
-  // least kMonoNeighbours slots, so these reads stay inside the array, and a slot past the
-  // length (a stale or never written index) is never used as one (every use below is
-  // predicated on k < count).
-  static_assert(kRounds * L <= kMonoNeighbours, "the first batch lies inside every row");
-  unsigned first[kRounds];
-#pragma unroll
-  for (int q = 0; q < kRounds; ++q) first[q] = d.nbr_idx[(q * L + r) * n + i];
   for (int batch = 0; batch < rounds_count; batch += kRounds * L) {
     unsigned cand[kRounds];
     Vec3 xj[kRounds];
@@ -275,7 +266,7 @@ __device__ void step_particle(const DeviceView& d, int cur, int table_row, doubl
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
       const int k = batch + q * L + r;
-      cand[q] = batch == 0 ? first[q] : (k < count ? d.nbr_idx[k * n + i] : 0u);
+      cand[q] = k < count ? d.nbr_idx[k * n + i] : 0u;
     }
 #pragma unroll
     for (int q = 0; q < kRounds; ++q) {
