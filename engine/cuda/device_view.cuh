@@ -18,8 +18,7 @@ constexpr int kBlock = 128;
 constexpr int kMaxNeighbours = 44;
 // The row capacity of a monodisperse scene (a dense bed has at most about 12-14 centres
 // within d + skin (0.2 d); 20 leaves room for compressed beds). Every scene's rows have at
-// least this many slots, which the step kernel relies on when it reads a row's first
-// slots before the row's length has arrived (step_kernels.cuh, phase 1).
+// least this many slots (bench/pending/first_batch_beside_row_length.patch relies on it).
 constexpr int kMonoNeighbours = 20;
 static_assert(kMonoNeighbours <= kMaxNeighbours, "the monodisperse row fits the bound");
 // Bit k < kWallBit of DeviceView::touched: pair slot k touched at the last step (its history
