@@ -152,7 +152,7 @@ inline StepPath resolved_step_path(const CudaExecution& e, long long particles, 
 // Whether the step evaluates its contacts pooled: On and Off as asked; Auto where the
 // defaults pool (pools_by_default: one lane, more than kPooledAbove particles on the
 // card, graph or plain path, double forces, the default register budget). Left per
-// particle by Auto: up to 5 concurrent base cases (4 measured 13 % slower pooled), one
+// particle by Auto: up to 4 concurrent base cases (56,120 particles; 4 measured 13 % slower pooled), one
 // base case alone (4 lanes on the persistent path, 12.9-13.4 µs against about 16 pooled on
 // the graph; the persistent path has no pooled kernel).
 inline bool resolved_pooled(const CudaExecution& e, long long particles, bool float_forces) {

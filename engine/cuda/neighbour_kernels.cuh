@@ -186,7 +186,6 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
 
 // The row capacity the scene needs: the monodisperse bound or the polydisperse one
 // (device_view.cuh).
-
 __device__ inline void build_row_any(const DeviceView& d, int cur, int i) {
   if (d.k_max <= kMonoNeighbours) {
     build_row<kMonoNeighbours>(d, cur, i);
