@@ -17,9 +17,14 @@
 #   AB_TAG: a suffix for the log names and the archive (ab$AB_TAG.tgz), to run it twice.
 #   AB_PATH (default graph): the step path of both sides, so that a pack whose default
 #   path differs (auto since session 21) compares the same path.
+#   AB_B (default .devpack): the B pack, a directory in the tree's root already unpacked
+#   (scripts/device_pending.sh unpacks each pending patch's binaries so and times them
+#   against the current pack as A).
 # The us/step column: 8th from the end, 9th since the sorts column (session 21) ends a row.
 set -u -o pipefail
-[ -d .devpack ] || { echo "device_ab.sh: no .devpack (run scripts/device_run.sh first)" >&2; exit 2; }
+BP=${AB_B:-.devpack}
+case $BP in /*|*..*|*' '*) echo "device_ab.sh: AB_B is a name in the tree's root, such as .devpack" >&2; exit 2 ;; esac
+[ -d "$BP" ] || { echo "device_ab.sh: no $BP (run scripts/device_run.sh first)" >&2; exit 2; }
 A=${AB_A:-.devpack_prev}
 case $A in /*|*..*|*' '*) echo "device_ab.sh: AB_A is a name in the tree's root, such as .devpack_fmad" >&2; exit 2 ;; esac
 # A carried archive replaces whatever a warm machine kept from an earlier call (as
@@ -29,12 +34,12 @@ if [ -f "$A.tar.xz" ]; then
     mv "$A.x/.devpack" "$A" && rm -rf "$A.x" "$A.tar.xz" || exit 2
 fi
 [ -d "$A" ] || { echo "device_ab.sh: no $A.tar.xz carried" >&2; exit 2; }
-echo "A: $A, B: .devpack"
+echo "A: $A, B: $BP"
 D=$OUT/ab; mkdir -p "$D"
 # The static instruction mix of both sides' base-case step kernels (scripts/sass_mix.sh):
 # what the A build changed in the code, beside what it changed in the time.
 for side in A B; do
-  pack=.devpack; [ $side = A ] && pack=$A
+  pack=$BP; [ $side = A ] && pack=$A
   bash scripts/sass_mix.sh "$pack/bin/tumbler" 'step_kernelILi4ELi4EdE|persistent_stepsILi4EE' > "$D/sass_mix_$side.txt" 2>&1
   echo "$side: $(head -n 1 "$D/sass_mix_$side.txt" | cut -d: -f2-)"
 done
@@ -51,7 +56,7 @@ for round in 1 2; do
     esac
     args="$args --path ${AB_PATH:-graph}"
     for side in A B; do
-      pack=.devpack; extra=${AB_ARGS:-}; [ $side = A ] && pack=$A extra=
+      pack=$BP; extra=${AB_ARGS:-}; [ $side = A ] && pack=$A extra=
       bench $pack $args $extra > "$D/${c}_${side}${AB_TAG:-}_$round.log" 2>&1
       echo "$c $side${AB_TAG:-} ${extra} round $round: rc=$? $(grep -E '^(base case|long drum)' "$D/${c}_${side}${AB_TAG:-}_$round.log" | awk '{k = ($NF ~ /\./) ? NF-7 : NF-8; printf "%s us/step; ", $k}')"
     done

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Runs on the GPU test machine over a copy of the tree carrying what
+# scripts/pending_packs.sh built: the current pack (.devpack.tar.xz) and, for each change
+# waiting in bench/pending/, .devpack_pending_NAME.tar.xz. In one call:
+#   1. the current pack's device tests (scripts/device_run.sh cuda_tests; AngleOfRepose,
+#      14 s of a full revolution, left out);
+#   2. for each pending pack, in the order of PENDING (default: every one carried, by
+#      name): its device tests that compare with the CPU bit for bit (*MatchCpu*), then,
+#      only if they pass, scripts/device_ab.sh with A = the current pack and B = it (two
+#      rounds of A, B; AB_CASES, default "base c16"), so that each patch is timed against
+#      the code without it on the same card in the same call.
+# A patch is not started with less than PENDING_NEED_S (default 150) s left before
+# DEADLINE_S (default 560) from the start, so the logs are packed before the call's limit.
+# Logs: $OUT/logs.tgz (step 1), $OUT/pending_tests.tgz, $OUT/ab_NAME.tgz (step 2).
+set -u -o pipefail
+T0=$(date +%s)
+deadline=${DEADLINE_S:-560}
+DEADLINE_S=$(( deadline < 120 ? deadline : 120 )) CUDA_FILTER='-*AngleOfRepose*' bash scripts/device_run.sh cuda_tests
+[ -d .devpack ] || { echo "device_pending.sh: no .devpack (carry .devpack.tar.xz)" >&2; exit 2; }
+names=${PENDING:-$(ls .devpack_pending_*.tar.xz 2>/dev/null | sed 's/^\.devpack_pending_//; s/\.tar\.xz$//')}
+T=$OUT/pending_tests; mkdir -p "$T"
+for n in $names; do
+  left=$(( deadline - ($(date +%s) - T0) ))
+  if [ $left -lt "${PENDING_NEED_S:-150}" ]; then echo "== $n: skipped, $left s left"; continue; fi
+  dir=.devpack_pending_$n
+  [ -f "$dir.tar.xz" ] || { echo "== $n: no $dir.tar.xz carried"; continue; }
+  rm -rf "$dir" && tar -xJf "$dir.tar.xz" && rm -f "$dir.tar.xz" && ln -s ../.devpack/lib "$dir/lib" ||
+    { echo "== $n: did not unpack"; continue; }
+  echo "== $n ($left s left)"
+  LD_LIBRARY_PATH=$PWD/$dir/lib timeout -k 5 90 "$dir/bin/cuda_tests" --gtest_filter='*MatchCpu*:-*AngleOfRepose*' > "$T/$n.log" 2>&1
+  rc=$?; echo "   device tests rc=$rc: $(grep -E '^\[  (PASSED|FAILED) ' "$T/$n.log" | tr '\n' ' ')"
+  if [ $rc -ne 0 ]; then echo "   not timed: its device tests failed"; continue; fi
+  AB_A=.devpack AB_B=$dir AB_TAG=_$n AB_CASES=${AB_CASES:-base c16} timeout -k 5 $(( left - 20 )) bash scripts/device_ab.sh
+  [ -d "$OUT/ab" ] && tar -C "$OUT" -czf "$OUT/ab_${n}_partial.tgz" ab && rm -rf "$OUT/ab"
+done
+tar -C "$OUT" -czf "$OUT/pending_tests.tgz" pending_tests && rm -rf "$T"
+echo "device_pending.sh: done at $(( $(date +%s) - T0 )) s"
