@@ -43,7 +43,10 @@ for side in A B; do
   bash scripts/sass_mix.sh "$pack/bin/tumbler" 'step_kernelILi4ELi4EdE|persistent_stepsILi4EE' > "$D/sass_mix_$side.txt" 2>&1
   echo "$side: $(head -n 1 "$D/sass_mix_$side.txt" | cut -d: -f2-)"
 done
-bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
+# --foreground: this timeout stays in the caller's process group, so that a timeout around
+# this whole script (scripts/device_pending.sh) stops the running bench too, rather than
+# leaving it on the card beside the next one.
+bench() { local pack=$1; shift; LD_LIBRARY_PATH=$PWD/$pack/lib timeout --foreground -k 5 120 "$PWD/$pack/bin/tumbler" bench --backend cuda "$@"; }
 for round in 1 2; do
   for c in ${AB_CASES:-base c16 1e6}; do
     # (the case's options, then the same --path for A and B)
