@@ -26,6 +26,7 @@
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "engine/json_file.hpp"
+#include "engine/packing.hpp"
 #include "engine/scene_file.hpp"
 #include "study/fidelity_levels.hpp"
 
@@ -291,6 +292,17 @@ int bench(const BenchArgs& a) {
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   if (a.reorder_every >= 0) base.neighbours.reorder_every = a.reorder_every;
   const engine::Scene eighth = eighth_scene(base);
+  // The 1/8-size case is made here, not read: its errors name the base case it comes from.
+  auto eighth_error = [&a](const std::string& json_path, const std::string& message) {
+    return engine::InputError(a.base_case, json_path,
+                              "the benchmark's 1/8-size case of this base case (half its radius and "
+                              "length at the same fill): " + message + "; give a larger base case, or --skip-base");
+  };
+  // Whether its particles fit is known before anything is settled or timed.
+  if (!a.skip_base) {
+    const std::string shortfall = engine::lattice_shortfall(eighth);
+    if (!shortfall.empty()) throw eighth_error("/particles", shortfall);
+  }
   engine::CudaExecution automatic{a.lanes, engine::step_path_from_name(a.path), a.blocks_per_sm,
                                   a.pooling, 1, cell_order_of(a)};
   check_cuda_options(automatic);
@@ -321,12 +333,8 @@ int bench(const BenchArgs& a) {
     try {
       eighth_bed = timed_bed(eighth, backend, bed_execution, a.settle_time, a.flow_time);
     } catch (const engine::InputError& e) {
-      // The 1/8-size case is made here, not read: name the base case it comes from.
       if (!e.file().empty()) throw;
-      throw engine::InputError(a.base_case, e.json_path(),
-                               "the benchmark's 1/8-size case of this base case (half its radius and "
-                               "length at the same fill): " + e.message() +
-                                   "; give a larger base case, or --skip-base");
+      throw eighth_error(e.json_path(), e.message());
     }
     add(time_scenes("1/8-size base case" + order, timed_scene(eighth, eighth_bed),
                     prepared(as_bed(eighth_bed.snapshot)), backend, automatic, 1, a.steps, a.repeats));

@@ -162,18 +162,22 @@ int run(const RunArgs& a) {
     if (!problem.empty()) throw engine::InputError("command line", "--snapshot-interval", problem);
     scene.output.snapshot_interval = a.snapshot_interval;
   }
+  const std::filesystem::path out =
+      a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
+  // The default directory comes from the scene's name, so an error there is the scene's.
+  const std::string out_source = a.out.empty() ? a.scene : "command line";
+  const std::string out_field = a.out.empty() ? (st ? "/base_scene (its name)" : "/name") : "--out";
   if (a.dry_run) {
+    // The output directory a real run would write is checked (nothing made), so that a
+    // dry run shows the same bad input.
+    check_output_directory(out.string(), out_source, out_field);
     std::cout << engine::scene_to_json(scene).dump(2) << "\n";
     return kExitOk;
   }
   const bool study_backend = st && a.backend_option && a.backend_option->count() == 0;
   const engine::Backend backend = study_backend ? resolve_backend(st->backend, a.scene, "/backend")
                                                 : resolve_backend(a.backend);
-  const std::filesystem::path out =
-      a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
-  // The default directory comes from the scene's name, so an error there is the scene's.
-  RunOutput output(out, a.out.empty() ? a.scene : "command line",
-                   a.out.empty() ? (st ? "/base_scene (its name)" : "/name") : "--out");
+  RunOutput output(out, out_source, out_field);
 
   std::unique_ptr<study::SnapshotWriter> snapshots;  // closed before `output` commits or cleans up
   study::RunOptions options;

@@ -157,7 +157,14 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
       !a.cache.empty() ? "--cache" : default_cache ? "/cache_dir (not set: the default)" : "/cache_dir";
   if (cache_use == CacheUse::Store) {
     check_output_directory(s.cache_dir, cache_source, cache_field);
-  } else if (std::filesystem::exists(s.cache_dir) && !std::filesystem::is_directory(s.cache_dir)) {
+  } else if (!std::filesystem::exists(s.cache_dir)) {
+    // Most likely a mistyped --cache or cache_dir; a report of it would list every point
+    // as not evaluated, and replace a real report at the same --out.
+    throw engine::InputError(cache_source, cache_field,
+                             "expected an existing cache directory: '" + s.cache_dir +
+                                 "' does not exist, so no point of this study was evaluated there "
+                                 "(run the study first, or check the directory); nothing was written");
+  } else if (!std::filesystem::is_directory(s.cache_dir)) {
     throw engine::InputError(cache_source, cache_field, "expected the cache directory, found a file: '" + s.cache_dir + "'");
   }
   check_output_directory(a.out.empty() ? (std::filesystem::path("results") / (s.name + out_suffix)).string() : a.out,
@@ -492,13 +499,7 @@ int run_study(const StudyArgs& a, study::Driver expected, const char* verb) {
 }
 
 int run_report(const StudyArgs& a) {
-  const study::Study s = load(a, CacheUse::Read);
-  if (!std::filesystem::exists(s.cache_dir)) {
-    // Most likely a mistyped --cache or cache_dir: said even under --quiet, since the
-    // table it leads to lists every point as not evaluated.
-    std::fprintf(stderr, "tumbler: warning: the cache directory '%s' does not exist: every point is "
-                 "listed as not evaluated\n", s.cache_dir.c_str());
-  }
+  const study::Study s = load(a, CacheUse::Read);  // a missing cache directory: exit 2
   study::Evaluator ev(s);
   ev.set_cache_only(true);
   ev.set_read_only(true);
@@ -546,6 +547,22 @@ int run_confirm(const ConfirmArgs& c) {
   reader.set_quarantine_corrupt(a.quarantine_corrupt);
   reader.set_quiet(true);
   const DriverRun screened = run_driver(s, reader, {}, 1, points_of(s, {0, 1}));
+  // Ranked without a corrupt record, the screening could name another design as the best
+  // and confirm that one (--quarantine-corrupt only reports them here: this look at the
+  // cache only reads it). The study itself moves them aside and evaluates them again.
+  std::vector<std::string> corrupt;
+  for (const study::Evaluation& e : screened.evaluations) {
+    if (e.corrupt) corrupt.push_back((std::filesystem::path(s.cache_dir) / (e.cache_key + ".h5")).string());
+  }
+  if (!corrupt.empty()) {
+    throw engine::InputError(
+        corrupt.front(), "",
+        "expected a valid cache record: " + std::to_string(corrupt.size()) +
+            " of the screening's records are corrupt (reported above, left in place), and ranking "
+            "the designs without them could confirm another design than the best; run the study "
+            "with --quarantine-corrupt (it moves them to the quarantine and evaluates their points "
+            "again), then confirm");
+  }
   const std::vector<study::DesignSummary> best = study::best_designs(screened.evaluations, c.best);
   if (best.empty()) {
     throw engine::InputError(s.file, "", "no design of this study has a " + s.objective +

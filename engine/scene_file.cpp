@@ -488,6 +488,14 @@ std::string whole_steps_problem(double interval, double dt) {
 }
 
 Scene scene_from_json(const json& j, const std::string& source_name) {
+  // A study file where a scene is expected (bench --base-case, validate --repose, a
+  // study's base_scene): said as such, rather than as its first key unknown to a scene.
+  if (j.is_object() && (j.contains("base_scene") || j.contains("driver"))) {
+    throw InputError(source_name, "",
+                     "expected a scene file, found a study file (it has \"" +
+                         std::string(j.contains("base_scene") ? "base_scene" : "driver") +
+                         "\"): give a scene here, such as the study's base scene");
+  }
   Scene s;
   const Block root(
       &j, "", source_name,

@@ -132,6 +132,12 @@ std::optional<RunCheckpoint> read_checkpoint(const std::string& path, const std:
                                              const std::string& quarantine_dir, std::string* note) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return std::nullopt;
+  // One this process may not read is not corrupt: unused, and left where it is.
+  const std::string unreadable = h5::unreadable_reason(path);
+  if (!unreadable.empty()) {
+    if (note) *note = "checkpoint '" + path + "' not used (cannot be read: " + unreadable + "); left in place";
+    return std::nullopt;
+  }
   std::string why;
   try {
     auto held = h5::lock();

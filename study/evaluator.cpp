@@ -105,6 +105,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
   }
   // Even under --quiet: a file moved out of the cache is something the user must hear of.
   if (found.kind == CacheLookup::Kind::Corrupt) {
+    e.corrupt = true;
     std::fprintf(stderr, "cache: %s (%s)\n", found.message.c_str(),
                  cache_only_ ? "not evaluated: the point is missing until a study evaluates it"
                              : "evaluating again");

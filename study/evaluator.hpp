@@ -31,6 +31,10 @@ struct Evaluation {
   std::string cache_key;
   bool cache_hit = false;
   bool evaluated = false;  // false only in cache-only mode for a point not in the cache
+  // Its cache file was corrupt (under --quarantine-corrupt: reported, then moved to the
+  // quarantine, or left in place by a read-only evaluator; the point evaluated again
+  // unless cache-only).
+  bool corrupt = false;
   RunResult result;
   double objective = 0.0;  // the study's objective; NaN when the run gives none
 };

@@ -89,6 +89,17 @@ bool is_hdf5(const std::string& path) {
   return r > 0;
 }
 
+std::string unreadable_reason(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd >= 0) {
+    ::close(fd);
+    return "";
+  }
+  const int err = errno;
+  if (err == ENOENT) return "";
+  return std::generic_category().message(err);
+}
+
 // ---- Handle, Dataspace -------------------------------------------------------------------
 
 Handle::Handle(Handle&& o) noexcept : id_(o.id_), closer_(o.closer_) { o.id_ = H5I_INVALID_HID; }

@@ -39,6 +39,12 @@ void silence_errors();
 // True if `path` starts with an HDF5 signature (false for a missing or foreign file).
 bool is_hdf5(const std::string& path);
 
+// Why an existing file cannot be opened for reading by this process ("Permission
+// denied"), or "" when it can (or does not exist). is_hdf5 says false for such a file, as
+// for a foreign one; a file that cannot be read is not thereby corrupt, so the callers
+// that judge files (the point cache, checkpoints) ask this first and never quarantine it.
+std::string unreadable_reason(const std::string& path);
+
 // Owns one HDF5 identifier and releases it with the matching H5?close function.
 class Handle {
  public:

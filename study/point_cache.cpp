@@ -227,7 +227,7 @@ CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool 
                                    "' and evaluates their points again (report: lists them as missing)");
     }
     if (read_only) {
-      out.message = why + "; left in place (this command only reads the cache; the next study "
+      out.message = why + "; left in place (this look at the cache only reads it; the next study "
                           "that evaluates the point moves it to the quarantine)";
       return out;
     }

@@ -106,6 +106,8 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
     t.put("censored", result(r.mixing.censored ? 1.0 : 0.0));
     t.put("particle_count", result(static_cast<double>(r.particle_count)));
     t.put("dt_s", scene_number(scene, "/time/dt"));
+  // The study's fidelity level (study/fidelity_levels.hpp); empty: the scene's own settings.
+  t.put("fidelity", s.fidelity);
     // SPEC §4: both time-step criteria of every scene evaluated.
     double dt_hertz = NAN, dt_rayleigh = NAN;
     if (scene.is_object() && !scene.empty()) {

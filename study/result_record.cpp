@@ -7,6 +7,7 @@
 #include <limits>
 #include <string_view>
 
+#include "engine/errors.hpp"
 #include "study/fnv1a.hpp"
 #include "study/hdf5_file.hpp"
 
@@ -410,6 +411,16 @@ RunResult read_result(const std::string& path) {
     const bool exists = std::filesystem::exists(path, ec);
     throw CorruptResult("result file '" + path + "': " +
                         (exists ? "not a regular file" : "no such file"));
+  }
+  // A record this process may not read (another user's, in a shared cache) is not
+  // corrupt: it must not be quarantined or evaluated over, so it stops the command.
+  const std::string unreadable = h5::unreadable_reason(path);
+  if (!unreadable.empty()) {
+    throw engine::InputError(path, "",
+                             "expected a cache record this user can read, but opening it failed (" +
+                                 unreadable +
+                                 "); it was not judged corrupt and was left as it is: give this "
+                                 "user read access to it (or use another --cache)");
   }
   if (!h5::is_hdf5(path)) throw CorruptResult("result file '" + path + "': not an HDF5 file");
   try {

@@ -95,7 +95,8 @@ class Obj {
   int integer(const std::string& key, int fallback, int lo) const {
     const json* v = raw(key);
     if (!v) return fallback;
-    const std::string want = "an integer >= " + std::to_string(lo);
+    // The upper limit keeps the value an int (and a study's counts sane); it is said too.
+    const std::string want = "an integer from " + std::to_string(lo) + " to 1000000000";
     if (!v->is_number_integer()) fail(key, "expected " + want + ", found " + describe(*v));
     const bool huge = v->is_number_unsigned() && v->get<std::uint64_t>() > 1000000000u;
     if (huge || v->get<std::int64_t>() < lo)  // the limit keeps it an int
@@ -312,6 +313,11 @@ Parameter read_parameter(const Obj& o, const json& resolved, bool custom) {
       o.fail("path", "the seed is set by \"base_seed\" and \"replicates\", not a parameter");
     if (p.pointer.rfind("/derived", 0) == 0)
       o.fail("path", "\"" + p.pointer + "\" is output only (derived from the scene)");
+    // Labels, not physics: a point's cache key leaves them out (canonical_scene_json), so
+    // every value would be the same point.
+    if (p.pointer == "/name" || p.pointer == "/fidelity")
+      o.fail("path", "\"" + p.pointer + "\" is a label of the scene, not physics (no part of a point's "
+                     "cache key): every value would be the same design point");
     if (!custom && p.pointer.rfind("/baffles/plates", 0) == 0)
       o.fail("path",
              "plates are derived from the arrangement: vary /baffles/count, "

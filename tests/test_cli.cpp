@@ -707,13 +707,17 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
       {{"--snapshot-interval", "0.000125"},
        "--snapshot-interval: expected a whole number of time steps (dt = 1e-05 s), found 0.000125 s = 12.5 steps"},
   };
-  for (const auto& [extra, message] : bad) {
-    std::vector<std::string> args = {"run", scene.string(), "--quiet"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    const Outcome o = tumbler(args, cwd.path());
-    EXPECT_EQ(o.code, 2) << o;
-    EXPECT_TRUE(contains(o.err, message)) << o;
-    EXPECT_EQ(sorted_listing(cwd.path()), (std::vector<std::string>{"a_file", "tiny.json"})) << o;
+  // The dry run checks them too, so that it shows what the run would meet.
+  for (const bool dry : {false, true}) {
+    for (const auto& [extra, message] : bad) {
+      std::vector<std::string> args = {"run", scene.string(), "--quiet"};
+      if (dry) args.push_back("--dry-run");
+      args.insert(args.end(), extra.begin(), extra.end());
+      const Outcome o = tumbler(args, cwd.path());
+      EXPECT_EQ(o.code, 2) << o;
+      EXPECT_TRUE(contains(o.err, message)) << o;
+      EXPECT_EQ(sorted_listing(cwd.path()), (std::vector<std::string>{"a_file", "tiny.json"})) << o;
+    }
   }
   // On the step grid (5,000 steps of 1e-5 s), or 0 (no snapshots): taken, as the dry run's
   // dump of the resolved scene shows.
@@ -785,14 +789,16 @@ TEST(CliBench, ShortJsonBenchmark) {
 }
 
 // A base case too small for the 1/8-size case: exit 2 naming the base-case file, the
-// field and the way out (--skip-base), where the derived scene has no file of its own.
+// field and the way out (--skip-base), where the derived scene has no file of its own;
+// before anything is timed (no figure printed).
 TEST(CliBench, BaseCaseTooSmallForItsEighthNamesTheFile) {
   TempDir cwd;
   const std::string scene = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/sanitizer_tiny.json";
-  const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "1", "--json",
+  const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "1",
                              "--settle-time", "0.001", "--threads", "1"},
                             cwd.path());
   EXPECT_EQ(o.code, 2) << o;
+  EXPECT_FALSE(contains(o.err, "us/step")) << o;
   EXPECT_TRUE(contains(o.err, scene + ": /particles: the benchmark's 1/8-size case")) << o;
   EXPECT_TRUE(contains(o.err, "--skip-base")) << o;
   EXPECT_TRUE(dir_is_empty(cwd.path()));

@@ -329,6 +329,53 @@ TEST(PointCache, CorruptFileThatCannotBeMovedAsideStopsTheLookup) {
   EXPECT_EQ(slurp(cache.path_for(s)), "garbage");
 }
 
+// A valid record that this process may not open (another user's file in a shared cache)
+// is not corrupt: every lookup, the quarantining one too, stops with an error that says
+// why the file could not be read, and the file stays where it is, untouched. The lookup
+// runs in a child process without the permission: as root (which reads any file) the
+// child becomes the unprivileged user 65534 first; otherwise the record is made mode 000.
+TEST(PointCache, AValidRecordThisUserCannotReadIsNotCorrupt) {
+  TempDir tmp;
+  fs::permissions(tmp.path, fs::perms::all);  // the unprivileged child must reach it
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  cache.store(s, result());
+  const std::string path = cache.path_for(s);
+  const std::string original = slurp(path);
+  const bool root = ::geteuid() == 0;
+  fs::permissions(path, root ? fs::perms::owner_read | fs::perms::owner_write : fs::perms::none);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    if (root && (::setgid(65534) != 0 || ::setuid(65534) != 0)) ::_exit(77);
+    if (::access(path.c_str(), R_OK) == 0) ::_exit(77);  // the permission did not hold
+    int code = 0;
+    for (const bool read_only : {false, true}) {
+      try {
+        cache.lookup(s, read_only, /*stop_on_corrupt=*/false);
+        code |= 1;  // no error at all
+      } catch (const engine::InputError& e) {
+        const std::string what = e.what();
+        if (e.file() != path || what.find("Permission denied") == std::string::npos ||
+            what.find("not judged corrupt") == std::string::npos)
+          code |= 2;
+      } catch (...) {
+        code |= 4;
+      }
+    }
+    ::_exit(code);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  if (WEXITSTATUS(status) == 77) GTEST_SKIP() << "could not take the read permission away";
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "1: no error, 2: the wrong error or message, 4: another exception";
+  fs::permissions(path, fs::perms::owner_read | fs::perms::owner_write);
+  EXPECT_FALSE(fs::exists(tmp.path / "quarantine"));
+  EXPECT_EQ(slurp(path), original);
+  EXPECT_EQ(cache.lookup(s).kind, Kind::Hit);
+}
+
 // A reader that stores nothing (report) is told the file is corrupt but leaves it where
 // it is, byte for byte, and makes no quarantine: a read-only or shared cache can be
 // reported. The next lookup that may move it (an evaluation) does.

@@ -404,3 +404,19 @@ TEST(BenchScenes, EachIsTheBaseCaseWithOneSettingChangedAndIsListed) {
 }
 
 }  // namespace
+
+// A study file where a scene belongs (bench --base-case, validate --repose) is said to be
+// one, naming the file, rather than reported as a scene with an unknown first key.
+TEST(SceneFile, AStudyGivenAsASceneIsNamedAsSuch) {
+  for (const char* study : {R"({"base_scene": "scene.json", "parameters": [], "driver": "sweep"})",
+                            R"({"name": "s", "driver": "sweep"})"}) {
+    try {
+      engine::scene_from_json(nlohmann::json::parse(study), "study.json");
+      FAIL() << study << " was read as a scene";
+    } catch (const engine::InputError& e) {
+      EXPECT_EQ(e.file(), "study.json");
+      EXPECT_NE(std::string(e.what()).find("expected a scene file, found a study file"), std::string::npos)
+          << e.what();
+    }
+  }
+}

@@ -361,13 +361,20 @@ TEST(StudyCli, OutputDirectoriesAreCheckedAndReadersMakeNone) {
   EXPECT_EQ(report_file.code, 2) << report_file.err;
   EXPECT_NE(report_file.err.find("command line: --cache: expected the cache directory, found a file"), std::string::npos)
       << report_file.err;
+  // A missing cache is most likely a mistyped one, and its report (every point not
+  // evaluated) would replace a real one at the same --out: bad input, nothing written.
   const Outcome report_none = run("report '" + kStudy + "' --no-plots --quiet --cache no_cache --out report", tmp.path);
-  EXPECT_EQ(report_none.code, 0) << report_none.err;
-  EXPECT_FALSE(fs::exists(tmp.path / "no_cache"));
-  // A missing cache is most likely a mistyped one: said, even under --quiet.
-  EXPECT_NE(report_none.err.find("warning: the cache directory 'no_cache' does not exist"), std::string::npos)
+  EXPECT_EQ(report_none.code, 2) << report_none.err;
+  EXPECT_NE(report_none.err.find("command line: --cache: expected an existing cache directory: 'no_cache' does not exist"),
+            std::string::npos)
       << report_none.err;
-  // Points not evaluated have no results: empty cells, not a default result's zeros.
+  EXPECT_FALSE(fs::exists(tmp.path / "no_cache"));
+  EXPECT_FALSE(fs::exists(tmp.path / "report"));
+  // An existing cache without this study's points: every point listed as not evaluated,
+  // with no results: empty cells, not a default result's zeros.
+  fs::create_directory(tmp.path / "other_cache");
+  const Outcome report_empty = run("report '" + kStudy + "' --no-plots --quiet --cache other_cache --out report", tmp.path);
+  EXPECT_EQ(report_empty.code, 0) << report_empty.err;
   const auto rows = tumbler_test::read_csv_rows(tmp.path / "report" / "evaluations.csv");
   EXPECT_EQ(rows.size(), 4u);
   for (const auto& row : rows) {
@@ -632,6 +639,22 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
                    "/parameters/", conf);
   expect_bad_input(run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path),
                    "run the study first", conf);
+  // A corrupt screening record stops the confirmation even under --quarantine-corrupt:
+  // ranked without it, another design could be confirmed. The record stays as it was.
+  fs::copy(tmp.path / "cache", tmp.path / "cache_bad", fs::copy_options::recursive);
+  const auto screened = cache_files(tmp.path / "cache_bad");
+  const fs::path bad = tmp.path / "cache_bad" / screened.begin()->first;
+  { std::ofstream(bad, std::ios::binary | std::ios::trunc) << "not a record"; }
+  for (const char* flag : {"", " --quarantine-corrupt"}) {
+    expect_bad_input(run("confirm '" + kStudy + "' --cache cache_bad --out conf --threads 2" + flag, tmp.path),
+                     bad.filename().string(), conf);
+    EXPECT_EQ(cache_files(tmp.path / "cache_bad").at(screened.begin()->first), "not a record") << flag;
+    EXPECT_EQ(cache_files(tmp.path / "cache_bad").size(), screened.size()) << flag;
+    EXPECT_FALSE(fs::exists(tmp.path / "cache_bad" / "quarantine")) << flag;
+  }
+  EXPECT_NE(run("confirm '" + kStudy + "' --cache cache_bad --out conf --quarantine-corrupt", tmp.path)
+                .err.find("could confirm another design"),
+            std::string::npos);
 
   const Outcome o = run("confirm '" + kStudy + "' --cache cache --out conf --best 1 --replicates 2 --no-plots --threads 2", tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;
@@ -642,6 +665,7 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
   for (const auto& row : read_csv_rows(conf / "evaluations.csv")) {
     EXPECT_EQ(row.at("L_b/L"), best_l);
     EXPECT_EQ(row.at("N_b"), best_n);
+    EXPECT_EQ(row.at("fidelity"), "production");
     seeds.push_back(row.at("seed"));
     const double dt = std::stod(row.at("dt_s")), dt_h = std::stod(row.at("dt_hertz_s"));
     EXPECT_LE(dt, 0.08 * dt_h * (1 + 1e-12));
