@@ -185,18 +185,27 @@ struct DriverRun {
 
 // --shard I/N, else a Slurm job array's task (SLURM_ARRAY_TASK_ID counted from
 // SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT tasks), else none (0/1).
-std::pair<int, int> shard_of_args(const StudyArgs& a) {
+// An optimisation is not split (one search per N_b): it takes no shard from a job array,
+// so that an array job may run one optimisation per task (an explicit --shard is refused).
+std::pair<int, int> shard_of_args(const StudyArgs& a, bool takes_array_task = true) {
   std::string spec = a.shard;
-  if (spec.empty()) {
+  const bool from_slurm = spec.empty();
+  if (from_slurm) {
     const char* id = std::getenv("SLURM_ARRAY_TASK_ID");
     const char* count = std::getenv("SLURM_ARRAY_TASK_COUNT");
-    if (!id || !count) return {0, 1};
+    if (!id || !count || !takes_array_task) return {0, 1};
     const char* min = std::getenv("SLURM_ARRAY_TASK_MIN");
     spec = std::to_string(std::atoi(id) - (min ? std::atoi(min) : 0)) + "/" + count;
   }
   int i = -1, n = 0;
   char extra = 0;
   if (std::sscanf(spec.c_str(), "%d/%d%c", &i, &n, &extra) != 2 || n < 1 || i < 0 || i >= n) {
+    if (from_slurm) {
+      throw engine::InputError("environment", "SLURM_ARRAY_TASK_ID",
+                               "expected a job array's task (SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN "
+                               "from 0 to SLURM_ARRAY_TASK_COUNT - 1), got the shard \"" + spec +
+                                   "\"; give --shard I/N to override it");
+    }
     throw engine::InputError("command line", "--shard",
                              "expected I/N with 0 <= I < N, got \"" + spec + "\"");
   }
@@ -215,7 +224,7 @@ DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::P
   DriverRun run;
   if (s.driver == study::Driver::Optimise) {
     run.optimise = study::run_optimise(s, ev, report, concurrent);
-    run.evaluations = ev.history();
+    run.evaluations = run.optimise.evaluations;  // the serial order, whatever --concurrent
   } else {
     run.evaluations = study::evaluate_points(points, ev, report, concurrent);
   }
@@ -276,7 +285,7 @@ StudySetup setup_study(const StudyArgs& a, study::Driver expected, const char* v
                                                                       : "sample") +
                                  "` instead)");
   }
-  st.shard = shard_of_args(a);
+  st.shard = shard_of_args(a, s.driver != study::Driver::Optimise);
   if (st.shard.second > 1 && s.driver == study::Driver::Optimise) {
     throw engine::InputError("command line", "--shard",
                              "shards split sweeps and samples; an optimisation is one search per N_b");
@@ -298,8 +307,10 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
   if (st.shard.second > 1) {
     // A shard's table would be partial: `tumbler report` gathers every shard's points.
     if (!a.quiet) {
-      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s` gathers all shards\n",
-                   st.shard.first, st.shard.second, a.study.c_str());
+      // The command as it must be typed: the cache given on this command line too.
+      const std::string cache = a.cache.empty() ? "" : " --cache '" + a.cache + "'";
+      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s%s` gathers all shards\n",
+                   st.shard.first, st.shard.second, a.study.c_str(), cache.c_str());
     }
     return kExitOk;
   }

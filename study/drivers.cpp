@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "engine/errors.hpp"
 #include "study/sampling.hpp"
 
 namespace study {
@@ -196,34 +197,79 @@ std::vector<std::vector<double>> optimise_levels(const Study& s) {
 namespace {
 // Thrown by a search's objective in a cache-only replay at the first design not cached.
 struct NextDesignNotCached {};
+
+// One level's NLopt search as the study sets it up (every level alike: the integer
+// parameters enter only through the objective).
+struct SearchSetup {
+  nlopt::opt opt;
+  std::vector<double> lo, hi, x0;
+};
+
+SearchSetup search_setup(const Study& s) {
+  const std::vector<int> conts = continuous_indices(s);
+  if (conts.empty()) throw std::invalid_argument("optimise needs a continuous parameter");
+  const auto algorithm = nlopt::opt(s.optimise.algorithm.c_str(), conts.size()).get_algorithm();
+  SearchSetup su{nlopt::opt(algorithm, static_cast<unsigned>(conts.size())), {}, {}, {}};
+  std::vector<double> step;
+  for (std::size_t k = 0; k < conts.size(); ++k) {
+    const Parameter& p = s.parameters[conts[k]];
+    su.lo.push_back(p.min);
+    su.hi.push_back(p.max);
+    su.x0.push_back(s.optimise.start.empty() ? 0.5 * (p.min + p.max) : s.optimise.start[k]);
+    step.push_back(s.optimise.initial_step.empty() ? 0.25 * (p.max - p.min)
+                                                   : s.optimise.initial_step[k]);
+  }
+  su.opt.set_lower_bounds(su.lo);
+  su.opt.set_upper_bounds(su.hi);
+  su.opt.set_maxeval(s.optimise.maxeval);
+  if (s.optimise.ftol_abs > 0.0) su.opt.set_ftol_abs(s.optimise.ftol_abs);
+  if (s.optimise.xtol_abs > 0.0) su.opt.set_xtol_abs(s.optimise.xtol_abs);
+  if (algorithm != nlopt::GN_DIRECT_L) su.opt.set_initial_step(step);
+  return su;
+}
+
 }  // namespace
+
+void check_search_setup(const Study& s) {
+  if (s.driver != Driver::Optimise) return;
+  SearchSetup su = search_setup(s);
+  // NLopt checks its arguments when a search starts, before or at its first point: an
+  // objective that stops at once finds out without evaluating anything.
+  su.opt.set_min_objective(
+      [](const std::vector<double>&, std::vector<double>&, void*) -> double { throw nlopt::forced_stop(); },
+      nullptr);
+  double minf = 0.0;
+  try {
+    su.opt.optimize(su.x0, minf);
+  } catch (const nlopt::forced_stop&) {
+    // the setup was accepted
+  } catch (const std::invalid_argument& e) {
+    const std::string field = !s.optimise.initial_step.empty() ? "/optimise/initial_step"
+                              : !s.optimise.start.empty()      ? "/optimise/start"
+                                                               : "/optimise/algorithm";
+    throw engine::InputError(s.file, field,
+                             "expected a search setup that NLopt's " + s.optimise.algorithm +
+                                 " accepts; it refused it: " + e.what() +
+                                 " (the start, the initial step and the continuous parameters' "
+                                 "bounds must suit the algorithm)");
+  } catch (const std::exception&) {
+    // any other stop at once (a roundoff limit, ...) is the search's own, not bad input
+  }
+}
 
 SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
                         const std::function<void(const Evaluation&)>& on_evaluation) {
   const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
-  if (conts.empty()) throw std::invalid_argument("optimise needs a continuous parameter");
-  const auto algorithm = nlopt::opt(s.optimise.algorithm.c_str(), conts.size()).get_algorithm();
   const std::vector<std::vector<double>> levels = optimise_levels(s);
   const std::vector<double>& level = levels.at(static_cast<std::size_t>(level_index));
   SearchResult sr;
   sr.level = level;
   sr.best_objective = HUGE_VAL;
-  nlopt::opt opt(algorithm, static_cast<unsigned>(conts.size()));
-  std::vector<double> lo, hi, x0, step;
-  for (std::size_t k = 0; k < conts.size(); ++k) {
-    const Parameter& p = s.parameters[conts[k]];
-    lo.push_back(p.min);
-    hi.push_back(p.max);
-    x0.push_back(s.optimise.start.empty() ? 0.5 * (p.min + p.max) : s.optimise.start[k]);
-    step.push_back(s.optimise.initial_step.empty() ? 0.25 * (p.max - p.min)
-                                                   : s.optimise.initial_step[k]);
-  }
-  opt.set_lower_bounds(lo);
-  opt.set_upper_bounds(hi);
-  opt.set_maxeval(s.optimise.maxeval);
-  if (s.optimise.ftol_abs > 0.0) opt.set_ftol_abs(s.optimise.ftol_abs);
-  if (s.optimise.xtol_abs > 0.0) opt.set_xtol_abs(s.optimise.xtol_abs);
-  if (algorithm != nlopt::GN_DIRECT_L) opt.set_initial_step(step);
+  SearchSetup su = search_setup(s);
+  nlopt::opt& opt = su.opt;
+  const std::vector<double>& lo = su.lo;
+  const std::vector<double>& hi = su.hi;
+  std::vector<double>& x0 = su.x0;
 
   auto objective = [&](const std::vector<double>& x) {
     std::vector<double> values(s.parameters.size());
@@ -305,6 +351,7 @@ int best_search(const std::vector<SearchResult>& searches) {
 OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& report,
                             int concurrency) {
   if (continuous_indices(s).empty()) throw std::invalid_argument("optimise needs a continuous parameter");
+  check_search_setup(s);  // bad input before any point of any search
   const std::size_t levels = optimise_levels(s).size();
   OptimiseResult out;
   out.searches.resize(levels);
@@ -340,14 +387,21 @@ OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& re
     }
     share_threads();  // for the search's next point
   };
+  std::vector<std::vector<Evaluation>> per_search(levels);  // each written by its search's thread only
   parallel_in_order(
       levels, concurrency,
       [&](std::size_t li) {
         share_threads();
-        out.searches[li] = run_search(s, ev, static_cast<int>(li), on_evaluation);
+        out.searches[li] = run_search(s, ev, static_cast<int>(li), [&, li](const Evaluation& e) {
+          per_search[li].push_back(e);
+          on_evaluation(e);
+        });
       },
       [](std::size_t) {}, [&] { --working; });
   out.best = best_search(out.searches);
+  for (std::vector<Evaluation>& v : per_search) {
+    for (Evaluation& e : v) out.evaluations.push_back(std::move(e));
+  }
   return out;
 }
 

@@ -41,6 +41,10 @@ struct SearchResult {
 struct OptimiseResult {
   std::vector<SearchResult> searches;  // one per level of the integer parameters
   int best = -1;                       // index of the overall best search
+  // Every evaluation, in the order of a serial run whatever the concurrency: the searches
+  // in level order, each search's points in its own (sequential) order. Concurrent
+  // searches finish their points interleaved; the table must not depend on that.
+  std::vector<Evaluation> evaluations;
 };
 
 // A failed point (unstable, failed, no objective) counts as this to NLopt, so the search
@@ -58,6 +62,12 @@ std::vector<std::vector<double>> optimise_levels(const Study& s);
 // MPI worker runs (study/farm_drivers.hpp).
 SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
                         const std::function<void(const Evaluation&)>& on_evaluation = {});
+
+// For an optimise study: that NLopt accepts its search setup (algorithm, start, initial
+// step, bounds), without evaluating anything; throws engine::InputError naming the study
+// file and the field otherwise (BOBYQA refuses a start and step whose trust region leaves
+// the bounds). run_optimise and the farm's optimise call it before any search starts.
+void check_search_setup(const Study& s);
 
 // The index of the search with the lowest best_objective (the first of equals), -1 if none.
 int best_search(const std::vector<SearchResult>& searches);

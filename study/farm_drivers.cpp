@@ -131,6 +131,7 @@ FarmOptimise run_optimise_on_farm(const Study& s, Evaluator* worker, const Point
                                   TaskFarm& farm,
                                   const std::function<void(const SearchResult&, int worker)>& on_search) {
   if (farm.runs_tasks() && !worker) throw std::invalid_argument("run_optimise_on_farm: no evaluator");
+  check_search_setup(s);  // every rank, before the farm starts: bad input on all alike
   const std::vector<std::vector<double>> levels = optimise_levels(s);
   FarmOptimise out;
   std::vector<std::vector<Evaluation>> per_search;

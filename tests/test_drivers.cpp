@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <random>
@@ -61,6 +62,36 @@ std::string write_study(const fs::path& dir, const std::string& driver_block) {
 }
 
 }  // namespace
+
+// A setup NLopt refuses (BOBYQA: a start on the upper bounds with a step that takes its
+// trust region past them) is bad input naming the study file and the field, before any
+// point is evaluated; a setup it accepts passes the same check.
+TEST(Optimise, ASetupNloptRefusesIsBadInputBeforeAnyPoint) {
+  TempDir tmp;
+  const Study bad = read_study_file(write_study(
+      tmp.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 4,
+                   "start": [1.0, 0.9], "initial_step": [0.5, 0.5]})"));
+  int calls = 0;
+  Evaluator ev(bad, [&](const engine::Scene& sc) { return analytic_runner(sc, &calls); });
+  ev.set_quiet(true);
+  for (const int concurrency : {1, 3}) {
+    try {
+      run_optimise(bad, ev, {}, concurrency);
+      FAIL() << "NLopt's refusal was not reported";
+    } catch (const engine::InputError& e) {
+      EXPECT_EQ(e.file(), bad.file);
+      EXPECT_EQ(e.json_path(), "/optimise/initial_step");
+      EXPECT_NE(std::string(e.what()).find("LN_BOBYQA"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(calls, 0);
+  EXPECT_TRUE(ev.history().empty());
+  TempDir ok_dir;
+  const Study ok = read_study_file(write_study(
+      ok_dir.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 4,
+                   "start": [0.6, 0.5], "initial_step": [0.1, 0.1]})"));
+  EXPECT_NO_THROW(check_search_setup(ok));
+}
 
 TEST(Optimise, FindsTheKnownMinimumPerBaffleCountAndOverall) {
   TempDir tmp;
@@ -297,6 +328,16 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
     EXPECT_EQ(ra.searches[i].evaluations, rb.searches[i].evaluations);
   }
   EXPECT_EQ(ra.best, rb.best);
+  // The table in the serial run's order, though the searches' points finished interleaved.
+  ASSERT_EQ(ra.evaluations.size(), rb.evaluations.size());
+  for (std::size_t k = 0; k < ra.evaluations.size(); ++k) {
+    EXPECT_EQ(ra.evaluations[k].cache_key, rb.evaluations[k].cache_key) << k;
+    EXPECT_EQ(ra.evaluations[k].request.search, rb.evaluations[k].request.search) << k;
+    EXPECT_EQ(ra.evaluations[k].objective, rb.evaluations[k].objective) << k;
+  }
+  EXPECT_TRUE(std::is_sorted(rb.evaluations.begin(), rb.evaluations.end(),
+                             [](const Evaluation& x, const Evaluation& y) { return x.request.search < y.request.search; }));
+  EXPECT_EQ(ra.evaluations.size(), a.history().size());
 
   std::vector<PointRequest> batch;
   for (int k = 0; k < 12; ++k) batch.push_back({{0.2 + 0.05 * k, 0.5, 2.0 + k % 3}, 1});

@@ -426,6 +426,8 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   for (const char* shard : {"0/2", "1/2"}) {
     const Outcome o = run("sweep '" + kStudy + "' --cache cache --shard " + shard + " --threads 1", tmp.path);
     ASSERT_EQ(o.code, 0) << o.err;
+    EXPECT_NE(o.err.find("`tumbler report " + kStudy + " --cache 'cache'` gathers all shards"), std::string::npos)
+        << o.err;
     if (std::string(shard) == "0/2") {
       // Half the points are in: the report counts both kinds.
       const Outcome half = run("report '" + kStudy + "' --cache cache --out half --no-plots", tmp.path);
@@ -439,6 +441,43 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
   EXPECT_EQ(run("sweep '" + kStudy + "' --cache cache --shard 2/2", tmp.path).code, 2);
+
+  // A Slurm job array's task is the shard when --shard is not given; an optimisation,
+  // which is not split, takes none (an array may run one optimisation per task), and a
+  // task outside the array is an error naming the variable.
+  auto with_env = [&](const std::string& env, const std::string& args) {
+    const fs::path err = tmp.path / "stderr_env.txt";
+    const int status = std::system(("cd '" + tmp.path.string() + "' && env " + env + " '" + kTumbler + "' " + args +
+                                    " > /dev/null 2> '" + err.string() + "'")
+                                       .c_str());
+    Outcome o;
+    o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::ifstream f(err);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    o.err = ss.str();
+    return o;
+  };
+  const Outcome task = with_env("SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_COUNT=2 SLURM_ARRAY_TASK_MIN=0",
+                                "sweep '" + kStudy + "' --cache slurm_cache --out slurm --no-plots --threads 1");
+  EXPECT_EQ(task.code, 0) << task.err;
+  EXPECT_EQ(cache_files(tmp.path / "slurm_cache").size(), 2u);
+  const Outcome outside = with_env("SLURM_ARRAY_TASK_ID=5 SLURM_ARRAY_TASK_COUNT=2",
+                                   "sweep '" + kStudy + "' --cache slurm_cache --out slurm --no-plots --threads 1");
+  EXPECT_EQ(outside.code, 2) << outside.err;
+  EXPECT_NE(outside.err.find("environment: SLURM_ARRAY_TASK_ID: expected a job array's task"), std::string::npos)
+      << outside.err;
+  {
+    std::ofstream f(tmp.path / "optimise.json");
+    f << R"({"name": "opt", "base_scene": ")" << TUMBLER_SOURCE_DIR << R"(/tests/scenes/tiny_baffled.json",
+      "parameters": [{"name": "L_b/L", "min": 0.4, "max": 1.0}, {"name": "N_b", "values": [2]}],
+      "driver": "optimise", "optimise": {"maxeval": 2}})";
+  }
+  // --stop-after 0 starts no point: exit 4, where a shard taken from the array would be 2.
+  const Outcome opt = with_env("SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_COUNT=2 SLURM_ARRAY_TASK_MIN=0",
+                               "optimise optimise.json --cache opt_cache --out opt --no-plots --stop-after 0");
+  EXPECT_EQ(opt.code, 4) << opt.err;
+  EXPECT_EQ(opt.err.find("--shard"), std::string::npos) << opt.err;
 }
 
 // ---------------------------------------------------------------------------------------
