@@ -51,6 +51,7 @@ tumbler_test(physics_tests physics
   test_engine_invariants.cpp
   test_drum_repose.cpp
   test_stability_detection.cpp
+  test_scene_run.cpp
 )
 
 tumbler_test(cli_tests cli

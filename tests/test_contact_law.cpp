@@ -109,6 +109,11 @@ TEST(ContactLaw, TangentialForceRisesPerFormulaAndSaturates) {
     const double expected = 0.3 * fn * (1.0 - std::pow(1.0 - s / s_max, 1.5));
     // The force opposes the slip (along -x) and follows the Mindlin-Deresiewicz curve.
     ASSERT_NEAR(-f.force.x, expected, 1e-9 * fn) << step;
+    // Its torque about i's centre, r x F with r = -R_i n (the contact point below i):
+    // (0, 0, -R) x (-expected, 0, 0) = (0, R expected, 0); no rolling torque (w_rel = 0).
+    ASSERT_NEAR(f.torque.y, kR * expected, 1e-9 * kR * fn) << step;
+    ASSERT_EQ(f.torque.x, 0.0) << step;
+    ASSERT_EQ(f.torque.z, 0.0) << step;
     ASSERT_NEAR(hist.x, s, 1e-18) << step;
     if (step * vt * dt >= s_max) saturated = true;
   }

@@ -98,6 +98,47 @@ TEST(EngineInvariants, ActionEqualsReactionAndHistoryCopiesAgree) {
   EXPECT_GT(steps_in_contact, 100);  // it really was a long contact
 }
 
+// Unequal spheres (R = 1.5 and 1.0 mm), undamped, head on at 0.2 m/s in free space:
+// the collision Hertz's theory gives for the reduced radius R* = R1 R2 / (R1 + R2) and
+// mass m* = m1 m2 / (m1 + m2) (Johnson, Contact Mechanics, eqs. 11.23-11.24, with his
+// E* = E / 2 for F = (2/3) E sqrt(R*) delta^1.5, two grains of one material): the largest
+// overlap delta* = (15 m* V^2 / (16 E* sqrt(R*)))^(2/5) and the contact time 2.94 delta* / V
+// (2.9432 to more places), and the elastic exchange of velocities with momentum kept.
+TEST(EngineInvariants, UnequalSpheresCollideAsHertzSays) {
+  Scene s = free_space(2);
+  s.particle_particle.damping = 0.0;
+  s.particle_wall.damping = 0.0;
+  s.time.dt = 1e-7;
+  CpuSimulation sim(s);
+  const double r1 = 1.5e-3, r2 = 1.0e-3, v = 0.1, pi = 3.141592653589793;
+  const double m1 = s.particles.density * 4.0 / 3.0 * pi * r1 * r1 * r1;
+  const double m2 = s.particles.density * 4.0 / 3.0 * pi * r2 * r2 * r2;
+  const double gap = 1e-6;
+  sim.set_state({{-r1 - 0.5 * gap, 0.0, 0.25}, {r2 + 0.5 * gap, 0.0, 0.25}}, {{v, 0.0, 0.0}, {-v, 0.0, 0.0}}, {{}, {}},
+                {r1, r2});
+  const double m_star = m1 * m2 / (m1 + m2), r_star = r1 * r2 / (r1 + r2), rel = 2.0 * v;
+  const double nu = s.particle_particle.poisson_ratio;
+  const double e_star = 0.5 * s.particle_particle.youngs_modulus / (1.0 - nu * nu);
+  const double delta_star = std::pow(15.0 * m_star * rel * rel / (16.0 * e_star * std::sqrt(r_star)), 0.4);
+  const double t_contact = 2.9432 * delta_star / rel;
+  double largest = 0.0;
+  long long touching = 0;
+  for (int k = 0; k < 2 * std::lround(t_contact / s.time.dt) + 100; ++k) {
+    sim.advance(1);
+    const Snapshot sn = sim.snapshot(false);
+    const double overlap = r1 + r2 - (sn.position[1].x - sn.position[0].x);
+    largest = std::max(largest, overlap);
+    if (overlap > 0.0) ++touching;
+  }
+  EXPECT_NEAR(largest, delta_star, 0.005 * delta_star);
+  EXPECT_NEAR(touching * s.time.dt, t_contact, 0.01 * t_contact);
+  const Snapshot after = sim.snapshot(true);
+  const double u1 = after.velocity[0].x, u2 = after.velocity[1].x;
+  EXPECT_NEAR(m1 * u1 + m2 * u2, m1 * v - m2 * v, 1e-12 * m1 * v);  // momentum
+  EXPECT_NEAR(u1, ((m1 - m2) * v - 2.0 * m2 * v) / (m1 + m2), 1e-4 * v);  // elastic exchange
+  EXPECT_NEAR(u2, (2.0 * m1 * v - (m2 - m1) * v) / (m1 + m2), 1e-4 * v);
+}
+
 TEST(EngineInvariants, CollisionsInFreeSpaceConserveMomentum) {
   // A 6 x 6 x 6 block of spheres in the middle of a big empty drum (far from every wall),
   // thrown together with random velocities and spins.

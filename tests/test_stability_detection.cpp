@@ -103,11 +103,11 @@ TEST(StabilityDetection, RestingGrainFollowsTheLeapfrogBound) {
     Scene s = g.scene;
     s.time.dt = 0.8 * g.critical_dt;
     CpuSimulation sim(s);
-    // Bounded: leap-frog near its limit swings the position by up to 1/sqrt(1 - S) of the
-    // push (1.45 % measured), but never grows; the unstable case below reaches 100 %.
-    EXPECT_LT(perturbation_growth(sim, g, 150), 0.01 / std::sqrt(1.0 - 0.66));
     // The closed form at 0.8 of the bound: dt (dt + 2 gamma) k / 4m, about 0.65 here.
     const double expected = s.time.dt * (s.time.dt + 2.0 * gamma) * g.stiffness / (4.0 * g.mass);
+    // Bounded: leap-frog near its limit swings the position by up to 1/sqrt(1 - S) of the
+    // push (1.45 % measured), but never grows; the unstable case below reaches 100 %.
+    EXPECT_LT(perturbation_growth(sim, g, 150), 0.01 / std::sqrt(1.0 - expected));
     sim.advance(99 - sim.step_count() % 100);  // the record of the steps since the last check
     EXPECT_NEAR(sim.diagnostics().stability_number, expected, 0.01 * expected);
   }
@@ -432,5 +432,54 @@ TEST(StabilityDetection, DISABLED_MeasureTheBoundary) {
                                  : "survives",
                   without.largest_stability_number);
     }
+  }
+}
+
+// Each run-time check stops the run naming its own cause (SPEC §8), and none of them
+// fires on a state the others should catch: two grains at rest in the still drum's
+// centre, pressed together by 6 % of d (the overlap limit is 5 %), by 30 % with the
+// overlap check off (the Hertz energy they release, (4/15) E sqrt(Rbar) delta^2.5 = 3.9e-3 J,
+// is 5.6 times the blow-up budget of 10 x (m g 2R per grain) = 6.9e-4 J), one grain with
+// a NaN velocity, and one flying out through the cylinder at 300 m/s (its kinetic energy,
+// part of the budget, is no blow-up; the wall's Hertz energy at a full diameter of
+// overlap, (4/15) E sqrt(R) d^2.5 = 3e-2 J, cannot stop its 1.6 J). Every number here is
+// well below the stiffness limit: dt (dt + 2 gamma) 2k / 4m < 0.01 for these contacts.
+TEST(StabilityDetection, EachCheckNamesItsOwnCause) {
+  const Scene base = still_drum(2);
+  const double d = 2.0 * kR, zc = 0.5 * base.drum.length;
+  auto stops_with = [&](const Scene& s, const std::vector<Vec3>& x, const std::vector<Vec3>& v) {
+    CpuSimulation sim(s);
+    std::vector<double> radius(x.size(), kR);
+    sim.set_state(x, v, std::vector<Vec3>(x.size()), radius);
+    try {
+      sim.advance(s.diagnostics.check_interval);
+    } catch (const InstabilityError& e) {
+      // at the first check (the CPU backend checks before a neighbour rebuild too)
+      EXPECT_LE(e.step(), s.diagnostics.check_interval);
+      return e.cause();
+    }
+    return std::string("none");
+  };
+  auto pair_at = [&](double overlap) {
+    const double half = 0.5 * (d - overlap);
+    return std::vector<Vec3>{{-half, 0.0, zc}, {half, 0.0, zc}};
+  };
+  const std::vector<Vec3> still(2);
+  EXPECT_EQ(stops_with(base, pair_at(0.04 * d), still), "none");  // below every limit
+  EXPECT_EQ(stops_with(base, pair_at(0.06 * d), still), "overlap");
+  {
+    Scene s = base;
+    s.diagnostics.max_overlap_ratio = 1.0;
+    const double e = hertz_modulus(s.particle_particle), rbar = 0.5 * kR, delta = 0.3 * d;
+    const double released = 4.0 / 15.0 * e * std::sqrt(rbar) * std::pow(delta, 2.5);
+    const double budget = 10.0 * 2.0 * grain_mass(s) * kG * 2.0 * s.drum.radius;
+    ASSERT_GT(released, 5.0 * budget);  // the premise of the case
+    EXPECT_EQ(stops_with(s, pair_at(delta), still), "energy growth");
+  }
+  {
+    Scene s = still_drum(1);
+    EXPECT_EQ(stops_with(s, {{0.0, 0.0, zc}}, {{std::nan(""), 0.0, 0.0}}), "NaN");
+    s.diagnostics.max_overlap_ratio = 1e9;  // it passes through the wall
+    EXPECT_EQ(stops_with(s, {{s.drum.radius - 2.0 * d, 0.0, zc}}, {{300.0, 0.0, 0.0}}), "escape");
   }
 }

@@ -51,6 +51,13 @@ TEST(Validation, RestitutionMatchesIndependentIntegrationAndFallsWithSpeed) {
     const double pw = restitution_particle_wall(Backend::Cpu, v, 1e-6);
     EXPECT_NEAR(pp, ref_pp, 0.005 * ref_pp) << v;
     EXPECT_NEAR(pw, ref_pw, 0.005 * ref_pw) << v;
+    // SPEC §5's own figure, independent of both integrations: gamma_n = 1e-5 s gives a
+    // restitution of about 0.85 at 0.2 m/s (a separate RK4 of SPEC's law, written for the
+    // review of session 32: 0.844 between two grains, 0.862 against a wall).
+    if (v == 0.2) {
+      EXPECT_NEAR(pp, 0.85, 0.02);
+      EXPECT_NEAR(pw, 0.85, 0.02);
+    }
     EXPECT_LT(pp, last_pp);  // viscoelastic Hertz: e falls with impact speed
     EXPECT_LT(pw, last_pw);
     last_pp = pp;
