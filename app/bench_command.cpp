@@ -64,6 +64,8 @@ struct Figure {
   std::string execution;  // "cpu, 16 threads" or "graph, 4 threads/particle"
   long long particles = 0;
   int scenes = 1;
+  long long steps = 0;       // steps per timed repeat, as timed (a long drum takes fewer)
+  int repeats = 0;           // timed repeats, as timed (the sizes take at most 3)
   double us_per_step = 0.0;  // median over repeats (wall time of one step of every scene)
   double us_per_step_min = 0.0;
   double us_per_step_max = 0.0;
@@ -170,7 +172,11 @@ Figure time_scenes(const std::string& name, const engine::Scene& scene, const Be
   f.execution = describe(backend, execution, scene, sims[0]->particle_count());
   f.particles = sims[0]->particle_count();
   f.scenes = scenes;
-  f.us_per_step = us[us.size() / 2];
+  f.steps = steps;
+  f.repeats = repeats;
+  // The median: the middle value, or the mean of the middle two for an even count.
+  const std::size_t mid = us.size() / 2;
+  f.us_per_step = us.size() % 2 == 1 ? us[mid] : 0.5 * (us[mid - 1] + us[mid]);
   f.us_per_step_min = us.front();
   f.us_per_step_max = us.back();
   f.particle_steps_per_second =
@@ -204,11 +210,13 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
     nlohmann::json j;
     j["backend"] = engine::to_string(backend);
     j["threads"] = omp_get_max_threads();
-    j["steps_per_repeat"] = a.steps;
+    j["steps_per_repeat"] = a.steps;  // as asked; each case says what it timed
     j["repeats"] = a.repeats;
     for (const Figure& f : figures) {
       j["cases"].push_back({{"name", f.name},
                             {"execution", f.execution},
+                            {"steps_per_repeat", f.steps},
+                            {"repeats", f.repeats},
                             {"particles", f.particles},
                             {"scenes", f.scenes},
                             {"us_per_step_median", f.us_per_step},
@@ -239,6 +247,14 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
                 f.contacts_per_particle, f.max_neighbours, f.device_bytes_per_particle,
                 f.rebuilds_per_1000_steps, f.sorts);
     std::fflush(stdout);
+  }
+  // The table's columns are read by the device scripts (scripts/device_ab.sh): cases timed
+  // otherwise than the header says are listed below it instead.
+  for (const Figure& f : figures) {
+    if (f.steps != a.steps || f.repeats != a.repeats) {
+      std::printf("  (%s, %s: %lld steps x %d repeats)\n", f.name.c_str(), f.execution.c_str(), f.steps,
+                  f.repeats);
+    }
   }
   for (const Figure& f : figures) {
     if (f.phases.empty()) continue;
@@ -392,10 +408,10 @@ Command add_bench_command(CLI::App& root) {
   auto args = std::make_shared<BenchArgs>();
   CLI::App* cmd = root.add_subcommand("bench", "Per-step latency and particle-steps per second");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
-  cmd->add_option("--steps", args->steps, "steps per timed repeat")->check(finite_positive());
-  cmd->add_option("--repeats", args->repeats, "timed repeats (the median is reported)")
+  cmd->add_option("--steps", args->steps, "steps per timed repeat (default 2000; a long drum of --sizes takes fewer)")->check(finite_positive());
+  cmd->add_option("--repeats", args->repeats, "timed repeats, the median reported (default 5; --sizes take at most 3)")
       ->check(finite_positive());
-  cmd->add_option("--settle-time", args->settle_time, "settling before timing [s]")
+  cmd->add_option("--settle-time", args->settle_time, "settling before timing [s] (default 0.1)")
       ->check(finite_non_negative());
   cmd->add_option("--flow-time", args->flow_time,
                   "after settling, turn the drum this long [s] and time the flowing bed (a study's "

@@ -8,6 +8,8 @@
 #include <string_view>
 
 #include "engine/errors.hpp"
+#include "engine/scene.hpp"
+#include "engine/scene_file.hpp"
 #include "study/fnv1a.hpp"
 #include "study/hdf5_file.hpp"
 
@@ -451,10 +453,11 @@ nlohmann::json summary_json(const RunResult& r) {
       {"t90_fit_revolutions", number(m.t_fit_revolutions)},
       {"reached", m.reached},
       {"fit_ok", m.fit_ok},
-      {"k", number(m.k)},
-      {"m0", number(m.m0)},
-      {"t0", number(m.t0)},
-      {"fit_rms", number(m.fit_rms)},
+      // The fit's parameters only where it succeeded: a k of 0 would read as no mixing.
+      {"k", m.fit_ok ? number(m.k) : json(nullptr)},
+      {"m0", m.fit_ok ? number(m.m0) : json(nullptr)},
+      {"t0", m.fit_ok ? number(m.t0) : json(nullptr)},
+      {"fit_rms", m.fit_ok ? number(m.fit_rms) : json(nullptr)},
       {"censored", m.censored},
       {"t95_target", m95.target},
       {"t95_raw_s", number(m95.t_raw)},
@@ -485,12 +488,22 @@ nlohmann::json summary_json(const RunResult& r) {
       axial["crossings_down" + x] = down;
     }
   }
+  // SPEC §4: both time-step criteria of the scene, beside its step (null where the stored
+  // scene does not read as one of this version's).
+  json time_step;
+  try {
+    const engine::Scene scene = engine::scene_from_json(json::parse(r.scene_json), "result");
+    const engine::TimeStepCriteria c = engine::time_step_criteria(scene);
+    time_step = {{"dt_s", scene.time.dt}, {"dt_rayleigh_s", c.rayleigh}, {"dt_hertz_s", c.hertz}};
+  } catch (const std::exception&) {
+  }
   const Timings& t = r.timings;
   const Provenance& p = r.provenance;
   return json{
       {"status", to_string(r.status)},
       {"message", r.message},
       {"objectives", objectives},
+      {"time_step", time_step},
       {"particle_count", r.particle_count},
       {"curve_points", r.curve.time.size()},
       {"steps", {{"settle", t.settle_steps},

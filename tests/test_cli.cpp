@@ -767,22 +767,30 @@ TEST(CliBench, ShortJsonBenchmark) {
   const long long full_count = dry_run(scene, cwd.path()).at("particles").at("count").get<long long>();
   const long long half_count = dry_run(half_file, cwd.path()).at("particles").at("count").get<long long>();
   fs::remove(half_file);
-  const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "1", "--json",
-                             "--settle-time", "0.001", "--threads", "2"},
+  // With a long drum of two copies of the bed too, which is timed with at least 50 steps
+  // and at most 3 repeats: each case says what it timed.
+  const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "4", "--json",
+                             "--settle-time", "0.001", "--threads", "2", "--sizes", std::to_string(2 * full_count)},
                             cwd.path());
   ASSERT_EQ(o.code, 0) << o;
   json j;
   ASSERT_NO_THROW(j = json::parse(o.out)) << o;
   EXPECT_EQ(j.at("steps_per_repeat").get<long long>(), 20);
-  EXPECT_EQ(j.at("repeats").get<int>(), 1);
+  EXPECT_EQ(j.at("repeats").get<int>(), 4);
   EXPECT_EQ(j.at("threads").get<int>(), 2);
   ASSERT_TRUE(j.at("cases").is_array());
-  ASSERT_EQ(j["cases"].size(), 2u);
+  ASSERT_EQ(j["cases"].size(), 3u);
   EXPECT_EQ(j["cases"][0].at("particles").get<long long>(), full_count);
   EXPECT_EQ(j["cases"][1].at("particles").get<long long>(), half_count);
+  EXPECT_EQ(j["cases"][2].at("particles").get<long long>(), 2 * full_count);
   EXPECT_LT(half_count, full_count / 4);  // an eighth of the volume at the same fill
-  for (const json& c : j["cases"]) {
+  for (int k = 0; k < 3; ++k) {
+    const json& c = j["cases"][k];
+    EXPECT_EQ(c.at("steps_per_repeat").get<long long>(), k < 2 ? 20 : 50) << k;
+    EXPECT_EQ(c.at("repeats").get<int>(), k < 2 ? 4 : 3) << k;
     EXPECT_GT(c.at("us_per_step_median").get<double>(), 0.0);
+    EXPECT_GE(c.at("us_per_step_median").get<double>(), c.at("us_per_step_min").get<double>());
+    EXPECT_LE(c.at("us_per_step_median").get<double>(), c.at("us_per_step_max").get<double>());
     EXPECT_GT(c.at("particle_steps_per_second").get<double>(), 0.0);
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));

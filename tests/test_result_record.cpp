@@ -497,4 +497,23 @@ TEST(ResultRecord, SummaryJson) {
   EXPECT_EQ(nlohmann::json::parse(j.dump()), j);
 }
 
+// A failed fit has no parameters (null, not a k of 0 that reads as no mixing); a stored
+// scene gives both time-step criteria of SPEC §4 beside its step: dt_R = pi R / (0.8766 +
+// 0.163 nu) sqrt(rho / G), G = Y / (2 (1 + nu)), and dt_H = 0.1 sqrt(m / ((2/3) E 0.1 R)),
+// E = Y / (1 - nu^2), for the default grains (d = 3 mm, rho = 2500, Y = 2e7 Pa, nu = 0.3).
+TEST(ResultRecord, SummaryJsonOfAFailedFitAndTheTimeStepCriteria) {
+  RunResult r = filled();
+  r.mixing.fit_ok = false;
+  r.scene_json = R"({"drum": {"radius": 0.05, "length": 0.1}, "particles": {"fill": 0.3}, "time": {"dt": 2e-6}})";
+  const nlohmann::json j = study::summary_json(r);
+  for (const char* key : {"k", "m0", "t0", "fit_rms"}) EXPECT_TRUE(j.at("objectives").at(key).is_null()) << key;
+  const double pi = 3.141592653589793, radius = 1.5e-3, rho = 2500.0, y = 2e7, nu = 0.3;
+  const double dt_r = pi * radius / (0.8766 + 0.163 * nu) * std::sqrt(rho / (y / (2.0 * (1.0 + nu))));
+  const double mass = rho * 4.0 / 3.0 * pi * radius * radius * radius;
+  const double dt_h = 0.1 * std::sqrt(mass / ((2.0 / 3.0) * (y / (1.0 - nu * nu)) * (0.1 * radius)));
+  EXPECT_EQ(j.at("time_step").at("dt_s").get<double>(), 2e-6);
+  EXPECT_NEAR(j.at("time_step").at("dt_rayleigh_s").get<double>(), dt_r, 1e-12 * dt_r);
+  EXPECT_NEAR(j.at("time_step").at("dt_hertz_s").get<double>(), dt_h, 1e-12 * dt_h);
+}
+
 }  // namespace
