@@ -25,8 +25,9 @@ void ProgressPrinter::operator()(const study::RunProgress& p) {
                   "settling t = %7.3f / %.3g s            %9.0f steps/s   ETA <= %6.0f s",
                   p.simulated_time, p.phase_end, p.steps_per_second, p.eta_seconds);
   } else {
-    std::snprintf(line, sizeof line, "settled in %.3f s simulated (%lld steps, %.0f steps/s)",
-                  p.simulated_time, p.steps, p.steps_per_second);
+    std::snprintf(line, sizeof line, "settled in %.3f s simulated (%lld steps, %.0f steps/s)%s",
+                  p.simulated_time, p.steps, p.steps_per_second,
+                  p.reached_rest ? ", at rest" : ", stopped at settling.max_time before the bed was at rest");
   }
   if (tty_) {
     std::fprintf(stderr, "\r\033[K%s", line);

@@ -181,6 +181,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       if (options.on_progress) {
         RunProgress p;
         p.phase = "settled";
+        p.reached_rest = settle.reached_rest;
         p.simulated_time = settle.simulated_time;
         p.phase_end = scene.settling.max_time;
         p.steps = settle.steps;

@@ -20,6 +20,9 @@ struct RunProgress {
   double steps_per_second = 0.0;
   double eta_seconds = 0.0;    // wall time left at the current rate, to the phase's limit
   long long steps = 0;
+  // "settled": whether the bed came to rest, or settling stopped at settling.max_time
+  // (SPEC §3 allows either: "until at rest (or a settle time)"); said, not recorded.
+  bool reached_rest = false;
 };
 
 struct RunOptions {

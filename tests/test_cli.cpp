@@ -738,6 +738,26 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
   EXPECT_EQ(sorted_listing(cwd / "o"), (std::vector<std::string>{"summary.json"})) << blocked;
 }
 
+// The progress says how settling ended (SPEC §3: at rest, or at a settle time): the tiny
+// bed cut off at 10 ms is still falling (a fall of a few mm takes tens of ms); given 2 s
+// it comes to rest.
+TEST(CliCommandLine, RunSaysWhetherTheBedSettledAtRest) {
+  TempDir cwd;
+  for (const bool cut_off : {true, false}) {
+    json s = tiny_scene();
+    s["settling"]["min_time"] = 0.01;
+    s["settling"]["max_time"] = cut_off ? 0.01 : 2.0;
+    s["time"]["t_max"] = 0.05;
+    s["output"]["snapshot_interval"] = 0.0;
+    const fs::path scene = cwd / "tiny.json";
+    write_text(scene, s.dump(2));
+    const Outcome o = tumbler({"run", scene.string(), "--out", (cwd / "out").string(), "--threads", "1"}, cwd.path());
+    ASSERT_EQ(o.code, 0) << o;
+    EXPECT_EQ(contains(o.err, "stopped at settling.max_time before the bed was at rest"), cut_off) << o;
+    EXPECT_EQ(contains(o.err, ", at rest"), !cut_off) << o;
+  }
+}
+
 TEST(CliCommandLine, MissingSceneFileExitsTwo) {
   TempDir cwd;
   const std::string missing = (cwd / "no_such_scene.json").string();
