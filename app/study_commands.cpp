@@ -187,7 +187,7 @@ struct DriverRun {
 // SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT tasks), else none (0/1).
 // An optimisation is not split (one search per N_b): it takes no shard from a job array,
 // so that an array job may run one optimisation per task (an explicit --shard is refused).
-std::pair<int, int> shard_of_args(const StudyArgs& a, bool takes_array_task = true) {
+std::pair<int, int> shard_of_args(const StudyArgs& a, bool takes_array_task) {
   std::string spec = a.shard;
   const bool from_slurm = spec.empty();
   if (from_slurm) {

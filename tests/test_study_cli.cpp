@@ -39,10 +39,11 @@ struct Outcome {
   std::string err;
 };
 
-Outcome run(const std::string& args, const fs::path& dir) {
+// env: "NAME=value ..." set for this command only (none when empty).
+Outcome run(const std::string& args, const fs::path& dir, const std::string& env = "") {
   const fs::path err = dir / "stderr.txt";
-  const std::string cmd = "cd '" + dir.string() + "' && '" + kTumbler + "' " + args + " > /dev/null 2> '" +
-                          err.string() + "'";
+  const std::string cmd = "cd '" + dir.string() + "' && " + (env.empty() ? "" : "env " + env + " ") + "'" +
+                          kTumbler + "' " + args + " > /dev/null 2> '" + err.string() + "'";
   const int status = std::system(cmd.c_str());
   Outcome o;
   o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -445,25 +446,12 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   // A Slurm job array's task is the shard when --shard is not given; an optimisation,
   // which is not split, takes none (an array may run one optimisation per task), and a
   // task outside the array is an error naming the variable.
-  auto with_env = [&](const std::string& env, const std::string& args) {
-    const fs::path err = tmp.path / "stderr_env.txt";
-    const int status = std::system(("cd '" + tmp.path.string() + "' && env " + env + " '" + kTumbler + "' " + args +
-                                    " > /dev/null 2> '" + err.string() + "'")
-                                       .c_str());
-    Outcome o;
-    o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::ifstream f(err);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    o.err = ss.str();
-    return o;
-  };
-  const Outcome task = with_env("SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_COUNT=2 SLURM_ARRAY_TASK_MIN=0",
-                                "sweep '" + kStudy + "' --cache slurm_cache --out slurm --no-plots --threads 1");
+  const std::string task_1_of_2 = "SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_COUNT=2 SLURM_ARRAY_TASK_MIN=0";
+  const std::string sweep = "sweep '" + kStudy + "' --cache slurm_cache --out slurm --no-plots --threads 1";
+  const Outcome task = run(sweep, tmp.path, task_1_of_2);
   EXPECT_EQ(task.code, 0) << task.err;
   EXPECT_EQ(cache_files(tmp.path / "slurm_cache").size(), 2u);
-  const Outcome outside = with_env("SLURM_ARRAY_TASK_ID=5 SLURM_ARRAY_TASK_COUNT=2",
-                                   "sweep '" + kStudy + "' --cache slurm_cache --out slurm --no-plots --threads 1");
+  const Outcome outside = run(sweep, tmp.path, "SLURM_ARRAY_TASK_ID=5 SLURM_ARRAY_TASK_COUNT=2");
   EXPECT_EQ(outside.code, 2) << outside.err;
   EXPECT_NE(outside.err.find("environment: SLURM_ARRAY_TASK_ID: expected a job array's task"), std::string::npos)
       << outside.err;
@@ -474,8 +462,8 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
       "driver": "optimise", "optimise": {"maxeval": 2}})";
   }
   // --stop-after 0 starts no point: exit 4, where a shard taken from the array would be 2.
-  const Outcome opt = with_env("SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_COUNT=2 SLURM_ARRAY_TASK_MIN=0",
-                               "optimise optimise.json --cache opt_cache --out opt --no-plots --stop-after 0");
+  const Outcome opt = run("optimise optimise.json --cache opt_cache --out opt --no-plots --stop-after 0", tmp.path,
+                          task_1_of_2);
   EXPECT_EQ(opt.code, 4) << opt.err;
   EXPECT_EQ(opt.err.find("--shard"), std::string::npos) << opt.err;
 }
