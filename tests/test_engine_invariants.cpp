@@ -1,5 +1,6 @@
 // Invariants of the CPU engine that follow from the physics and the gather formulation:
-// exact action = reaction and agreeing history copies, momentum conservation, results
+// exact action = reaction and agreeing history copies, momentum and angular momentum (with
+// the one defect the law's contact arm makes), results
 // independent of rebuild frequency, particle order and thread count, seeded determinism,
 // and run-time instability detection.
 #include <gtest/gtest.h>
@@ -461,4 +462,108 @@ TEST(EngineInvariants, TurnedBafflesContinueARunFromDrumAngleZero) {
     jumped = s.particles.diameter;  // the plates' jump blew the bed up: as different as can be
   }
   EXPECT_GT(jumped, 1e-3 * s.particles.diameter) << "without the turn the plates jump: the test can tell";
+}
+
+namespace {
+// Total angular momentum about c: sum m (x - c) x v + I w, from the stored state (x at the
+// whole step, v and w at the half step before it). For leap-frog this discrete sum changes
+// in a step by exactly dt sum_i ((x_i(n) - c) x F_i(n) + T_i(n)): the drift moves x along
+// v, which adds nothing to x x v. Masses and inertias are the closed forms of a sphere.
+Vec3 angular_momentum(const Snapshot& s, double density, Vec3 c) {
+  const double pi = 3.141592653589793;
+  Vec3 total{};
+  for (std::size_t i = 0; i < s.position.size(); ++i) {
+    const double r = s.radius[i], m = density * 4.0 / 3.0 * pi * r * r * r;
+    total += m * cross(s.position[i] - c, s.velocity[i]) + (0.4 * m * r * r) * s.angular_velocity[i];
+  }
+  return total;
+}
+
+// The scale of the terms the sum cancels: sum m |x - c| |v| + I |w|.
+double angular_momentum_scale(const Snapshot& s, double density, Vec3 c) {
+  const double pi = 3.141592653589793;
+  double total = 0.0;
+  for (std::size_t i = 0; i < s.position.size(); ++i) {
+    const double r = s.radius[i], m = density * 4.0 / 3.0 * pi * r * r * r;
+    total += m * norm(s.position[i] - c) * norm(s.velocity[i]) + 0.4 * m * r * r * norm(s.angular_velocity[i]);
+  }
+  return total;
+}
+}  // namespace
+
+// Without sliding friction every force between grains is central and the rolling torques
+// of a contact are equal and opposite (its cap is symmetric in i and j), so the block of
+// colliding, spinning grains keeps its total angular momentum to rounding.
+TEST(EngineInvariants, FrictionlessCollisionsConserveAngularMomentum) {
+  Scene s = free_space(216);
+  s.particle_particle.friction = 0.0;  // rolling friction stays on
+  CpuSimulation sim(s);
+  std::vector<Vec3> x, v, w;
+  std::uint64_t state = 777;
+  auto next = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5;
+  };
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j)
+      for (int k = 0; k < 6; ++k) {
+        x.push_back(Vec3{(i - 2.5) * 2.05 * kR, (j - 2.5) * 2.05 * kR, 0.25 + (k - 2.5) * 2.05 * kR});
+        v.push_back(Vec3{0.2 * next(), 0.2 * next(), 0.2 * next()});
+        w.push_back(Vec3{100 * next(), 100 * next(), 100 * next()});
+      }
+  sim.set_state(x, v, w, std::vector<double>(x.size(), kR));
+  const Vec3 c{0.0, 0.0, 0.25};
+  const Snapshot s0 = sim.snapshot(true);
+  const Vec3 l0 = angular_momentum(s0, s.particles.density, c);
+  const double scale = angular_momentum_scale(s0, s.particles.density, c);
+  sim.advance(5000);
+  const Snapshot s1 = sim.snapshot(true);
+  const Vec3 l1 = angular_momentum(s1, s.particles.density, c);
+  EXPECT_GT(sim.diagnostics().contacts, 5);  // still colliding
+  // The rolling torques did work: the spins changed by far more than the tolerance.
+  double spin_change = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i) spin_change += norm(s1.angular_velocity[i] - s0.angular_velocity[i]);
+  EXPECT_GT(spin_change, 1.0);
+  EXPECT_LT(norm(l1 - l0), 1e-11 * scale) << "scale " << scale;  // 1e-13 measured
+}
+
+// With sliding friction the law applies the tangential force at the arm R_i on both sides
+// (SPEC §3), so a contact's torques about the centres, -R_i n x f_s and -R_j n x f_s, add
+// up to (R_i + R_j) n x f_s against the force pair's orbital d n x f_s at the distance
+// d = R_i + R_j - delta: each step changes the total angular momentum by exactly
+// -dt delta n x f_s. The test sums that defect from the positions and the force of each
+// step and finds the change of the total, over a long oblique, spinning contact.
+TEST(EngineInvariants, FrictionChangesAngularMomentumByTheOverlapTimesTheTangentialForce) {
+  Scene s = free_space(2);
+  s.time.dt = 1e-7;
+  CpuSimulation sim(s);
+  // 1 micron apart along a line of centres 20 degrees off the approach (x).
+  const double r0 = 1.5e-3, r1 = 1.0e-3, z = 0.25, sep = r0 + r1 + 1e-6, angle = 0.349;
+  sim.set_state({{0, 0, z}, {sep * std::cos(angle), sep * std::sin(angle), z}},
+                {{0.05, 0.02, 0.0}, {-0.05, -0.02, 0.01}}, {{0, 0, 60.0}, {20.0, -10.0, 0}}, {r0, r1});
+  const Vec3 c{0.001, 0.0, z};
+  const Snapshot first = sim.snapshot(true);
+  const Vec3 l0 = angular_momentum(first, s.particles.density, c);
+  const double scale = angular_momentum_scale(first, s.particles.density, c);
+  Vec3 defect{};
+  int touching = 0;
+  for (int step = 0; step < 100000 && !(touching > 0 && sim.diagnostics().contacts == 0); ++step) {
+    const Snapshot before = sim.snapshot(false);  // x(n), at which the forces are taken
+    sim.advance(1);
+    const Vec3 f = sim.last_force()[0];
+    if (f.x == 0.0 && f.y == 0.0 && f.z == 0.0) continue;
+    ++touching;
+    const Vec3 d = before.position[0] - before.position[1];
+    const Vec3 n = (1.0 / norm(d)) * d;
+    const double delta = r0 + r1 - norm(d);
+    const Vec3 f_s = f - dot(f, n) * n;
+    defect += (-s.time.dt * delta) * cross(n, f_s);
+  }
+  const Vec3 l1 = angular_momentum(sim.snapshot(true), s.particles.density, c);
+  ASSERT_GT(touching, 100) << touching;  // a long contact, and it ended
+  ASSERT_EQ(sim.diagnostics().contacts, 0) << touching;
+  // The defect is measurable: far above the rounding of the sums (about 1e-16 of scale).
+  EXPECT_GT(norm(defect), 1e-8 * scale) << "scale " << scale;
+  EXPECT_LT(norm((l1 - l0) - defect), 1e-6 * norm(defect) + 1e-13 * scale)  // 6e-10 measured
+      << "change " << norm(l1 - l0) << ", predicted " << norm(defect);
 }
