@@ -221,6 +221,9 @@ void write_all(Sink& f, const RunResult& r) {
   auto t = f.create_group("timings");
   for (const auto& d : kTimingDoubles) t.write_double_attribute(d.name, r.timings.*d.member);
   for (const auto& c : kTimingCounts) t.write_int64_attribute(c.name, r.timings.*c.member);
+  // Only when known, so that a record written before the field existed (read back as -1)
+  // hashes to the digest it was written with.
+  if (r.timings.settle_at_rest >= 0) t.write_int64_attribute("settle_at_rest", r.timings.settle_at_rest);
 
   if (r.axial.present) write_axial(f.create_group("axial"), r.axial);
 }
@@ -327,6 +330,14 @@ RunResult read_all(const h5::File& f, const std::string& path) {
   const h5::Group t = f.open_group("timings");
   for (const auto& d : kTimingDoubles) r.timings.*d.member = t.read_double_attribute(d.name);
   for (const auto& c : kTimingCounts) r.timings.*c.member = t.read_int64_attribute(c.name);
+  // Optional: records written before it existed do not say how settling ended.
+  if (t.has_attribute("settle_at_rest")) {
+    const std::int64_t v = t.read_int64_attribute("settle_at_rest");
+    if (v < 0 || v > 1) {
+      throw corrupt("/timings settle_at_rest is " + std::to_string(v) + ", expected 1 or 0");
+    }
+    r.timings.settle_at_rest = static_cast<int>(v);
+  }
 
   // Version 1 predates the axial diagnostics; from version 2 on /axial is optional only
   // for results that have none (a hand-made RunResult), so a missing group is not corrupt.
@@ -515,6 +526,7 @@ nlohmann::json summary_json(const RunResult& r) {
                         {"mixing", number(t.mixing_wall)},
                         {"total", number(t.total_wall)}}},
       {"particle_steps_per_second", number(t.particle_steps_per_second)},
+      {"settled_at_rest", t.settle_at_rest < 0 ? json(nullptr) : json(t.settle_at_rest == 1)},
       {"neighbour_rebuilds", r.neighbour_rebuilds},
       {"final_kinetic_energy", number(r.final_kinetic_energy)},
       {"axial", axial},

@@ -40,6 +40,10 @@ struct Timings {
   long long mixing_steps = 0;
   double total_wall = 0.0;        // [s]
   double particle_steps_per_second = 0.0;  // over settling + mixing
+  // How settling ended (SPEC §3: "until at rest (or a settle time)"): 1 the bed came to
+  // rest, 0 settling.max_time cut it off, -1 not known (a record written before this field,
+  // or a result that never settled).
+  int settle_at_rest = -1;
 };
 
 // The axial transport diagnostics of the mixing phase (objectives/axial_transport.hpp),

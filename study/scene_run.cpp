@@ -178,6 +178,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       r.timings.settle_simulated = settle.simulated_time;
       r.timings.settle_steps = settle.steps;
       r.timings.settle_wall = seconds_since(t0);
+      r.timings.settle_at_rest = settle.reached_rest ? 1 : 0;
       if (options.on_progress) {
         RunProgress p;
         p.phase = "settled";

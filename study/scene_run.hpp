@@ -21,7 +21,8 @@ struct RunProgress {
   double eta_seconds = 0.0;    // wall time left at the current rate, to the phase's limit
   long long steps = 0;
   // "settled": whether the bed came to rest, or settling stopped at settling.max_time
-  // (SPEC §3 allows either: "until at rest (or a settle time)"); said, not recorded.
+  // (SPEC §3 allows either: "until at rest (or a settle time)"); also recorded in the
+  // result (Timings::settle_at_rest).
   bool reached_rest = false;
 };
 

@@ -738,7 +738,7 @@ TEST(CliCommandLine, RunOutputOptionsAreChecked) {
   EXPECT_EQ(sorted_listing(cwd / "o"), (std::vector<std::string>{"summary.json"})) << blocked;
 }
 
-// The progress says how settling ended (SPEC §3: at rest, or at a settle time): the tiny
+// The progress and the result say how settling ended (SPEC §3: at rest, or at a settle time): the tiny
 // bed cut off at 10 ms is still falling (a fall of a few mm takes tens of ms); given 2 s
 // it comes to rest.
 TEST(CliCommandLine, RunSaysWhetherTheBedSettledAtRest) {
@@ -755,6 +755,9 @@ TEST(CliCommandLine, RunSaysWhetherTheBedSettledAtRest) {
     ASSERT_EQ(o.code, 0) << o;
     EXPECT_EQ(contains(o.err, "stopped at settling.max_time before the bed was at rest"), cut_off) << o;
     EXPECT_EQ(contains(o.err, ", at rest"), !cut_off) << o;
+    // ... and the result records it (summary.json from result.h5's /timings).
+    const json summary = json::parse(slurp(cwd / "out" / "summary.json"));
+    EXPECT_EQ(summary.at("settled_at_rest"), !cut_off) << summary.dump(2);
   }
 }
 

@@ -68,7 +68,7 @@ RunResult filled() {
   r.mixing95.censored = true;
   r.neighbour_rebuilds = 987654321012LL;
   r.final_kinetic_energy = 2.5e-7;
-  r.timings = {1.5, 10.25, 150000, 8.0, 60.5, 800000, 71.0, 1.234e8};
+  r.timings = {1.5, 10.25, 150000, 8.0, 60.5, 800000, 71.0, 1.234e8, 0};
   r.provenance = {"0.1.0", "abcdef123456", 3, "cuda", "NVIDIA H100", "node17",
                   "2024-01-02T03:04:05Z", "2024-01-02T03:05:16Z"};
   r.axial.present = true;
@@ -146,6 +146,7 @@ void expect_same(const RunResult& a, const RunResult& b) {
   EXPECT_EQ(a.timings.mixing_steps, b.timings.mixing_steps);
   expect_same(a.timings.total_wall, b.timings.total_wall, "total_wall");
   expect_same(a.timings.particle_steps_per_second, b.timings.particle_steps_per_second, "psps");
+  EXPECT_EQ(a.timings.settle_at_rest, b.timings.settle_at_rest);
   EXPECT_EQ(a.provenance.tumbler_version, b.provenance.tumbler_version);
   EXPECT_EQ(a.provenance.git_commit, b.provenance.git_commit);
   EXPECT_EQ(a.provenance.physics_version, b.provenance.physics_version);
@@ -322,6 +323,42 @@ TEST(ResultRecord, RecordWithoutDigestStillReads) {
   expect_same(study::read_result(path), r);
 }
 
+// How settling ended is stored when known; a record without it (written before the field
+// existed) reads back as not known and still matches its digest, and a value other than
+// 0 or 1 is corrupt, named.
+TEST(ResultRecord, HowSettlingEndedIsOptional) {
+  TempDir dir;
+  for (const int known : {1, 0}) {
+    RunResult r = filled();
+    r.timings.settle_at_rest = known;
+    const std::string path = dir.file("known.h5");
+    study::write_result(path, r);
+    EXPECT_EQ(study::read_result(path).timings.settle_at_rest, known);
+  }
+  RunResult old = filled();
+  old.timings.settle_at_rest = -1;
+  const std::string path = dir.file("older.h5");
+  study::write_result(path, old);
+  {
+    auto held = study::h5::lock();
+    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    EXPECT_EQ(H5Aexists_by_name(f, "timings", "settle_at_rest", H5P_DEFAULT), 0);
+    H5Fclose(f);
+  }
+  expect_same(study::read_result(path), old);
+  EXPECT_TRUE(study::summary_json(old).at("settled_at_rest").is_null());
+
+  const std::string bad = dir.file("bad_value.h5");
+  study::write_result(bad, filled());
+  {
+    study::h5::File f = study::h5::File::open_read_write(bad);
+    f.open_group("timings").write_int64_attribute("settle_at_rest", 7);
+    f.close();
+  }
+  expect_corrupt(bad, "settle_at_rest is 7, expected 1 or 0");
+}
+
 TEST(ResultRecord, RoundTripsAnEmptyFailedRun) {
   TempDir dir;
   RunResult r;
@@ -491,6 +528,7 @@ TEST(ResultRecord, SummaryJson) {
   EXPECT_EQ(j.at("steps").at("total"), 950000);
   EXPECT_EQ(j.at("wall_seconds").at("total"), 71.0);
   EXPECT_EQ(j.at("particle_steps_per_second"), 1.234e8);
+  EXPECT_FALSE(j.at("settled_at_rest").get<bool>());  // filled(): cut off at max_time
   EXPECT_EQ(j.at("provenance").at("backend"), "cuda");
   EXPECT_EQ(j.at("provenance").at("physics_version"), 3);
   // Valid JSON text (NaN would not be).
