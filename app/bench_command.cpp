@@ -305,6 +305,7 @@ int bench(const BenchArgs& a) {
   }
   engine::Scene base = a.fidelity.empty() ? engine::read_scene_file(a.base_case)
                                           : scene_at_fidelity(a.base_case, a.fidelity);
+  study::check_fidelity_label(base.fidelity, a.base_case, "/fidelity");
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   if (a.reorder_every >= 0) base.neighbours.reorder_every = a.reorder_every;
   const engine::Scene eighth = eighth_scene(base);

@@ -19,6 +19,7 @@
 #include "engine/json_file.hpp"
 #include "engine/scene_file.hpp"
 #include "study/atomic_text_file.hpp"
+#include "study/fidelity_levels.hpp"
 #include "study/result_record.hpp"
 #include "study/scene_run.hpp"
 #include "study/snapshot_writer.hpp"
@@ -155,6 +156,7 @@ int run(const RunArgs& a) {
   std::optional<study::Study> st;
   if (study::is_study_json(engine::read_json_file(a.scene, "scene or study file"))) st = study::read_study_file(a.scene);
   engine::Scene scene = st ? study::base_scene_of(*st) : engine::read_scene_file(a.scene);
+  if (!st) study::check_fidelity_label(scene.fidelity, a.scene, "/fidelity");
   if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
     // 0 means no snapshots; any other interval lands on the step grid, as in a scene file.
     const std::string problem =

@@ -71,8 +71,20 @@ double fidelity_time_step(double target, double sample_interval, double snapshot
   return 0.0;
 }
 
+void check_fidelity_label(const std::string& label, const std::string& file, const std::string& pointer) {
+  if (!label.empty()) fidelity_level(label, file, pointer);
+}
+
 nlohmann::json apply_fidelity(const FidelityLevel& level, const nlohmann::json& scene,
                               const std::string& source) {
+  if (scene.is_object() && scene.contains("fidelity")) {
+    const nlohmann::json& had = scene.at("fidelity");
+    throw engine::InputError(
+        source, "/fidelity",
+        "the scene is already resolved at fidelity level " + had.dump() +
+            " (its Young's moduli and time step are that level's); level \"" + level.name +
+            "\" would soften its grains again: give the scene without \"fidelity\"");
+  }
   engine::Scene s = engine::scene_from_json(scene, source);
   s.particle_particle.youngs_modulus *= level.youngs_scale;
   s.particle_wall.youngs_modulus *= level.youngs_scale;

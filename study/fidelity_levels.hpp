@@ -33,6 +33,12 @@ const std::vector<FidelityLevel>& fidelity_levels();
 const FidelityLevel& fidelity_level(const std::string& name, const std::string& file,
                                     const std::string& pointer);
 
+// A scene's "fidelity" label (engine::Scene::fidelity; "" = none) must name a level: an
+// unknown one is an InputError(file, pointer) listing them. Such a scene is already
+// resolved at that level (softened, its dt); the label is not checked against its fields
+// (Y scaled by a level cannot be told from a hand-chosen Y).
+void check_fidelity_label(const std::string& label, const std::string& file, const std::string& pointer);
+
 // The largest 1, 2, 5 x 10^k <= target dividing both intervals (0 for none; snapshot
 // interval 0 = no snapshots).
 double fidelity_time_step(double target, double sample_interval, double snapshot_interval);
@@ -40,7 +46,9 @@ double fidelity_time_step(double target, double sample_interval, double snapshot
 // The user-form scene `scene` at `level`: Y (grains and walls) scaled, dt set by the rule
 // (allow_unstable_dt set when that dt is above min(dt_R, dt_H), the level's measured
 // margin being the reason), numerics.force_precision set, and "fidelity" naming the
-// level. The scene must be valid; the result is (errors name `source`).
+// level. The scene must be valid and must not carry a "fidelity" label already (that
+// scene is resolved at a level: a second one would soften its grains again); the result
+// is valid (errors name `source`).
 nlohmann::json apply_fidelity(const FidelityLevel& level, const nlohmann::json& scene,
                               const std::string& source);
 

@@ -240,11 +240,12 @@ json read_base_scene(const Obj& root, const std::string& file) {
     if (!std::ifstream(path))
       root.fail("base_scene", "cannot open the scene file \"" + path + "\" (\"" + rel +
                                   "\" relative to the study file): " + std::strerror(errno));
-    engine::read_scene_file(path);  // its errors name the scene file
+    const engine::Scene read = engine::read_scene_file(path);  // its errors name the scene file
+    check_fidelity_label(read.fidelity, path, "/fidelity");
     scene = engine::read_json_file(path, "scene file");
   } else if (base.is_object()) {
     try {
-      engine::scene_from_json(base, file);
+      check_fidelity_label(engine::scene_from_json(base, file).fidelity, file, "/fidelity");
     } catch (const InputError& e) {
       rethrow_at(e, file, "/base_scene");
     }

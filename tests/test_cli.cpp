@@ -773,6 +773,25 @@ TEST(CliCommandLine, MissingSceneFileExitsTwo) {
   EXPECT_TRUE(dir_is_empty(cwd.path()));
 }
 
+// A scene's fidelity label must name a level (a typo would label every result wrongly):
+// exit 2 naming the file and /fidelity, nothing written, for a run and a dry run.
+TEST(CliCommandLine, UnknownFidelityLabelExitsTwo) {
+  TempDir cwd;
+  json s = tiny_scene();
+  s["fidelity"] = "screenign";
+  const fs::path scene = cwd / "labelled.json";
+  write_text(scene, s.dump(2));
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {"run", scene.string(), "--out", (cwd / "o").string()}, {"run", "--dry-run", scene.string()}}) {
+    const Outcome o = tumbler(args, cwd.path());
+    EXPECT_EQ(o.code, 2) << o;
+    EXPECT_TRUE(contains(o.err, "labelled.json")) << o;
+    EXPECT_TRUE(contains(o.err, "/fidelity")) << o;
+    EXPECT_TRUE(contains(o.err, "found \"screenign\"")) << o;
+  }
+  EXPECT_FALSE(fs::exists(cwd / "o"));
+}
+
 // ---------------------------------------------------------------------------------------
 // 8. tumbler bench: on studies/demo_small.json as the base case (1,535 grains; the real
 // base case settles 14,030, tens of seconds on two cores): both cases, with the particle

@@ -151,3 +151,31 @@ TEST(FidelityLevels, StudyNamesALevelAndUnknownLevelsAreRefused) {
     EXPECT_NE(e.message().find("fidelity level"), std::string::npos) << e.what();
   }
 }
+
+// A scene resolved at a level carries its label; a level applied to it again would soften
+// its grains a second time (Y x 0.01 at screening), so it is refused naming /fidelity, and a
+// label that names no level is refused wherever a scene is read.
+TEST(FidelityLevels, AResolvedSceneIsNotResolvedAgain) {
+  const json base = engine::read_json_file(kSource + "/studies/base_case.json", "scene file");
+  const study::FidelityLevel& screening = study::fidelity_level("screening", "test", "/fidelity");
+  const json once = study::apply_fidelity(screening, base, "base");
+  EXPECT_EQ(once.at("particles").at("youngs_modulus"), 2e7 * screening.youngs_scale);
+  try {
+    study::apply_fidelity(screening, once, "resolved.json");
+    FAIL() << "a resolved scene was resolved again";
+  } catch (const engine::InputError& e) {
+    EXPECT_EQ(e.file(), "resolved.json");
+    EXPECT_EQ(e.json_path(), "/fidelity");
+    EXPECT_NE(e.message().find("already resolved at fidelity level \"screening\""), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(study::check_fidelity_label("", "f.json", "/fidelity"));
+  EXPECT_NO_THROW(study::check_fidelity_label("production", "f.json", "/fidelity"));
+  try {
+    study::check_fidelity_label("draft", "f.json", "/fidelity");
+    FAIL() << "an unknown label was accepted";
+  } catch (const engine::InputError& e) {
+    EXPECT_EQ(e.file(), "f.json");
+    EXPECT_EQ(e.json_path(), "/fidelity");
+    EXPECT_NE(e.message().find("found \"draft\""), std::string::npos) << e.what();
+  }
+}
