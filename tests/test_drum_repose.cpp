@@ -35,26 +35,31 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
   EXPECT_GT(angle, 15.0);
   EXPECT_LT(angle, 45.0);
 
-  // Halving the sliding friction must lower the angle clearly: by at least 4 degrees, half
-  // of what this scene measured (38.6 -> 30.9). That catches a friction coefficient the
-  // law ignores or applies with the wrong sign; it does not pin the law's scaling with
-  // mu_s (a law using c mu_s for some constant c would pass too), which the contact-law
-  // tests do against the Mindlin closed forms.
+  // The margins below come from a seed band, not from this seed's own drop: six seeds
+  // (1-6, CPU, one thread, this VM, 2026-12-17) gave 37.69 +- 0.86 degrees (sd), with half
+  // the sliding friction a drop of 6.33 +- 1.32 (5.04 to 8.19), without rolling friction
+  // 3.84 +- 1.09 (2.67 to 5.44). Each margin is the band's mean less 2.5 sd, so that a
+  // legitimate change of the trajectory (a different rounding, another seed) keeps the
+  // test passing, while a law that ignored the coefficient gives the same run, a drop of 0.
+  //
+  // Halving the sliding friction must lower the angle clearly: by at least 3 degrees. That
+  // catches a friction coefficient the law ignores or applies with the wrong sign; it does
+  // not pin the law's scaling with mu_s (a law using c mu_s for some constant c would pass
+  // too), which the contact-law tests do against the Mindlin closed forms.
   Scene slippery = s;
   slippery.particle_particle.friction *= 0.5;
   slippery.particle_wall.friction *= 0.5;
   const double lower = validation::revolution_angle_of_repose(slippery, Backend::Cpu).angle_degrees;
   std::printf("with half the sliding friction: %.1f deg\n", lower);
-  EXPECT_LT(lower, angle - 4.0);
+  EXPECT_LT(lower, angle - 3.0);
 
-  // Without rolling friction the angle must fall too: by at least 1.7 degrees, half of what
-  // this scene measured (38.6 -> 35.1; the CPU run is deterministic at one thread, so the
-  // margin is against a change of the physics, not against noise). A law that dropped the
-  // rolling torque, or whose cap kept it from acting, would not lower it.
+  // Without rolling friction the angle must fall too: by at least 1.1 degrees (the band
+  // above). A law that dropped the rolling torque, or whose cap kept it from acting, would
+  // not lower it.
   Scene free_rolling = s;
   free_rolling.particle_particle.rolling_friction = 0.0;
   free_rolling.particle_wall.rolling_friction = 0.0;
   const double rolling_off = validation::revolution_angle_of_repose(free_rolling, Backend::Cpu).angle_degrees;
   std::printf("without rolling friction: %.1f deg\n", rolling_off);
-  EXPECT_LT(rolling_off, angle - 1.7);
+  EXPECT_LT(rolling_off, angle - 1.1);
 }
