@@ -194,10 +194,13 @@ void check_curve(const objectives::MixingCurve& c) {
 
 // Sink: an h5::File (writing the record) or a DigestSink (taking its digest): the one list
 // of what a record holds serves both, so the digest cannot leave a field out.
+// `version` is what the record says it is: this writer's (kResultSchemaVersion) for every
+// record written, an older one only for the digest of a record read back (version 2 is
+// version 3 without settle_at_rest, which such a record never has).
 template <class Sink>
-void write_all(Sink& f, const RunResult& r) {
+void write_all(Sink& f, const RunResult& r, std::int64_t version = kResultSchemaVersion) {
   f.write_string_attribute("schema", kResultSchema);
-  f.write_int64_attribute("schema_version", kResultSchemaVersion);
+  f.write_int64_attribute("schema_version", version);
   f.write_string_attribute("scene_json", r.scene_json);
   f.write_int64_attribute("particle_count", r.particle_count);
   f.write_string_attribute("status", to_string(r.status));
@@ -221,9 +224,9 @@ void write_all(Sink& f, const RunResult& r) {
   auto t = f.create_group("timings");
   for (const auto& d : kTimingDoubles) t.write_double_attribute(d.name, r.timings.*d.member);
   for (const auto& c : kTimingCounts) t.write_int64_attribute(c.name, r.timings.*c.member);
-  // Only when known, so that a record written before the field existed (read back as -1)
-  // hashes to the digest it was written with.
-  if (r.timings.settle_at_rest >= 0) t.write_int64_attribute("settle_at_rest", r.timings.settle_at_rest);
+  // Version 3 on, and only when known.
+  if (version >= 3 && r.timings.settle_at_rest >= 0)
+    t.write_int64_attribute("settle_at_rest", r.timings.settle_at_rest);
 
   if (r.axial.present) write_axial(f.create_group("axial"), r.axial);
 }
@@ -267,17 +270,21 @@ class DigestSink {
   std::string path_;
 };
 
-std::string record_digest(const RunResult& r) {
+}  // namespace
+
+std::string result_digest(const RunResult& r, std::int64_t schema_version) {
   std::uint64_t h = kFnv1aBasis;
   DigestSink sink(&h, "/");
-  write_all(sink, r);
+  write_all(sink, r, schema_version);
   return hex16(h);
 }
+
+namespace {
 
 // Every record writer goes through this: the values, then their digest.
 void write_all_with_digest(h5::File& f, const RunResult& r) {
   write_all(f, r);
-  f.write_string_attribute("digest", record_digest(r));
+  f.write_string_attribute("digest", result_digest(r, kResultSchemaVersion));
 }
 
 RunResult read_all(const h5::File& f, const std::string& path) {
@@ -330,8 +337,8 @@ RunResult read_all(const h5::File& f, const std::string& path) {
   const h5::Group t = f.open_group("timings");
   for (const auto& d : kTimingDoubles) r.timings.*d.member = t.read_double_attribute(d.name);
   for (const auto& c : kTimingCounts) r.timings.*c.member = t.read_int64_attribute(c.name);
-  // Optional: records written before it existed do not say how settling ended.
-  if (t.has_attribute("settle_at_rest")) {
+  // Version 3 on, and optional there: absent when not known.
+  if (version >= 3 && t.has_attribute("settle_at_rest")) {
     const std::int64_t v = t.read_int64_attribute("settle_at_rest");
     if (v < 0 || v > 1) {
       throw corrupt("/timings settle_at_rest is " + std::to_string(v) + ", expected 1 or 0");
@@ -359,10 +366,10 @@ RunResult read_all(const h5::File& f, const std::string& path) {
     r.axial = absent_axial();
   }
   // Records written before the digest existed have none and are trusted as before (the
-  // cache keeps them). A digest is recomputed by this version's writer, so it is checked
-  // only on records of this schema version (bump the version when write_all changes).
-  if (version == kResultSchemaVersion && f.has_attribute("digest")) {
-    const std::string stored = f.read_string_attribute("digest"), actual = record_digest(r);
+  // cache keeps them). A digest is recomputed by the writer as of the record's version
+  // (write_all's `version`): version 2 and 3 records are checked; version 1 predates it.
+  if (version >= 2 && f.has_attribute("digest")) {
+    const std::string stored = f.read_string_attribute("digest"), actual = result_digest(r, version);
     if (stored != actual)
       throw corrupt("its values do not match the digest written with them (digest " + stored +
                     ", the values give " + actual +

@@ -2,15 +2,17 @@
 // Result files: one RunResult per HDF5 file (DIR/result.h5 of `tumbler run`, and each entry
 // of the point cache results/cache/<hash>.h5), plus the summary.json digest.
 //
-// Layout, schema "tumbler-result" version 2 (bump kResultSchemaVersion on any change an
-// older reader would misread; readers accept versions 1 to kResultSchemaVersion and reject
-// newer ones). Version 1 is version 2 without /axial; it reads back with
-// RunResult::axial.present false and NaN axial scalars (cached points written before the
-// axial diagnostics existed keep their cache key and stay valid):
+// Layout, schema "tumbler-result" version 3 (bump kResultSchemaVersion on any change an
+// older reader would misread, its digest included; readers accept versions 1 to
+// kResultSchemaVersion and reject newer ones). Version 2 is version 3 without /timings
+// settle_at_rest (it reads back as -1, not known); version 1 is version 2 without /axial;
+// it reads back with RunResult::axial.present false and NaN axial scalars (cached points
+// written before either existed keep their cache key and stay valid; a version 2 record's
+// digest is checked as version 2 wrote it, a version 1 record's not at all):
 //
 //   /                      attributes
 //     schema               string  "tumbler-result"
-//     schema_version       int64   1
+//     schema_version       int64   3
 //     scene_json           string  canonical resolved scene (the cache key's source)
 //     particle_count       int64
 //     status               string  "ok" | "censored" | "unstable" | "failed"
@@ -64,7 +66,7 @@ class File;
 }
 
 inline constexpr const char* kResultSchema = "tumbler-result";
-inline constexpr int kResultSchemaVersion = 2;
+inline constexpr int kResultSchemaVersion = 3;
 
 // A result file that cannot be trusted: missing, truncated, not HDF5, another schema or
 // version, or lacking a field. The message names the file and what is wrong; the cache
@@ -91,6 +93,11 @@ RunResult read_result(const std::string& path);
 // CorruptResult naming `path`.
 void write_result_into(h5::File& f, const RunResult& r);
 RunResult read_result_from(const h5::File& f, const std::string& path);
+
+// The root attribute "digest" of a record of that schema version holding r (16 hex digits
+// of FNV-1a over every value the writer puts in the record, in order): what the reader
+// compares with the stored one.
+std::string result_digest(const RunResult& r, std::int64_t schema_version);
 
 // "ok", "censored", "unstable", "failed"; run_status_from_string throws
 // std::invalid_argument on anything else.

@@ -232,7 +232,7 @@ TEST(ResultRecord, AxialTotalsAreTheSumOfTheSpecies) {
   study::write_result(dir.file("result.h5"), r);
   auto held = study::h5::lock();
   const study::h5::File f = study::h5::File::open_read_only(dir.file("result.h5"));
-  EXPECT_EQ(f.read_int64_attribute("schema_version"), 2);
+  EXPECT_EQ(f.read_int64_attribute("schema_version"), 3);
   const study::h5::Group g = f.open_group("axial");
   // up: 3 i + sp per species -> 6 i + 1 for i > 0; down: i + 5 sp -> 2 i + 5.
   EXPECT_EQ(g.read_int64s("crossings_up"), (std::vector<std::int64_t>{0, 7, 13, 19, 25, 31, 37}));
@@ -246,6 +246,7 @@ TEST(ResultRecord, Version1RecordWithoutAxialStillReads) {
   TempDir dir;
   RunResult r = filled();
   r.axial = study::AxialDiagnostics{};
+  r.timings.settle_at_rest = -1;  // version 3 on
   const std::string path = dir.file("v1.h5");
   study::write_result(path, r);
   {
@@ -323,9 +324,10 @@ TEST(ResultRecord, RecordWithoutDigestStillReads) {
   expect_same(study::read_result(path), r);
 }
 
-// How settling ended is stored when known; a record without it (written before the field
-// existed) reads back as not known and still matches its digest, and a value other than
-// 0 or 1 is corrupt, named.
+// How settling ended (version 3) is stored when known, and a value other than 0 or 1 is
+// corrupt, named. A version 2 record (written before the field existed) reads back as not
+// known, and its digest is still checked as version 2 computed it: it reads while its
+// values match, and one changed value makes it corrupt.
 TEST(ResultRecord, HowSettlingEndedIsOptional) {
   TempDir dir;
   for (const int known : {1, 0}) {
@@ -337,21 +339,31 @@ TEST(ResultRecord, HowSettlingEndedIsOptional) {
   }
   RunResult old = filled();
   old.timings.settle_at_rest = -1;
-  const std::string path = dir.file("older.h5");
+  const std::string path = dir.file("version2.h5");
   study::write_result(path, old);
   {
     auto held = study::h5::lock();
-    const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
-    ASSERT_GE(f, 0);
-    EXPECT_EQ(H5Aexists_by_name(f, "timings", "settle_at_rest", H5P_DEFAULT), 0);
-    H5Fclose(f);
+    study::h5::File f = study::h5::File::open_read_write(path);
+    EXPECT_FALSE(f.open_group("timings").has_attribute("settle_at_rest"));
+    f.write_int64_attribute("schema_version", 2);
+    f.write_string_attribute("digest", study::result_digest(old, 2));
+    f.close();
   }
+  EXPECT_NE(study::result_digest(old, 2), study::result_digest(old, 3));
   expect_same(study::read_result(path), old);
   EXPECT_TRUE(study::summary_json(old).at("settled_at_rest").is_null());
+  {
+    auto held = study::h5::lock();
+    study::h5::File f = study::h5::File::open_read_write(path);
+    f.write_int64_attribute("neighbour_rebuilds", old.neighbour_rebuilds + 1);
+    f.close();
+  }
+  expect_corrupt(path, "do not match the digest");
 
   const std::string bad = dir.file("bad_value.h5");
   study::write_result(bad, filled());
   {
+    auto held = study::h5::lock();
     study::h5::File f = study::h5::File::open_read_write(bad);
     f.open_group("timings").write_int64_attribute("settle_at_rest", 7);
     f.close();
