@@ -77,15 +77,14 @@ void check_fidelity_label(const std::string& label, const std::string& file, con
 
 nlohmann::json apply_fidelity(const FidelityLevel& level, const nlohmann::json& scene,
                               const std::string& source) {
-  if (scene.is_object() && scene.contains("fidelity")) {
-    const nlohmann::json& had = scene.at("fidelity");
+  engine::Scene s = engine::scene_from_json(scene, source);
+  if (!s.fidelity.empty()) {
     throw engine::InputError(
         source, "/fidelity",
-        "the scene is already resolved at fidelity level " + had.dump() +
-            " (its Young's moduli and time step are that level's); level \"" + level.name +
+        "the scene is already resolved at fidelity level \"" + s.fidelity +
+            "\" (its Young's moduli and time step are that level's); level \"" + level.name +
             "\" would soften its grains again: give the scene without \"fidelity\"");
   }
-  engine::Scene s = engine::scene_from_json(scene, source);
   s.particle_particle.youngs_modulus *= level.youngs_scale;
   s.particle_wall.youngs_modulus *= level.youngs_scale;
   const engine::TimeStepCriteria c = engine::time_step_criteria(s);

@@ -234,18 +234,21 @@ json point_value(const Parameter& p, double v, const std::string& file) {
 json read_base_scene(const Obj& root, const std::string& file) {
   const json& base = root.required("base_scene");
   json scene;
+  // Where the scene's "fidelity" label, if any, was written: the base scene file, the
+  // inline base scene, or the overrides.
+  std::pair<std::string, std::string> label_at{file, "/base_scene/fidelity"};
   if (base.is_string()) {
     const std::string rel = base.get<std::string>();
     const std::string path = (fs::path(file).parent_path() / rel).lexically_normal().string();
     if (!std::ifstream(path))
       root.fail("base_scene", "cannot open the scene file \"" + path + "\" (\"" + rel +
                                   "\" relative to the study file): " + std::strerror(errno));
-    const engine::Scene read = engine::read_scene_file(path);  // its errors name the scene file
-    check_fidelity_label(read.fidelity, path, "/fidelity");
+    engine::read_scene_file(path);  // its errors name the scene file
     scene = engine::read_json_file(path, "scene file");
+    label_at = {path, "/fidelity"};
   } else if (base.is_object()) {
     try {
-      check_fidelity_label(engine::scene_from_json(base, file).fidelity, file, "/fidelity");
+      engine::scene_from_json(base, file);
     } catch (const InputError& e) {
       rethrow_at(e, file, "/base_scene");
     }
@@ -275,7 +278,18 @@ json read_base_scene(const Obj& root, const std::string& file) {
                                        (e.json_path().empty() ? "/" : e.json_path()) + ": " +
                                        e.message());
     }
+    if (patch->contains("fidelity")) label_at = {file, "/scene_overrides/fidelity"};
   }
+  // A label must name a level; a scene resolved at one (a dry run's dump) may not be
+  // resolved again at the study's level, which would soften its grains a second time.
+  const std::string label = engine::scene_from_json(scene, file).fidelity;
+  check_fidelity_label(label, label_at.first, label_at.second);
+  if (!label.empty() && root.has("fidelity"))
+    throw InputError(label_at.first, label_at.second,
+                     "the base scene is already resolved at fidelity level \"" + label +
+                         "\", and the study's /fidelity in " + file +
+                         " would resolve it again (softening its grains twice): give the "
+                         "scene without \"fidelity\" or the study without /fidelity");
   return scene;
 }
 

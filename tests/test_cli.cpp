@@ -774,7 +774,8 @@ TEST(CliCommandLine, MissingSceneFileExitsTwo) {
 }
 
 // A scene's fidelity label must name a level (a typo would label every result wrongly):
-// exit 2 naming the file and /fidelity, nothing written, for a run and a dry run.
+// exit 2 naming the file and /fidelity, nothing written, wherever a scene file is read
+// (run, a dry run, bench's and validate's scenes), before anything is simulated.
 TEST(CliCommandLine, UnknownFidelityLabelExitsTwo) {
   TempDir cwd;
   json s = tiny_scene();
@@ -782,7 +783,11 @@ TEST(CliCommandLine, UnknownFidelityLabelExitsTwo) {
   const fs::path scene = cwd / "labelled.json";
   write_text(scene, s.dump(2));
   for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
-           {"run", scene.string(), "--out", (cwd / "o").string()}, {"run", "--dry-run", scene.string()}}) {
+           {"run", scene.string(), "--out", (cwd / "o").string()},
+           {"run", "--dry-run", scene.string()},
+           {"bench", "--base-case", scene.string(), "--steps", "10", "--repeats", "1"},
+           {"validate", "--repose", scene.string()},
+           {"validate", "--base-case", scene.string()}}) {
     const Outcome o = tumbler(args, cwd.path());
     EXPECT_EQ(o.code, 2) << o;
     EXPECT_TRUE(contains(o.err, "labelled.json")) << o;

@@ -529,7 +529,7 @@ TEST(EngineInvariants, FrictionlessCollisionsConserveAngularMomentum) {
 
 // With sliding friction the law applies the tangential force at the arm R_i on both sides
 // (SPEC §3), so a contact's torques about the centres, -R_i n x f_s and -R_j n x f_s, add
-// up to (R_i + R_j) n x f_s against the force pair's orbital d n x f_s at the distance
+// up to -(R_i + R_j) n x f_s against the force pair's orbital d n x f_s at the distance
 // d = R_i + R_j - delta: each step changes the total angular momentum by exactly
 // -dt delta n x f_s. The test sums that defect from the positions and the force of each
 // step and finds the change of the total, over a long oblique, spinning contact.

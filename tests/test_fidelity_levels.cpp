@@ -168,6 +168,9 @@ TEST(FidelityLevels, AResolvedSceneIsNotResolvedAgain) {
     EXPECT_EQ(e.json_path(), "/fidelity");
     EXPECT_NE(e.message().find("already resolved at fidelity level \"screening\""), std::string::npos) << e.what();
   }
+  json unlabelled = base;
+  unlabelled["fidelity"] = "";  // an empty label is no label
+  EXPECT_NO_THROW(study::apply_fidelity(screening, unlabelled, "empty.json"));
   EXPECT_NO_THROW(study::check_fidelity_label("", "f.json", "/fidelity"));
   EXPECT_NO_THROW(study::check_fidelity_label("production", "f.json", "/fidelity"));
   try {

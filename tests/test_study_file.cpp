@@ -219,7 +219,8 @@ const std::map<std::string, Expected>& table() {
       {"base_scene_fidelity_unknown.json", {"/base_scene/fidelity", "\"screening\", \"fine\", \"production\""}},
       // A base scene resolved at a level (a dry run's dump) under a study at a level: the
       // grains would be softened twice.
-      {"base_scene_already_at_fidelity.json", {"/fidelity", "already resolved at fidelity level \"screening\""}},
+      {"base_scene_already_at_fidelity.json", {"/base_scene/fidelity", "already resolved at fidelity level \"screening\""}},
+      {"override_fidelity_unknown.json", {"/scene_overrides/fidelity", "found \"bogus\""}},
       {"sweep_point_not_a_value.json", {"/sweep/points/1/1", "values of /numerics/force_precision"}},
       {"sweep_point_invalid_together.json", {"/sweep/points/1", "full drum length"}},
       // Each value is valid on the base (d = 3 mm, dt = 1e-5 s); 2 mm grains with 2e-5 s
