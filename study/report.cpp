@@ -145,6 +145,9 @@ ReportFiles write_report(const Study& s, const std::vector<Evaluation>& evaluati
       cause = r.message.substr(10, r.message.find(" at step") - 10);
     }
     t.put("instability_cause", cause);
+    // How settling ended: 1 at rest, 0 cut off at settling.max_time, empty where the record
+    // does not say (schema version 2 and older).
+    t.put("settled_at_rest", r.timings.settle_at_rest < 0 ? NAN : static_cast<double>(r.timings.settle_at_rest));
     // Axial diagnostics, last so that the earlier columns keep their places; NaN (an empty
     // cell) for points cached before the diagnostics existed and for unstable runs.
     const bool axial = r.axial.present;

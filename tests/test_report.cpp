@@ -36,6 +36,8 @@ TEST(Report, AxialColumnsComeLastAndAreEmptyForOldRecords) {
   ev[0].result.axial.dispersion[1].D = 2.5e-5;
   ev[0].result.axial.convective_share = 0.75;
   ev[1].result.axial.present = false;
+  ev[0].result.timings.settle_at_rest = 1;
+  ev[1].result.timings.settle_at_rest = 0;
   ev[2].evaluated = false;
   study::write_report(s, ev, {-1, -1, -1}, dir.string());
 
@@ -57,6 +59,11 @@ TEST(Report, AxialColumnsComeLastAndAreEmptyForOldRecords) {
   EXPECT_EQ(std::stod(rows[0][n - 1]), 0.75);
   for (int r : {1, 2})
     for (std::size_t c = n - 3; c < n; ++c) EXPECT_EQ(rows[r][c], "") << "row " << r << " " << header[c];
+  // How settling ended, just before them: 1, 0, or empty where not known.
+  EXPECT_EQ(header[n - 4], "settled_at_rest");
+  EXPECT_EQ(rows[0][n - 4], "1");
+  EXPECT_EQ(rows[1][n - 4], "0");
+  EXPECT_EQ(rows[2][n - 4], "");
   std::error_code ec;
   fs::remove_all(dir, ec);
 }
