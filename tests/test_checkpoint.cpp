@@ -45,6 +45,8 @@ void expect_same_run(const RunResult& a, const RunResult& b) {
   EXPECT_EQ(a.mixing.k, b.mixing.k);
   EXPECT_EQ(a.final_kinetic_energy, b.final_kinetic_energy);
   EXPECT_EQ(a.timings.settle_steps, b.timings.settle_steps);
+  EXPECT_EQ(a.timings.settle_at_rest, b.timings.settle_at_rest);
+  EXPECT_GE(a.timings.settle_at_rest, 0);  // known: the run settled
   EXPECT_EQ(a.timings.mixing_steps, b.timings.mixing_steps);
   EXPECT_EQ(a.timings.mixing_simulated, b.timings.mixing_simulated);
   for (int sp = 0; sp < 2; ++sp) {
