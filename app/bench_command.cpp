@@ -303,9 +303,9 @@ int bench(const BenchArgs& a) {
     throw engine::InputError("command line", "--skip-base",
                              "expected something else to time with it: --sizes, --concurrent or --variants");
   }
-  engine::Scene base = a.fidelity.empty() ? engine::read_scene_file(a.base_case)
+  // (scene_at_fidelity refuses a labelled scene: it would be resolved twice)
+  engine::Scene base = a.fidelity.empty() ? study::read_labelled_scene_file(a.base_case)
                                           : scene_at_fidelity(a.base_case, a.fidelity);
-  study::check_fidelity_label(base.fidelity, a.base_case, "/fidelity");
   if (a.check_interval > 0) base.diagnostics.check_interval = a.check_interval;
   if (a.reorder_every >= 0) base.neighbours.reorder_every = a.reorder_every;
   const engine::Scene eighth = eighth_scene(base);

@@ -155,8 +155,7 @@ int run(const RunArgs& a) {
   // design points are the drivers' (sweep, sample, optimise).
   std::optional<study::Study> st;
   if (study::is_study_json(engine::read_json_file(a.scene, "scene or study file"))) st = study::read_study_file(a.scene);
-  engine::Scene scene = st ? study::base_scene_of(*st) : engine::read_scene_file(a.scene);
-  if (!st) study::check_fidelity_label(scene.fidelity, a.scene, "/fidelity");
+  engine::Scene scene = st ? study::base_scene_of(*st) : study::read_labelled_scene_file(a.scene);
   if (a.snapshot_option && a.snapshot_option->count() > 0) {  // finite and >= 0 by its check
     // 0 means no snapshots; any other interval lands on the step grid, as in a scene file.
     const std::string problem =

@@ -26,8 +26,7 @@ struct ValidateArgs {
 // The dynamic angle of repose of one revolution (engine::validation's protocol): a
 // measurement for comparing backends on scenes too large for a test, not a pass/fail case.
 int repose(const ValidateArgs& a) {
-  const engine::Scene s = engine::read_scene_file(a.repose_scene);
-  study::check_fidelity_label(s.fidelity, a.repose_scene, "/fidelity");
+  const engine::Scene s = study::read_labelled_scene_file(a.repose_scene);
   const auto m = engine::validation::revolution_angle_of_repose(s, resolve_backend(a.backend));
   const bool measured = std::isfinite(m.angle_degrees);
   const auto revolutions = [](std::size_t k) { return 0.6 + 0.1 * static_cast<double>(k); };  // of sample k
@@ -71,7 +70,7 @@ int validate(const ValidateArgs& a) {
   apply_threads(a.threads);
   if (!a.repose_scene.empty()) return repose(a);
   // The base case's errors are its file's, before any case runs.
-  study::check_fidelity_label(engine::read_scene_file(a.base_case).fidelity, a.base_case, "/fidelity");
+  study::read_labelled_scene_file(a.base_case);
   const auto cases = engine::validation::run_all(resolve_backend(a.backend), a.base_case);
   bool all = true;
   for (const auto& c : cases) all = all && c.pass;

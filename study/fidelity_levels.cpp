@@ -75,6 +75,12 @@ void check_fidelity_label(const std::string& label, const std::string& file, con
   if (!label.empty()) fidelity_level(label, file, pointer);
 }
 
+engine::Scene read_labelled_scene_file(const std::string& path) {
+  engine::Scene s = engine::read_scene_file(path);
+  check_fidelity_label(s.fidelity, path, "/fidelity");
+  return s;
+}
+
 nlohmann::json apply_fidelity(const FidelityLevel& level, const nlohmann::json& scene,
                               const std::string& source) {
   engine::Scene s = engine::scene_from_json(scene, source);

@@ -39,6 +39,10 @@ const FidelityLevel& fidelity_level(const std::string& name, const std::string& 
 // (Y scaled by a level cannot be told from a hand-chosen Y).
 void check_fidelity_label(const std::string& label, const std::string& file, const std::string& pointer);
 
+// engine::read_scene_file with the label checked: how the commands read a scene file
+// (the engine's reader knows no levels).
+engine::Scene read_labelled_scene_file(const std::string& path);
+
 // The largest 1, 2, 5 x 10^k <= target dividing both intervals (0 for none; snapshot
 // interval 0 = no snapshots).
 double fidelity_time_step(double target, double sample_interval, double snapshot_interval);

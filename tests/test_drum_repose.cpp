@@ -36,7 +36,9 @@ TEST(DrumRepose, OneRevolutionGivesDynamicAngleOfReposeInRollingRange) {
   EXPECT_LT(angle, 45.0);
 
   // The margins below come from a seed band, not from this seed's own drop: six seeds
-  // (1-6, CPU, one thread, this VM, 2026-12-17) gave 37.69 +- 0.86 degrees (sd), with half
+  // (this scene with "seed" 1-6, and each with the two changes below, measured by the same
+  // revolution_angle_of_repose as `tumbler validate --repose SCENE --threads 1`; CPU, the
+  // 2-core development VM, 2026-12-17 21:23-21:40 UTC) gave 37.69 +- 0.86 degrees (sd), with half
   // the sliding friction a drop of 6.33 +- 1.32 (5.04 to 8.19), without rolling friction
   // 3.84 +- 1.09 (2.67 to 5.44). Each margin is the band's mean less 2.5 sd, so that a
   // legitimate change of the trajectory (a different rounding, another seed) keeps the

@@ -54,6 +54,27 @@ std::map<std::uint32_t, Vec3> positions_by_id(const Simulation& sim) {
   return out;
 }
 
+// A 6 x 6 x 6 block of spheres in the middle of a big empty drum (far from every wall),
+// thrown together with random velocities and spins drawn from `seed`.
+void throw_block(CpuSimulation& sim, std::uint64_t seed) {
+  std::vector<Vec3> x, v, w;
+  std::uint64_t state = seed;
+  auto next = [&] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5;
+  };
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      for (int k = 0; k < 6; ++k) {
+        x.push_back(Vec3{(i - 2.5) * 2.05 * kR, (j - 2.5) * 2.05 * kR, 0.25 + (k - 2.5) * 2.05 * kR});
+        v.push_back(Vec3{0.2 * next(), 0.2 * next(), 0.2 * next()});
+        w.push_back(Vec3{100 * next(), 100 * next(), 100 * next()});
+      }
+    }
+  }
+  sim.set_state(x, v, w, std::vector<double>(x.size(), kR));
+}
+
 void run_protocol(Simulation& sim) {
   sim.advance(2000);  // the lattice falls and collides
   sim.start_mixing();
@@ -141,25 +162,8 @@ TEST(EngineInvariants, UnequalSpheresCollideAsHertzSays) {
 }
 
 TEST(EngineInvariants, CollisionsInFreeSpaceConserveMomentum) {
-  // A 6 x 6 x 6 block of spheres in the middle of a big empty drum (far from every wall),
-  // thrown together with random velocities and spins.
   CpuSimulation sim(free_space(216));
-  std::vector<Vec3> x, v, w;
-  std::uint64_t state = 12345;
-  auto next = [&] {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    return static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5;
-  };
-  for (int i = 0; i < 6; ++i) {
-    for (int j = 0; j < 6; ++j) {
-      for (int k = 0; k < 6; ++k) {
-        x.push_back(Vec3{(i - 2.5) * 2.05 * kR, (j - 2.5) * 2.05 * kR, 0.25 + (k - 2.5) * 2.05 * kR});
-        v.push_back(Vec3{0.2 * next(), 0.2 * next(), 0.2 * next()});
-        w.push_back(Vec3{100 * next(), 100 * next(), 100 * next()});
-      }
-    }
-  }
-  sim.set_state(x, v, w, std::vector<double>(x.size(), kR));
+  throw_block(sim, 12345);
   auto momentum = [&] {
     const Snapshot sn = sim.snapshot(true);
     Vec3 p{};
@@ -465,29 +469,24 @@ TEST(EngineInvariants, TurnedBafflesContinueARunFromDrumAngleZero) {
 }
 
 namespace {
-// Total angular momentum about c: sum m (x - c) x v + I w, from the stored state (x at the
-// whole step, v and w at the half step before it). For leap-frog this discrete sum changes
-// in a step by exactly dt sum_i ((x_i(n) - c) x F_i(n) + T_i(n)): the drift moves x along
-// v, which adds nothing to x x v. Masses and inertias are the closed forms of a sphere.
-Vec3 angular_momentum(const Snapshot& s, double density, Vec3 c) {
-  const double pi = 3.141592653589793;
+// Total angular momentum about c, sum m (x - c) x v + I w, from the stored state (x at the
+// whole step, v and w at the half step before it), and the scale of the terms it cancels,
+// sum m |x - c| |v| + I |w|. For leap-frog this discrete sum changes in a step by exactly
+// dt sum_i ((x_i(n) - c) x F_i(n) + T_i(n)): the drift moves x along v, which adds nothing
+// to x x v. Masses and inertias are the closed forms of a sphere.
+struct AngularMomentum {
   Vec3 total{};
-  for (std::size_t i = 0; i < s.position.size(); ++i) {
-    const double r = s.radius[i], m = density * 4.0 / 3.0 * pi * r * r * r;
-    total += m * cross(s.position[i] - c, s.velocity[i]) + (0.4 * m * r * r) * s.angular_velocity[i];
-  }
-  return total;
-}
-
-// The scale of the terms the sum cancels: sum m |x - c| |v| + I |w|.
-double angular_momentum_scale(const Snapshot& s, double density, Vec3 c) {
+  double scale = 0.0;
+};
+AngularMomentum angular_momentum(const Snapshot& s, double density, Vec3 c) {
   const double pi = 3.141592653589793;
-  double total = 0.0;
+  AngularMomentum l;
   for (std::size_t i = 0; i < s.position.size(); ++i) {
-    const double r = s.radius[i], m = density * 4.0 / 3.0 * pi * r * r * r;
-    total += m * norm(s.position[i] - c) * norm(s.velocity[i]) + 0.4 * m * r * r * norm(s.angular_velocity[i]);
+    const double r = s.radius[i], m = density * 4.0 / 3.0 * pi * r * r * r, inertia = 0.4 * m * r * r;
+    l.total += m * cross(s.position[i] - c, s.velocity[i]) + inertia * s.angular_velocity[i];
+    l.scale += m * norm(s.position[i] - c) * norm(s.velocity[i]) + inertia * norm(s.angular_velocity[i]);
   }
-  return total;
+  return l;
 }
 }  // namespace
 
@@ -498,31 +497,19 @@ TEST(EngineInvariants, FrictionlessCollisionsConserveAngularMomentum) {
   Scene s = free_space(216);
   s.particle_particle.friction = 0.0;  // rolling friction stays on
   CpuSimulation sim(s);
-  std::vector<Vec3> x, v, w;
-  std::uint64_t state = 777;
-  auto next = [&] {
-    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
-    return static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5;
-  };
-  for (int i = 0; i < 6; ++i)
-    for (int j = 0; j < 6; ++j)
-      for (int k = 0; k < 6; ++k) {
-        x.push_back(Vec3{(i - 2.5) * 2.05 * kR, (j - 2.5) * 2.05 * kR, 0.25 + (k - 2.5) * 2.05 * kR});
-        v.push_back(Vec3{0.2 * next(), 0.2 * next(), 0.2 * next()});
-        w.push_back(Vec3{100 * next(), 100 * next(), 100 * next()});
-      }
-  sim.set_state(x, v, w, std::vector<double>(x.size(), kR));
+  throw_block(sim, 777);
   const Vec3 c{0.0, 0.0, 0.25};
   const Snapshot s0 = sim.snapshot(true);
-  const Vec3 l0 = angular_momentum(s0, s.particles.density, c);
-  const double scale = angular_momentum_scale(s0, s.particles.density, c);
+  const AngularMomentum before = angular_momentum(s0, s.particles.density, c);
+  const Vec3 l0 = before.total;
+  const double scale = before.scale;
   sim.advance(5000);
   const Snapshot s1 = sim.snapshot(true);
-  const Vec3 l1 = angular_momentum(s1, s.particles.density, c);
+  const Vec3 l1 = angular_momentum(s1, s.particles.density, c).total;
   EXPECT_GT(sim.diagnostics().contacts, 5);  // still colliding
   // The rolling torques did work: the spins changed by far more than the tolerance.
   double spin_change = 0.0;
-  for (std::size_t i = 0; i < x.size(); ++i) spin_change += norm(s1.angular_velocity[i] - s0.angular_velocity[i]);
+  for (std::size_t i = 0; i < s0.angular_velocity.size(); ++i) spin_change += norm(s1.angular_velocity[i] - s0.angular_velocity[i]);
   EXPECT_GT(spin_change, 1.0);
   EXPECT_LT(norm(l1 - l0), 1e-11 * scale) << "scale " << scale;  // 1e-13 measured
 }
@@ -542,9 +529,9 @@ TEST(EngineInvariants, FrictionChangesAngularMomentumByTheOverlapTimesTheTangent
   sim.set_state({{0, 0, z}, {sep * std::cos(angle), sep * std::sin(angle), z}},
                 {{0.05, 0.02, 0.0}, {-0.05, -0.02, 0.01}}, {{0, 0, 60.0}, {20.0, -10.0, 0}}, {r0, r1});
   const Vec3 c{0.001, 0.0, z};
-  const Snapshot first = sim.snapshot(true);
-  const Vec3 l0 = angular_momentum(first, s.particles.density, c);
-  const double scale = angular_momentum_scale(first, s.particles.density, c);
+  const AngularMomentum first = angular_momentum(sim.snapshot(true), s.particles.density, c);
+  const Vec3 l0 = first.total;
+  const double scale = first.scale;
   Vec3 defect{};
   int touching = 0;
   for (int step = 0; step < 100000 && !(touching > 0 && sim.diagnostics().contacts == 0); ++step) {
@@ -559,7 +546,7 @@ TEST(EngineInvariants, FrictionChangesAngularMomentumByTheOverlapTimesTheTangent
     const Vec3 f_s = f - dot(f, n) * n;
     defect += (-s.time.dt * delta) * cross(n, f_s);
   }
-  const Vec3 l1 = angular_momentum(sim.snapshot(true), s.particles.density, c);
+  const Vec3 l1 = angular_momentum(sim.snapshot(true), s.particles.density, c).total;
   ASSERT_GT(touching, 100) << touching;  // a long contact, and it ended
   ASSERT_EQ(sim.diagnostics().contacts, 0) << touching;
   // The defect is measurable: far above the rounding of the sums (about 1e-16 of scale).
