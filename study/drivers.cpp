@@ -257,9 +257,23 @@ void check_search_setup(const Study& s) {
   }
 }
 
+std::vector<double> search_point_values(const Study& s, const std::vector<double>& x,
+                                        const std::vector<double>& level) {
+  const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
+  if (x.size() != conts.size() || level.size() != ints.size()) {
+    throw std::invalid_argument("search_point_values: a point or level of another study");
+  }
+  std::vector<double> values(s.parameters.size());
+  for (std::size_t k = 0; k < conts.size(); ++k) {
+    const Parameter& p = s.parameters[conts[k]];
+    values[conts[k]] = std::clamp(x[k], p.min, p.max);
+  }
+  for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = level[k];
+  return values;
+}
+
 SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
                         const std::function<void(const Evaluation&)>& on_evaluation) {
-  const std::vector<int> ints = integer_indices(s), conts = continuous_indices(s);
   const std::vector<std::vector<double>> levels = optimise_levels(s);
   const std::vector<double>& level = levels.at(static_cast<std::size_t>(level_index));
   SearchResult sr;
@@ -267,16 +281,10 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
   sr.best_objective = HUGE_VAL;
   SearchSetup su = search_setup(s);
   nlopt::opt& opt = su.opt;
-  const std::vector<double>& lo = su.lo;
-  const std::vector<double>& hi = su.hi;
   std::vector<double>& x0 = su.x0;
 
   auto objective = [&](const std::vector<double>& x) {
-    std::vector<double> values(s.parameters.size());
-    for (std::size_t k = 0; k < conts.size(); ++k) {
-      values[conts[k]] = std::clamp(x[k], lo[k], hi[k]);  // NLopt may step a hair outside
-    }
-    for (std::size_t k = 0; k < ints.size(); ++k) values[ints[k]] = level[k];
+    const std::vector<double> values = search_point_values(s, x, level);
     double sum = 0.0;
     int finite = 0;
     bool missing = false;

@@ -55,6 +55,13 @@ inline constexpr double kFailedObjective = 1e6;
 // order of OptimiseResult::searches. A study without integer parameters has one level, {}.
 std::vector<std::vector<double>> optimise_levels(const Study& s);
 
+// The parameter values (study order) at NLopt's point x of a search at `level`: the
+// continuous parameters from x, in their order, each clamped into [min, max] (NLopt may
+// step a rounding error outside its bounds; the scene must never see such a value), the
+// integer ones from the level.
+std::vector<double> search_point_values(const Study& s, const std::vector<double>& x,
+                                        const std::vector<double>& level);
+
 // The search of one level (an index into optimise_levels): NLopt over the continuous
 // parameters, each point with all its replicates through ev (request.search = the level
 // index). Sequential: NLopt's next point depends on the last. on_evaluation is called

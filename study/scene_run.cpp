@@ -17,6 +17,7 @@
 #include "objectives/lacey.hpp"
 #include "study/checkpoint.hpp"
 #include "study/interrupt.hpp"
+#include "study/mixing_stop_rule.hpp"
 #include "study/point_cache.hpp"
 
 namespace study {
@@ -194,7 +195,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     }
     const auto t_mix = Clock::now();
     const long long s_mix = resumed ? resumed->mixing_start_step : sim->step_count();
-    double above_since = resumed ? resumed->above_since : nan;  // time M first stayed >= stop_level
+    MixingStopRule stop_rule(scene.mixing.stop_level, revolution, dt, resumed ? resumed->above_since : nan);
     // The engine checks its state every diagnostics.check_interval steps, which need not
     // divide the steps between samples: check here too, so that no sample (and no status
     // Ok or Censored) is ever taken from a state that has blown up since the last check.
@@ -218,7 +219,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       c.tracker = axial.state();
       c.mixing_start_step = s_mix;
       c.mixing_steps = mixing_steps;
-      c.above_since = above_since;
+      c.above_since = stop_rule.above_since();
       c.mixing_wall = mixing_wall_before + seconds_since(t_mix);
       bool written = true;
       try {
@@ -245,16 +246,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       throw Interrupted(signal_name(sig) + " at t = " + std::to_string(sim->time()) +
                         " s of rotation; " + where);
     };
-    if (m >= scene.mixing.stop_level) {
-      if (std::isnan(above_since)) above_since = sim->time();
-    } else {
-      above_since = nan;
-    }
+    stop_rule.observe(sim->time(), m);
     for (;;) {
-      if (!std::isnan(above_since) && revolution > 0.0 &&
-          sim->time() - above_since >= revolution - 0.5 * dt) {
-        break;
-      }
+      if (stop_rule.done(sim->time())) break;
       if (sim->time() >= scene.time.t_max - 0.5 * dt) break;
       stop_if_interrupted();
       // Advance to the next sample, stopping at snapshot times on the way.
@@ -271,11 +265,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
         }
       }
       m = checked_sample();
-      if (m >= scene.mixing.stop_level) {
-        if (std::isnan(above_since)) above_since = sim->time();
-      } else {
-        above_since = nan;
-      }
+      stop_rule.observe(sim->time(), m);
       if (checkpoints && seconds_since(last_checkpoint) >= options.checkpoint_interval) {
         save_checkpoint();
       }

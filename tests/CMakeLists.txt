@@ -44,6 +44,7 @@ tumbler_test(unit_tests unit
   test_cell_grid.cpp
   test_checkpoint.cpp
   test_cuda_execution.cpp
+  test_mixing_stop_rule.cpp
 )
 
 tumbler_test(physics_tests physics

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
 #include "study/hdf5_file.hpp"
@@ -617,13 +618,14 @@ TEST(CliCommandLine, HelpExitsZero) {
 }
 
 // `run --backend cuda` on a machine without a CUDA device (CI) is bad input, exit 2, naming
-// --backend and what to use instead, with nothing written; where a device is present the
-// run goes ahead and the test skips.
+// --backend and what to use instead, with nothing written. Where a device is present the
+// test skips, decided before the command runs: a skip decided from the command's exit
+// code would also skip a run that fell back to the CPU silently, the regression to catch.
 TEST(CliRun, CudaBackendWithoutADeviceExitsTwo) {
+  if (engine::cuda_backend_available()) GTEST_SKIP() << "a CUDA device is present";
   TempDir cwd;
   const std::string scene = kSourceDir + "/tests/scenes/tiny_baffled.json";
   const Outcome o = tumbler({"run", scene, "--backend", "cuda", "--out", "out", "--quiet"}, cwd.path());
-  if (o.code == 0) GTEST_SKIP() << "a CUDA device is present: the scene ran";
   EXPECT_EQ(o.code, 2) << o;
   EXPECT_TRUE(contains(o.err, "command line: --backend: expected a backend this machine can run, found \"cuda\""))
       << o;

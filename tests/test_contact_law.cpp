@@ -160,10 +160,17 @@ TEST(ContactLaw, RollingTorqueOpposesRelativeRotationWithoutReversingIt) {
 
 // Evaluating a contact from either side gives exactly opposite forces and histories,
 // step after step, for random states (bit for bit, so the copies never drift apart).
-TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetric) {
+// In the precision Real of the contact arithmetic (numerics.force_precision): float too,
+// where the "fine" fidelity level runs studies, since the kinematics round the same double
+// differences on both sides (contact_kinematics.hpp).
+template <class Real>
+void expect_exact_antisymmetry() {
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   const double inv_i = 1.0 / (0.4 * 3.5e-5 * kR * kR);
+  const engine::ContactParamsT<Real> params = engine::contact_params_cast<Real>(kBase);
+  const Real dt = static_cast<Real>(1e-6);
+  int evaluated = 0;
   for (int trial = 0; trial < 200; ++trial) {
     ParticleState a{{0, 0, 0}, {u(rng) * 0.1, u(rng) * 0.1, u(rng) * 0.1},
                     {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR * (1 + 0.2 * u(rng)), inv_i, 1};
@@ -171,22 +178,28 @@ TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetric) {
     ParticleState b{(a.radius + kR * 0.98) * (1.0 / norm(dir)) * dir,
                     {u(rng) * 0.1, u(rng) * 0.1, u(rng) * 0.1},
                     {u(rng) * 50, u(rng) * 50, u(rng) * 50}, kR, 1.3 * inv_i, 2};
-    Vec3 hist_ab{}, hist_ba{};
+    engine::Vec3T<Real> hist_ab{}, hist_ba{};
     for (int step = 0; step < 50; ++step) {
-      ContactKinematics kab, kba;
+      engine::ContactKinematicsT<Real> kab, kba;
       ASSERT_TRUE(pair_kinematics(a, b, kab));
       ASSERT_TRUE(pair_kinematics(b, a, kba));
-      const ContactForce fab = contact_force(kBase, kab, 1e-6, hist_ab);
-      const ContactForce fba = contact_force(kBase, kba, 1e-6, hist_ba);
+      const auto fab = contact_force(params, kab, dt, hist_ab);
+      const auto fba = contact_force(params, kba, dt, hist_ba);
+      ASSERT_NE(fab.force.x, Real(0));  // a real contact, not two zeros
       ASSERT_EQ(fab.force.x, -fba.force.x);
       ASSERT_EQ(fab.force.y, -fba.force.y);
       ASSERT_EQ(fab.force.z, -fba.force.z);
       ASSERT_EQ(hist_ab.x, -hist_ba.x);
       ASSERT_EQ(hist_ab.y, -hist_ba.y);
       ASSERT_EQ(hist_ab.z, -hist_ba.z);
+      ++evaluated;
       // Move the pair a little so the contact frame turns.
       a.x += 1e-6 * a.v;
       b.x += 1e-6 * b.v;
     }
   }
+  EXPECT_EQ(evaluated, 200 * 50);
 }
+
+TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetric) { expect_exact_antisymmetry<double>(); }
+TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetricInFloat) { expect_exact_antisymmetry<float>(); }

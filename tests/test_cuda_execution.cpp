@@ -1,8 +1,13 @@
 // The CUDA backend's choice of threads per particle (engine/cuda_execution.hpp), which
 // needs no device: the particles of every concurrent scene count together, an explicit
-// choice is kept, and the choice is always one a step kernel is compiled for.
+// choice is kept, and the choice is always one a step kernel is compiled for; and the
+// backend a name selects on this machine.
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+#include <string>
+
+#include "engine/backends.hpp"
 #include "engine/cuda_execution.hpp"
 
 using engine::CudaExecution;
@@ -165,5 +170,29 @@ TEST(CudaExecution, TheDefaultPoolsOneLaneAboveSeventyThousandParticlesOnTheCard
       resolved.pooling = resolved_pooled(c, n, false) ? Pooling::On : Pooling::Off;
       EXPECT_NO_THROW(check_cuda_execution(resolved)) << n << " particles, " << k << " scenes";
     }
+  }
+}
+
+// The backend a name selects, on this machine (engine::backend_from_name): "cuda" where
+// no device can run it is refused, never a silent fall-back to the CPU; "auto" is CUDA
+// exactly where a device can run it; anything else is not a backend.
+TEST(BackendChoice, ANameSelectsWhatThisMachineCanRunAndNothingElse) {
+  std::string why;
+  const bool cuda = engine::cuda_backend_available(&why);
+  EXPECT_EQ(engine::backend_from_name("cpu"), engine::Backend::Cpu);
+  EXPECT_EQ(engine::backend_from_name("auto"), cuda ? engine::Backend::Cuda : engine::Backend::Cpu);
+  if (cuda) {
+    EXPECT_EQ(engine::backend_from_name("cuda"), engine::Backend::Cuda);
+  } else {
+    EXPECT_FALSE(why.empty());
+    try {
+      engine::backend_from_name("cuda");
+      ADD_FAILURE() << "backend cuda accepted without a device";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  }
+  for (const char* bad : {"gpu", "CPU", "", "cuda "}) {
+    EXPECT_THROW(engine::backend_from_name(bad), std::invalid_argument) << bad;
   }
 }

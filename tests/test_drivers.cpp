@@ -174,9 +174,23 @@ TEST(Optimise, ReplayOfAnUnfinishedSearchEndsAtTheNextDesign) {
   }
 }
 
+// NLopt's point to the study's values (search_point_values): the continuous parameters
+// (L_b/L in [0.2, 1], W_b/R in [0.1, 0.9]) clamped into their bounds from either side,
+// inside values as they are, the integer one (N_b) from the level; a point of another
+// dimension is refused.
+TEST(Optimise, APointOutsideTheBoundsIsClampedIntoThem) {
+  TempDir tmp;
+  const Study s = read_study_file(write_study(tmp.path, R"("driver": "optimise", "optimise": {"maxeval": 4})"));
+  EXPECT_EQ(study::search_point_values(s, {1.2, -0.1}, {3.0}), (std::vector<double>{1.0, 0.1, 3.0}));
+  EXPECT_EQ(study::search_point_values(s, {0.2 - 1e-12, 0.9 + 1e-12}, {2.0}), (std::vector<double>{0.2, 0.9, 2.0}));
+  EXPECT_EQ(study::search_point_values(s, {0.35, 0.5}, {4.0}), (std::vector<double>{0.35, 0.5, 4.0}));
+  EXPECT_THROW(study::search_point_values(s, {0.5}, {2.0}), std::invalid_argument);
+  EXPECT_THROW(study::search_point_values(s, {0.5, 0.5}, {}), std::invalid_argument);
+}
+
 // Every point evaluated lies within the bounds (NLopt's bound constraints; the driver's
 // clamp only guards against a step a rounding error outside, which SBPLX does not take
-// here, so this test does not exercise it), and failures are recorded.
+// here: the clamp is tested on its own below), and failures are recorded.
 TEST(Optimise, PointsStayWithinTheBoundsAndFailuresAreRecorded) {
   TempDir tmp;
   const Study s = read_study_file(write_study(

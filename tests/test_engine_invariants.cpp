@@ -161,24 +161,31 @@ TEST(EngineInvariants, UnequalSpheresCollideAsHertzSays) {
   EXPECT_NEAR(u2, (2.0 * m1 * v - (m2 - m1) * v) / (m1 + m2), 1e-4 * v);
 }
 
+// In both contact precisions: the float forces of the "fine" fidelity level are exactly
+// antisymmetric too (test_contact_law), so they conserve momentum as tightly.
 TEST(EngineInvariants, CollisionsInFreeSpaceConserveMomentum) {
-  CpuSimulation sim(free_space(216));
-  throw_block(sim, 12345);
-  auto momentum = [&] {
-    const Snapshot sn = sim.snapshot(true);
-    Vec3 p{};
-    for (const Vec3& vi : sn.velocity) p += vi;  // equal masses
-    return p;
-  };
-  const Vec3 p0 = momentum();
-  sim.advance(5000);
-  const Vec3 p1 = momentum();
-  const Diagnostics d = sim.diagnostics();
-  EXPECT_GT(d.rebuilds, 1);
-  EXPECT_GT(d.contacts, 5);  // the block is still colliding
-  EXPECT_NEAR(p1.x, p0.x, 1e-12);
-  EXPECT_NEAR(p1.y, p0.y, 1e-12);
-  EXPECT_NEAR(p1.z, p0.z, 1e-12);
+  for (const ForcePrecision precision : {ForcePrecision::Double, ForcePrecision::Float}) {
+    SCOPED_TRACE(engine::to_string(precision));
+    Scene scene = free_space(216);
+    scene.numerics.force_precision = precision;
+    CpuSimulation sim(scene);
+    throw_block(sim, 12345);
+    auto momentum = [&] {
+      const Snapshot sn = sim.snapshot(true);
+      Vec3 p{};
+      for (const Vec3& vi : sn.velocity) p += vi;  // equal masses
+      return p;
+    };
+    const Vec3 p0 = momentum();
+    sim.advance(5000);
+    const Vec3 p1 = momentum();
+    const Diagnostics d = sim.diagnostics();
+    EXPECT_GT(d.rebuilds, 1);
+    EXPECT_GT(d.contacts, 5);  // the block is still colliding
+    EXPECT_NEAR(p1.x, p0.x, 1e-12);
+    EXPECT_NEAR(p1.y, p0.y, 1e-12);
+    EXPECT_NEAR(p1.z, p0.z, 1e-12);
+  }
 }
 
 TEST(EngineInvariants, ResultsIndependentOfRebuildFrequencyAndParticleOrder) {
@@ -328,6 +335,7 @@ TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
   const double dt_h = time_step_criteria(s).hertz;
   s.time.allow_unstable_dt = true;
   s.time.dt = 25.0 * dt_h;
+  double suggested = 0.0;
   {
     CpuSimulation sim(s);
     try {
@@ -336,9 +344,18 @@ TEST(EngineInvariants, UnstableTimeStepIsDetectedStableOneIsNot) {
     } catch (const InstabilityError& e) {
       const double landing = std::sqrt(2.0 * 2.0 * s.drum.radius / 9.81);
       EXPECT_LE(e.step(), std::llround(landing / s.time.dt) + s.diagnostics.check_interval);
-      EXPECT_LE(e.suggested_dt(), dt_h);
       EXPECT_NE(std::string(e.what()).find("try dt <="), std::string::npos);
+      suggested = e.suggested_dt();
     }
+  }
+  // The step the message suggests is one that runs: through the landing that the 25 dt_H
+  // run did not survive, with a fifth of its time to spare (about 8,500 steps of dt_H / 2).
+  ASSERT_GT(suggested, 0.0);
+  s.time.dt = suggested;
+  {
+    CpuSimulation sim(s);
+    const double landing = std::sqrt(2.0 * 2.0 * s.drum.radius / 9.81);
+    EXPECT_NO_THROW(sim.advance(std::llround(1.2 * landing / suggested))) << "the suggested dt = " << suggested;
   }
   s.time.dt = dt_h / 10.0;
   CpuSimulation sim(s);

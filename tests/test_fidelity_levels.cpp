@@ -108,6 +108,24 @@ TEST(FidelityLevels, LevelsResolveTheBaseCaseToTheDocumentedSettings) {
   }
 }
 
+// Softening, which no level of the table uses now (every youngs_scale is 1, so the test
+// above cannot tell a rule that ignores the scale): a made-up level at Y x 0.25 and
+// 2 dt_H on the base case scales both moduli to 5e6 Pa, and its dt follows the softened
+// grains' criterion, dt_H(5e6) = 2 dt_H(2e7) = 2.54e-5 s (dt_H ~ Y^-1/2): 2 x that is
+// 5.07e-5, whose 1-2-5 step is 5e-5 s, where the unsoftened grains' would be 2e-5.
+TEST(FidelityLevels, ALevelThatSoftensScalesBothModuliAndTheStepWithThem) {
+  const json base = engine::read_json_file(kSource + "/studies/base_case.json", "scene file");
+  const study::FidelityLevel soft{"soft", 0.25, 2.0, engine::ForcePrecision::Double, ""};
+  const engine::Scene s = engine::scene_from_json(study::apply_fidelity(soft, base, "base"), "base");
+  EXPECT_EQ(s.particle_particle.youngs_modulus, 5e6);
+  EXPECT_EQ(s.particle_wall.youngs_modulus, 5e6);
+  const double dt_h = hertz_dt(5e6, 0.3, 2500.0, 0.003);
+  EXPECT_NEAR(dt_h, 2.0 * hertz_dt(2e7, 0.3, 2500.0, 0.003), 1e-15);
+  EXPECT_NEAR(engine::time_step_criteria(s).hertz, dt_h, 1e-12 * dt_h);
+  EXPECT_EQ(s.time.dt, 5e-5);
+  EXPECT_TRUE(s.time.allow_unstable_dt);  // 5e-5 > dt_H: the level's margin is the reason
+}
+
 TEST(FidelityLevels, StudyNamesALevelAndUnknownLevelsAreRefused) {
   const std::string dir = ::testing::TempDir();
   auto write = [&](const std::string& name, const std::string& text) {
@@ -153,7 +171,7 @@ TEST(FidelityLevels, StudyNamesALevelAndUnknownLevelsAreRefused) {
 }
 
 // A scene resolved at a level carries its label; a level applied to it again would soften
-// its grains a second time (Y x 0.01 at screening), so it is refused naming /fidelity, and a
+// its grains a second time (a level that softens would scale Y twice), so it is refused naming /fidelity, and a
 // label that names no level is refused wherever a scene is read.
 TEST(FidelityLevels, AResolvedSceneIsNotResolvedAgain) {
   const json base = engine::read_json_file(kSource + "/studies/base_case.json", "scene file");

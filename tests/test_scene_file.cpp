@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "engine/errors.hpp"
+#include "engine/json_file.hpp"
+#include "engine/packing.hpp"
 #include "engine/scene_file.hpp"
 #include "temp_dir.hpp"
 
@@ -417,6 +419,74 @@ TEST(SceneFile, AStudyGivenAsASceneIsNamedAsSuch) {
       EXPECT_EQ(e.file(), "study.json");
       EXPECT_NE(std::string(e.what()).find("expected a scene file, found a study file"), std::string::npos)
           << e.what();
+    }
+  }
+}
+
+// SPEC §4's criteria are of the smallest grain, d (1 - spread) / 2 for a size distribution,
+// and the Hertz one of the stiffer contact type: a wall stiffer than the grains binds
+// through the composite modulus 2 / ((1 - nu^2) / Y + (1 - nu_w^2) / Y_w), which is E for
+// a wall of the grains' material. Hand-computed from SPEC §4's formulas.
+TEST(SceneFile, TimeStepCriteriaAreOfTheSmallestGrainAndTheStifferContact) {
+  json j = engine::read_json_file(TUMBLER_SOURCE_DIR "/tests/scenes/tiny_baffled.json", "scene file");
+  j["particles"]["diameter_spread"] = 0.2;
+  j["particles"]["fill"] = 0.2;  // the loose lattice of the largest grain holds 144 here
+  const double y = 5e6, nu = 0.3, rho = 2500.0;  // tiny_baffled's grains (rho, nu: defaults)
+  const double r_min = 0.5 * 0.003 * 0.8;
+  const double m_min = rho * 4.0 / 3.0 * kPi * r_min * r_min * r_min;
+  const double g = y / (2.0 * (1.0 + nu)), e = y / (1.0 - nu * nu);
+  auto hertz = [&](double modulus) { return 0.1 * std::sqrt(m_min / ((2.0 / 3.0) * modulus * 0.1 * r_min)); };
+  const double rayleigh = kPi * r_min / (0.8766 + 0.163 * nu) * std::sqrt(rho / g);
+
+  const Scene same = engine::scene_from_json(j, "spread");
+  ASSERT_EQ(same.particles.density, rho);
+  ASSERT_EQ(same.particle_particle.poisson_ratio, nu);
+  ASSERT_EQ(same.particle_wall.youngs_modulus, y);  // the walls default to the grains' material
+  const auto c = engine::time_step_criteria(same);
+  EXPECT_NEAR(c.rayleigh, rayleigh, 1e-12 * rayleigh);
+  EXPECT_NEAR(c.hertz, hertz(e), 1e-12 * c.hertz);
+  // dt_H ~ sqrt(m / R) ~ R: the smallest grain's step is 0.8 of the monodisperse one's.
+  j["particles"]["diameter_spread"] = 0.0;
+  EXPECT_NEAR(c.hertz / engine::time_step_criteria(engine::scene_from_json(j, "mono")).hertz, 0.8, 1e-12);
+
+  j["particles"]["diameter_spread"] = 0.2;
+  j["walls"]["youngs_modulus"] = 10.0 * y;
+  j["walls"]["poisson_ratio"] = 0.25;
+  const double e_wall = 2.0 / ((1.0 - nu * nu) / y + (1.0 - 0.25 * 0.25) / (10.0 * y));
+  ASSERT_GT(e_wall, e);
+  const auto stiff = engine::time_step_criteria(engine::scene_from_json(j, "stiff walls"));
+  EXPECT_NEAR(stiff.hertz, hertz(e_wall), 1e-12 * stiff.hertz);
+  EXPECT_NEAR(stiff.rayleigh, rayleigh, 1e-12 * rayleigh);  // the grains' alone
+  // A softer wall leaves the grains' contact binding.
+  j["walls"]["youngs_modulus"] = 0.1 * y;
+  EXPECT_NEAR(engine::time_step_criteria(engine::scene_from_json(j, "soft walls")).hertz, hertz(e), 1e-12 * c.hertz);
+}
+
+// The initial packing of a size distribution (SPEC §3): every diameter within
+// d (1 -+ spread), spread over that range (not all at one end), and no two grains
+// overlapping at the start, so nothing is launched by a spurious first-step force.
+TEST(SceneFile, APolydispersePackingKeepsItsSizesAndOverlapsNothing) {
+  json j = engine::read_json_file(TUMBLER_SOURCE_DIR "/tests/scenes/tiny_baffled.json", "scene file");
+  j["particles"]["diameter_spread"] = 0.2;
+  j["particles"]["fill"] = 0.2;  // the loose lattice of the largest grain holds 144 here
+  const Scene s = engine::scene_from_json(j, "spread");
+  const engine::InitialPacking p = engine::initial_packing(s);
+  ASSERT_EQ(static_cast<std::int64_t>(p.radius.size()), s.particles.count);
+  ASSERT_GT(p.radius.size(), 100u);
+  const double r = 0.5 * 0.003;
+  double lo = 1e9, hi = 0.0, sum = 0.0;
+  for (const double ri : p.radius) {
+    EXPECT_GE(ri, 0.8 * r);
+    EXPECT_LE(ri, 1.2 * r);
+    lo = std::min(lo, ri), hi = std::max(hi, ri), sum += ri;
+  }
+  EXPECT_LT(lo, 0.85 * r);  // a uniform draw over 100-odd grains comes near both ends
+  EXPECT_GT(hi, 1.15 * r);
+  EXPECT_NEAR(sum / p.radius.size(), r, 0.05 * r);
+  for (std::size_t a = 0; a < p.position.size(); ++a) {
+    for (std::size_t b = a + 1; b < p.position.size(); ++b) {
+      const engine::Vec3 d = p.position[a] - p.position[b];
+      EXPECT_GE(std::sqrt(engine::norm2(d)), p.radius[a] + p.radius[b]) << a << ", " << b;
     }
   }
 }

@@ -383,9 +383,13 @@ TEST(StabilityDetection, TenthAndThreeHertzStepsRunClean) {
   EXPECT_FALSE(tenth.caught) << tenth.cause << " at step " << tenth.step;
   EXPECT_LT(tenth.largest_stability_number, 0.01);
   const Outcome three = run_for(tiny_baffled(3.0), 0.1);
+  // Not caught is the number below the criterion's 1 at every check (its largest sample is
+  // that record, so a separate "< 1" would follow from this line and could not fail).
   EXPECT_FALSE(three.caught) << three.cause << " at step " << three.step;
-  EXPECT_LT(three.largest_stability_number, 1.0);
   EXPECT_GT(three.largest_stability_number, 0.0);  // contacts were there to measure
+  // The two runs' numbers scale as dt (dt + 2 gamma_n) for contacts of about the same
+  // stiffness: 1/175 from 3 dt_H to dt_H / 10; a factor 5 either way for other contacts.
+  EXPECT_LT(tenth.largest_stability_number, three.largest_stability_number / 35.0);
 }
 
 // A run never samples (nor reports Ok or Censored) from a state that failed a check

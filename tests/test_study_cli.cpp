@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "study/hdf5_file.hpp"
 #include "study/result_record.hpp"
@@ -593,8 +594,10 @@ TEST(StudyCli, CudaExecutionOptionsAreChecked) {
 
 // A CUDA backend the machine cannot run (no device here, as in CI) is bad input: exit 2
 // naming where the choice came from (the study file's /backend, or --backend), and
-// nothing written; on a machine with a GPU the same commands run, and the test skips.
+// nothing written. On a machine with a GPU the test skips, decided before the commands
+// run (not from their exit codes, which a silent fall-back to the CPU would pass).
 TEST(StudyCli, ACudaBackendWithoutADeviceExitsTwoNamingItsSource) {
+  if (engine::cuda_backend_available()) GTEST_SKIP() << "a CUDA device is present";
   TempDir tmp;
   nlohmann::json study = nlohmann::json::parse(std::ifstream(kStudy));
   study["base_scene"] = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json";
@@ -602,7 +605,6 @@ TEST(StudyCli, ACudaBackendWithoutADeviceExitsTwoNamingItsSource) {
   const fs::path file = tmp.path / "cuda_study.json";
   std::ofstream(file) << study.dump(2);
   const Outcome from_file = run("sweep '" + file.string() + "' --cache cache --out out --stop-after 0", tmp.path);
-  if (from_file.code == 4) GTEST_SKIP() << "a CUDA device is present: the study started";
   EXPECT_EQ(from_file.code, 2) << from_file.err;
   EXPECT_NE(from_file.err.find(file.string() + ": /backend: expected a backend this machine can run, found \"cuda\""),
             std::string::npos)

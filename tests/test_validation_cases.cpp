@@ -105,7 +105,9 @@ TEST(Validation, SphereRestingInDrumDoesNotCreepAndSitsAtHertzOverlap) {
 }
 
 TEST(Validation, BaseCaseCountAndTimeStepCriteria) {
-  for (const CaseResult& c : base_case_checks(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json")) {
+  const std::vector<CaseResult> cases = base_case_checks(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  ASSERT_EQ(cases.size(), 3u);  // N, dt_R, dt_H: a loop over none would pass
+  for (const CaseResult& c : cases) {
     expect_case_within_tolerance(c.name, c.expected, c.measured, c.tolerance, c.relative, c.pass);
   }
 }
