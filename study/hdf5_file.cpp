@@ -3,13 +3,17 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <random>
+#include <fstream>
 #include <sstream>
 #include <system_error>
+
+#include "study/fnv1a.hpp"
 
 namespace study {
 namespace h5 {
@@ -98,6 +102,87 @@ std::string unreadable_reason(const std::string& path) {
   const int err = errno;
   if (err == ENOENT) return "";
   return std::generic_category().message(err);
+}
+
+// ---- The seal (hdf5_file.hpp) -------------------------------------------------------------
+
+namespace {
+
+constexpr unsigned char kHdf5Signature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+constexpr char kSealMagic[] = "tumbler-hdf5-seal 1\n";
+
+std::string seal_text(std::uint64_t bytes, std::uint64_t hash) {
+  return std::string(kSealMagic) + "bytes " + std::to_string(bytes) + "\nfnv1a64 " + hex16(hash) + "\n";
+}
+
+}  // namespace
+
+void seal_image(std::vector<unsigned char>& image) {
+  auto starts_with_signature = [&](std::size_t at) {
+    return image.size() >= at + sizeof kHdf5Signature &&
+           std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature), image.begin() + static_cast<std::ptrdiff_t>(at));
+  };
+  if (starts_with_signature(0)) {
+    image.insert(image.begin(), kSealBytes, static_cast<unsigned char>(0));  // the block, in front
+  } else if (!starts_with_signature(kSealBytes)) {
+    throw std::logic_error("seal_image: not an HDF5 image, nor one behind a block of " + std::to_string(kSealBytes) +
+                           " bytes");
+  }
+  const std::string_view body(reinterpret_cast<const char*>(image.data()) + kSealBytes, image.size() - kSealBytes);
+  const std::string text = seal_text(image.size(), fnv1a_64(body));
+  std::fill(image.begin(), image.begin() + kSealBytes, static_cast<unsigned char>(0));
+  std::copy(text.begin(), text.end(), image.begin());
+}
+
+std::string seal_mismatch(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::system_error(errno, std::generic_category(), "cannot open '" + path + "'");
+  char head[kSealBytes] = {};
+  in.read(head, kSealBytes);
+  const std::size_t got = static_cast<std::size_t>(in.gcount());
+  // The HDF5 signature at the first byte: no user block, no seal.
+  if (got >= sizeof kHdf5Signature && std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature),
+                                                 reinterpret_cast<const unsigned char*>(head))) {
+    return "";
+  }
+  if (got < kSealBytes) return "it is " + std::to_string(got) + " bytes long, shorter than its seal";
+  const std::string_view block(head, kSealBytes);
+  if (block.substr(0, sizeof kSealMagic - 1) != kSealMagic) {
+    return "its first " + std::to_string(kSealBytes) + " bytes are not the seal this program writes";
+  }
+  // bytes N, fnv1a64 H, exactly as seal_text writes them.
+  std::uint64_t bytes = 0;
+  std::size_t at = sizeof kSealMagic - 1;
+  const std::string_view bytes_key = "bytes ";
+  bool ok = block.substr(at, bytes_key.size()) == bytes_key;
+  at += bytes_key.size();
+  std::size_t digits = 0;
+  while (ok && at < block.size() && block[at] >= '0' && block[at] <= '9' && digits < 19) {
+    bytes = bytes * 10 + static_cast<std::uint64_t>(block[at] - '0');
+    ++at, ++digits;
+  }
+  const std::string_view hash_key = "\nfnv1a64 ";
+  ok = ok && digits > 0 && block.substr(at, hash_key.size()) == hash_key;
+  at += hash_key.size();
+  const std::string written(ok ? block.substr(at, 16) : std::string_view{});
+  ok = ok && written.size() == 16 && block.substr(at + 16, 1) == "\n";
+  // The rest of the block is zeros, as seal_image leaves it: every byte of the file is
+  // checked, none may change unseen.
+  ok = ok && std::all_of(block.begin() + static_cast<std::ptrdiff_t>(at + 17), block.end(), [](char c) { return c == 0; });
+  if (!ok) return "its seal is not readable";
+  std::uint64_t h = kFnv1aBasis, size = kSealBytes;
+  std::vector<char> chunk(1 << 16);
+  while (in.read(chunk.data(), static_cast<std::streamsize>(chunk.size())) || in.gcount() > 0) {
+    const std::size_t n = static_cast<std::size_t>(in.gcount());
+    h = fnv1a_64(std::string_view(chunk.data(), n), h);
+    size += n;
+  }
+  if (in.bad()) throw std::system_error(errno, std::generic_category(), "cannot read '" + path + "'");
+  if (size != bytes) {
+    return "its seal says " + std::to_string(bytes) + " bytes, the file has " + std::to_string(size);
+  }
+  if (hex16(h) != written) return "its bytes do not match the checksum in its seal";
+  return "";
 }
 
 // ---- Handle, Dataspace -------------------------------------------------------------------
@@ -446,6 +531,7 @@ std::vector<unsigned char> File::image_and_close() {
   std::vector<unsigned char> image(static_cast<std::size_t>(size));
   if (H5Fget_file_image(id(), image.data(), image.size()) != size) fail("H5Fget_file_image", "/");
   close();
+  seal_image(image);
   return image;
 }
 
@@ -463,6 +549,13 @@ File File::open(const std::string& path, unsigned flags, const char* op) {
 }
 
 File File::open_read_only(const std::string& path) {
+  std::string damaged;
+  try {
+    damaged = seal_mismatch(path);
+  } catch (const std::exception& e) {
+    throw Hdf5Error("HDF5 H5Fopen (read-only) failed (file '" + path + "'): " + e.what());
+  }
+  if (!damaged.empty()) throw Hdf5Error("file '" + path + "' is damaged: " + damaged);
   return open(path, H5F_ACC_RDONLY, "H5Fopen (read-only)");
 }
 

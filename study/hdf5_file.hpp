@@ -45,6 +45,28 @@ bool is_hdf5(const std::string& path);
 // that judge files (the point cache, checkpoints) ask this first and never quarantine it.
 std::string unreadable_reason(const std::string& path);
 
+// A whole-file checksum, the seal. Every file built in memory (File::create_in_memory:
+// cache records, checkpoints, the report's table) is written behind a block of kSealBytes
+// that holds its seal: a magic line, the file's length and the FNV-1a 64 of every byte
+// after the block. HDF5 looks for its signature at byte 0, 512, 1024, ..., so it reads
+// such a file as one with a user block, which it never reads itself. open_read_only
+// checks the seal before HDF5 parses anything, because the file format libhdf5 1.10
+// writes by default has no checksums on its metadata: a flipped byte there can crash the
+// library inside a read (a review in session 34 flipped each of 2,070 bytes of a cache
+// record in turn: 9 flips segfaulted in H5T__conv_vlen and one never returned; the
+// record's digest of its values is only checked after the reads). A file whose HDF5
+// signature is at its first byte has no seal (written before it, or by another tool): it
+// is read as before, guarded by HDF5's own checks and the record's digest only.
+inline constexpr std::size_t kSealBytes = 512;
+// Seals an HDF5 image: puts the block in front of it (an image starting with the HDF5
+// signature) or rewrites the seal of one already behind a block (a sealed file changed in
+// place, as the tests do). Throws std::logic_error for anything else.
+void seal_image(std::vector<unsigned char>& image);
+// "" when `path` has no seal (its HDF5 signature at byte 0) or its seal matches its
+// bytes; otherwise what does not match ("its seal says 10240 bytes, the file has 5120",
+// ...). Throws std::system_error when the file cannot be read.
+std::string seal_mismatch(const std::string& path);
+
 // Owns one HDF5 identifier and releases it with the matching H5?close function.
 class Handle {
  public:
@@ -164,11 +186,13 @@ class File : public Group {
   // library, whose clean-up at exit then crashed (exit 139 after a study that had
   // succeeded; found in a review in session 29).
   static File create_in_memory(const std::string& path);
-  // This in-memory file's bytes, the file closed.
+  // This in-memory file's bytes, sealed (seal_image), the file closed.
   std::vector<unsigned char> image_and_close();
   // The image written with write_file_atomically (replace false: only where no file is
   // there yet, false otherwise). Throws std::system_error naming the file or Hdf5Error.
   bool write_atomically(const std::string& path, bool replace = true);
+  // Checks the seal first (seal_mismatch): a mismatch is an Hdf5Error saying the file is
+  // damaged, and HDF5 never opens it.
   static File open_read_only(const std::string& path);
   static File open_read_write(const std::string& path);
 

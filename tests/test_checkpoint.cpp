@@ -1,8 +1,8 @@
 // Checkpoints of a running point (study/checkpoint.hpp): a run interrupted after a
 // checkpoint and run again from it gives the uninterrupted run's result bit for bit (the
 // mixing curve, the objectives, the axial diagnostics, the step counts); a file at the
-// checkpoint's path that is not a checkpoint of that scene is set aside in quarantine (not
-// deleted) and the run starts from the beginning.
+// checkpoint's path that is not a checkpoint of that scene, or is damaged, is set aside in
+// quarantine (not deleted) and the run starts from the beginning.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -143,9 +143,31 @@ TEST(Checkpoint, AFileThatIsNotACheckpointOfTheSceneIsSetAsideNotUsed) {
     expect_same_run(straight, r);
     EXPECT_FALSE(fs::exists(path));
   }
+  // This scene's own checkpoint with one byte flipped in HDF5's metadata (unsealed, a flip
+  // there could crash libhdf5 in the read and so block the point for good; the seal,
+  // h5::seal_image, refuses it before HDF5 parses the file).
+  RunOptions own = other;
+  EXPECT_THROW(run_scene(s, own), Interrupted);
+  ASSERT_TRUE(fs::exists(path));
+  {
+    std::fstream f(path, std::ios::binary | std::ios::in | std::ios::out);
+    f.seekg(1855);
+    char c = 0;
+    f.get(c);
+    f.seekp(1855);
+    f.put(static_cast<char>(c ^ 0xa5));
+  }
+  RunOptions o;
+  o.checkpoint_path = path;
+  o.checkpoint_interval = 1e9;
+  std::string notes;
+  o.on_note = [&](const std::string& n) { notes += n + "\n"; };
+  expect_same_run(straight, run_scene(s, o));
+  EXPECT_NE(notes.find("is damaged"), std::string::npos) << notes;
+  EXPECT_FALSE(fs::exists(path));
   int quarantined = 0;
   for (const auto& f : fs::directory_iterator(tmp.path / "quarantine")) quarantined += f.is_regular_file();
-  EXPECT_EQ(quarantined, 2);  // both kept, neither deleted
+  EXPECT_EQ(quarantined, 3);  // all kept, none deleted
 }
 
 // Through the Evaluator (what every study command uses): a point whose checkpoint is in

@@ -207,6 +207,17 @@ std::vector<char> bytes_of(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+// Rewrites the seal (h5::seal_image) of a record changed in place, as a deliberate edit
+// would: the checks behind the seal (the digest, the schema, the values) are what the
+// tests that call this are about; SealedRecord* below test the seal itself.
+void reseal(const std::string& path) {
+  const std::vector<char> b = bytes_of(path);
+  std::vector<unsigned char> image(b.begin(), b.end());
+  study::h5::seal_image(image);
+  std::ofstream(path, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(image.data()), static_cast<std::streamsize>(image.size()));
+}
+
 // XORs `mask` into byte `offset` of the one place in the file holding the n bytes at
 // `pattern`, as damage on disk would; false unless the pattern occurs exactly once.
 bool damage_in_file(const std::string& path, const void* pattern, std::size_t n, std::size_t offset, char mask) {
@@ -255,6 +266,7 @@ TEST(ResultRecord, Version1RecordWithoutAxialStillReads) {
     EXPECT_FALSE(f.exists("axial"));
     f.write_int64_attribute("schema_version", 1);
     f.close();
+    reseal(path);
   }
   const RunResult back = study::read_result(path);
   expect_same(back, r);
@@ -279,6 +291,7 @@ TEST(ResultRecord, ChangedValueDoesNotMatchTheDigest) {
     study::h5::File f = study::h5::File::open_read_write(path);
     f.open_group("objectives").open_group("target").write_double_attribute("t_fit", 0.001);
     f.close();
+    reseal(path);
   }
   expect_corrupt(path, "digest");
 }
@@ -291,7 +304,71 @@ TEST(ResultRecord, FlippedBitInADatasetDoesNotMatchTheDigest) {
   // The bytes of one curve value, found in the file and one bit of its mantissa flipped.
   const double v = r.curve.index[37];
   ASSERT_TRUE(damage_in_file(path, &v, sizeof v, 0, 0x01));
+  expect_corrupt(path, "do not match the checksum in its seal");  // the seal sees it first
+  reseal(path);  // and behind it the digest
   expect_corrupt(path, "digest");
+}
+
+// The seal (h5::seal_image): one flipped byte anywhere in a record, in HDF5's metadata as
+// in the values, is refused as damaged before HDF5 parses the file (unsealed, 9 of 2,070
+// such flips crashed libhdf5 inside a read and one never returned: a review, session 34).
+// Every 7th byte of the record is flipped in turn, each time from the whole record.
+TEST(ResultRecord, SealedRecordRefusesAnyFlippedByte) {
+  TempDir dir;
+  const std::string path = dir.file("sealed.h5");
+  study::write_result(path, filled());
+  const std::vector<char> good = bytes_of(path);
+  ASSERT_GT(good.size(), 2 * study::h5::kSealBytes);
+  ASSERT_EQ(std::string(good.data(), 19), "tumbler-hdf5-seal 1");
+  int flips = 0;
+  for (std::size_t at = 0; at < good.size(); at += 7) {
+    std::vector<char> bad = good;
+    bad[at] ^= static_cast<char>(0x5a);
+    std::ofstream(path, std::ios::binary | std::ios::trunc).write(bad.data(), static_cast<std::streamsize>(bad.size()));
+    try {
+      study::read_result(path);
+      ADD_FAILURE() << "a flip at byte " << at << " was accepted";
+    } catch (const CorruptResult& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      ++flips;
+    }
+  }
+  EXPECT_EQ(flips, static_cast<int>((good.size() + 6) / 7));
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(good.data(), static_cast<std::streamsize>(good.size()));
+  EXPECT_NO_THROW(study::read_result(path));
+}
+
+// The seal's own damage and a file cut short each say what is wrong; a record written
+// before the seal (its HDF5 signature at byte 0: the block taken off) still reads.
+TEST(ResultRecord, SealedRecordNamesWhatDoesNotMatchAndUnsealedOnesStillRead) {
+  TempDir dir;
+  const RunResult r = filled();
+  const std::string path = dir.file("sealed.h5");
+  study::write_result(path, r);
+  const std::vector<char> good = bytes_of(path);
+  auto write = [&](const std::string& file, const std::vector<char>& b) {
+    std::ofstream(file, std::ios::binary | std::ios::trunc).write(b.data(), static_cast<std::streamsize>(b.size()));
+  };
+  std::vector<char> cut(good.begin(), good.end() - 100);
+  write(path, cut);
+  expect_corrupt(path, "its seal says " + std::to_string(good.size()) + " bytes, the file has " +
+                           std::to_string(cut.size()));
+  std::vector<char> magic = good;
+  magic[3] = 'X';
+  write(path, magic);
+  expect_corrupt(path, "are not the seal this program writes");
+  std::vector<char> unreadable = good;
+  unreadable[std::string("tumbler-hdf5-seal 1\nbytes ").size()] = 'x';
+  write(path, unreadable);
+  expect_corrupt(path, "its seal is not readable");
+  std::vector<char> padding = good;
+  padding[study::h5::kSealBytes - 1] = 1;  // the block past the seal's text is zeros
+  write(path, padding);
+  expect_corrupt(path, "its seal is not readable");
+  const std::string old = dir.file("unsealed.h5");
+  write(old, std::vector<char>(good.begin() + study::h5::kSealBytes, good.end()));
+  EXPECT_EQ(study::h5::seal_mismatch(old), "");
+  expect_same(study::read_result(old), r);
 }
 
 // The totals are stored for other readers and not read back, so the digest does not see
@@ -303,6 +380,7 @@ TEST(ResultRecord, ChangedCrossingTotalsAreCorrupt) {
   const std::vector<std::int64_t> totals = {0, 7, 13, 19, 25, 31, 37};  // as checked above
   // The low byte of the second total: 7 -> 107 (7 ^ 108).
   ASSERT_TRUE(damage_in_file(path, totals.data(), totals.size() * sizeof(std::int64_t), 8, 108));
+  reseal(path);  // past the seal, to the check of the totals
   expect_corrupt(path, "crossings");
 }
 
@@ -320,6 +398,7 @@ TEST(ResultRecord, RecordWithoutDigestStillReads) {
     EXPECT_GT(H5Aexists(f, "digest"), 0);
     EXPECT_GE(H5Adelete(f, "digest"), 0);
     H5Fclose(f);
+    reseal(path);
   }
   expect_same(study::read_result(path), r);
 }
@@ -348,6 +427,7 @@ TEST(ResultRecord, HowSettlingEndedIsOptional) {
     f.write_int64_attribute("schema_version", 2);
     f.write_string_attribute("digest", study::result_digest(old, 2));
     f.close();
+    reseal(path);
   }
   EXPECT_NE(study::result_digest(old, 2), study::result_digest(old, 3));
   expect_same(study::read_result(path), old);
@@ -357,6 +437,7 @@ TEST(ResultRecord, HowSettlingEndedIsOptional) {
     study::h5::File f = study::h5::File::open_read_write(path);
     f.write_int64_attribute("neighbour_rebuilds", old.neighbour_rebuilds + 1);
     f.close();
+    reseal(path);
   }
   expect_corrupt(path, "do not match the digest");
 
@@ -367,6 +448,7 @@ TEST(ResultRecord, HowSettlingEndedIsOptional) {
     study::h5::File f = study::h5::File::open_read_write(bad);
     f.open_group("timings").write_int64_attribute("settle_at_rest", 7);
     f.close();
+    reseal(bad);
   }
   expect_corrupt(bad, "settle_at_rest is 7, expected 1 or 0");
 }
@@ -427,6 +509,7 @@ TEST(ResultRecord, WrongSchemaOrVersionIsCorrupt) {
     study::h5::File f = study::h5::File::open_read_write(newer);
     f.write_int64_attribute("schema_version", study::kResultSchemaVersion + 1);
     f.close();
+    reseal(newer);
   }
   expect_corrupt(newer, "schema_version " + std::to_string(study::kResultSchemaVersion + 1));
 }
