@@ -36,9 +36,33 @@ CLI::Validator finite_number(bool zero_allowed) {
 CLI::Validator finite_non_negative() { return finite_number(true); }
 CLI::Validator finite_positive() { return finite_number(false); }
 
+CLI::Validator whole_number(long long lo, long long hi) {
+  const std::string want = "a whole number from " + std::to_string(lo) + " to " + std::to_string(hi);
+  return CLI::Validator(
+      [lo, hi, want](std::string& text) -> std::string {
+        double v = 0.0;
+        if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || v != std::floor(v) ||
+            v < static_cast<double>(lo) || v > static_cast<double>(hi)) {
+          return "expected " + want + ", found " + text;
+        }
+        // The integer CLI11 converts to next: "1e6" is no integer literal.
+        text = std::to_string(static_cast<long long>(v));
+        return {};
+      },
+      "INTEGER in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+}
+
+CLI::Validator non_empty_path() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        return text.empty() ? "expected a path, found an empty value (leave the option out for its default)" : "";
+      },
+      "PATH");
+}
+
 void add_threads_option(CLI::App& cmd, int& value) {
   cmd.add_option("--threads", value, "OpenMP threads for the CPU backend (0 = all cores)")
-      ->check(finite_non_negative());
+      ->check(whole_number(0, 4096));
 }
 
 engine::Backend resolve_backend(const std::string& value, const std::string& source, const std::string& field) {

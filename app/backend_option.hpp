@@ -17,6 +17,16 @@ void add_threads_option(CLI::App& cmd, int& value);
 // range's upper end, the largest double, in 309 digits.
 CLI::Validator finite_non_negative();
 CLI::Validator finite_positive();
+// A count: a whole number from lo to hi ("expected a whole number from 1 to 1024, found
+// 1.5"), checked on the text before CLI11 converts it, whose own message for "1.5" names
+// no expectation ("Could not convert"). Written as a number ("1e6" is a million).
+CLI::Validator whole_number(long long lo, long long hi);
+// A path option's value must not be empty: "" was read as "not given" (--out "" wrote to
+// the default directory, over an earlier run there).
+CLI::Validator non_empty_path();
+// The most points or scenes one process runs at once (--concurrent): each is a thread
+// (and on the CUDA backend a stream), and far more threads than that only fail to start.
+inline constexpr long long kMaxConcurrent = 1024;
 // The backend named by `value` (cpu, cuda, auto). One this machine cannot run (cuda without
 // a device, or in a build without the CUDA backend) is bad input (engine::InputError,
 // exit 2) naming where the choice came from: `source` and `field` (the command line's

@@ -2,6 +2,9 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
 
@@ -19,6 +22,13 @@ void check_output_directory(const std::string& dir, const std::string& source,
   std::error_code ec;
   fs::path p = fs::absolute(fs::path(dir), ec);
   if (ec) fail("cannot resolve '" + dir + "': " + ec.message());
+  // Every name on the path fits a directory entry (NAME_MAX, 255 bytes on Linux): the
+  // study layer makes the directories only after its points have run.
+  for (const fs::path& part : p) {
+    if (part.native().size() > 255)
+      fail("but the name '" + part.native().substr(0, 40) + "...' on its path is " +
+           std::to_string(part.native().size()) + " bytes, more than a directory entry holds (255)");
+  }
   // The path itself, or its nearest existing ancestor, decides.
   for (fs::path at = p;; at = at.parent_path()) {
     const fs::file_status st = fs::status(at, ec);
@@ -28,6 +38,12 @@ void check_output_directory(const std::string& dir, const std::string& source,
                      : "but '" + at.string() + "' on its path is a file");
       if (::access(at.c_str(), W_OK | X_OK) != 0)
         fail("but '" + at.string() + "' is not writable by this user");
+      // access() says yes to root everywhere, and nothing of a read-only or virtual file
+      // system (/proc): a directory made and removed at once says what the run would meet.
+      std::string probe = (at / ".tumbler-probe-XXXXXX").string();
+      if (::mkdtemp(probe.data()) == nullptr)
+        fail("but '" + at.string() + "' does not take new directories (" + std::strerror(errno) + ")");
+      ::rmdir(probe.c_str());
       return;
     }
     if (at == at.parent_path()) fail("found no existing directory on the path '" + dir + "'");

@@ -2,9 +2,11 @@
 // Output directories named on the command line or in a study file (--out, --cache,
 // cache_dir) are checked before anything runs or is written: a path that is a file, or
 // lies under one, or under a directory this process cannot write, is bad input (exit 2)
-// naming the option, instead of a filesystem error from deep inside a run. The check
-// creates nothing, so a command that then fails for another reason leaves no empty
-// directory behind.
+// naming the option, instead of a filesystem error from deep inside a run (or after a
+// study's every point). The check leaves nothing behind: it makes one directory in the
+// nearest existing ancestor and removes it at once (access() alone says yes to root, and
+// to a read-only or virtual file system), so a command that then fails for another
+// reason leaves no empty directory.
 #include <string>
 
 namespace app {

@@ -227,7 +227,7 @@ Command add_run_command(CLI::App& root) {
   CLI::App* cmd = root.add_subcommand("run", "Simulate one scene: settle, rotate, measure mixing");
   // No CLI11 file check: the scene reader reports a missing file as FILE: /: ... (exit 2).
   cmd->add_option("scene", args->scene, "scene file (JSON), or a study file: its base scene as one point")->required();
-  cmd->add_option("--out", args->out, "output directory (default results/<scene name>)");
+  cmd->add_option("--out", args->out, "output directory (default results/<scene name>)")->check(non_empty_path());
   cmd->add_flag("--dry-run", args->dry_run, "print the resolved scene as JSON and exit");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
   args->snapshot_option =

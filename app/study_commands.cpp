@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <charconv>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -195,7 +197,21 @@ std::pair<int, int> shard_of_args(const StudyArgs& a, bool takes_array_task) {
     const char* count = std::getenv("SLURM_ARRAY_TASK_COUNT");
     if (!id || !count || !takes_array_task) return {0, 1};
     const char* min = std::getenv("SLURM_ARRAY_TASK_MIN");
-    spec = std::to_string(std::atoi(id) - (min ? std::atoi(min) : 0)) + "/" + count;
+    // Whole numbers, or bad input: atoi read "x" as 0 and "1x" as 1, so a mistyped array
+    // ran the same shard in every task, silently.
+    auto whole = [](const char* name, const char* text) {
+      long long v = 0;
+      const char* end = text + std::strlen(text);
+      const auto [ptr, ec] = std::from_chars(text, end, v);
+      if (ec != std::errc() || ptr != end || end == text || v < 0 || v > 1000000000LL) {
+        throw engine::InputError("environment", name,
+                                 std::string("expected a whole number >= 0 (a Slurm job array's task), found \"") +
+                                     text + "\"; give --shard I/N to override it");
+      }
+      return v;
+    };
+    const long long task = whole("SLURM_ARRAY_TASK_ID", id) - (min ? whole("SLURM_ARRAY_TASK_MIN", min) : 0);
+    spec = std::to_string(task) + "/" + count;
   }
   int i = -1, n = 0;
   char extra = 0;
@@ -614,8 +630,8 @@ int run_confirm(const ConfirmArgs& c) {
 // go, and how much it prints and plots.
 void add_study_files(CLI::App* cmd, StudyArgs& a, const char* out_default = "results/<study name>") {
   cmd->add_option("study", a.study, "study file (JSON)")->required();
-  cmd->add_option("--cache", a.cache, "cache directory (default: the study's, results/cache)");
-  cmd->add_option("--out", a.out, std::string("report directory (default ") + out_default + ")");
+  cmd->add_option("--cache", a.cache, "cache directory (default: the study's, results/cache)")->check(non_empty_path());
+  cmd->add_option("--out", a.out, std::string("report directory (default ") + out_default + ")")->check(non_empty_path());
   cmd->add_flag("--quiet", a.quiet, "no progress on stderr");
   cmd->add_flag("--no-plots", a.no_plots, "write the tables only");
   cmd->add_flag("--quarantine-corrupt", a.quarantine_corrupt,
@@ -635,8 +651,8 @@ void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
                   "design points evaluated at once (separate simulations; on the CUDA backend "
                   "they share the GPU, each on its own stream); the search of each N_b is one "
                   "stream of points for optimise (whose searches still running take over the "
-                  "--threads of those that ended); under mpirun, per worker rank")
-      ->check(finite_positive());
+                  "--threads of those that ended); under mpirun, per worker rank; at most 1024")
+      ->check(whole_number(1, kMaxConcurrent));
   cmd->add_option("--lanes", a.cuda.threads_per_particle,
                   "CUDA threads per particle (1, 2, 4, 8; default: by the particles of all "
                   "--concurrent points together, engine/cuda_execution.hpp threads_per_particle)")
@@ -702,9 +718,9 @@ Command add_confirm_command(CLI::App& root) {
       "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
   add_common(cmd, args->study, true);
   add_stop_after(cmd, args->study);
-  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(finite_positive());
+  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(whole_number(1, 1000000));
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");
-  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(finite_positive());
+  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(whole_number(1, 1000000));
   return [args] {
     study::install_interrupt_handlers();
     return run_confirm(*args);

@@ -15,6 +15,8 @@ namespace {
 
 using json = nlohmann::json;
 
+constexpr std::size_t kMaxJsonDepth = 64;
+
 // RFC 6901: "~" -> "~0", "/" -> "~1".
 std::string pointer_token(const std::string& key) {
   std::string out;
@@ -34,10 +36,14 @@ class DuplicateKeyCheck {
   bool operator()(int, json::parse_event_t event, json& parsed) {
     switch (event) {
       case json::parse_event_t::object_start:
-        frames_.push_back({false, {}, 0, {}});
-        break;
       case json::parse_event_t::array_start:
-        frames_.push_back({true, {}, 0, {}});
+        // Scene and study files nest a few levels; a file nested 100,000 deep crashed the
+        // reader (a review, session 34): refused at the first level past the bound.
+        if (frames_.size() >= kMaxJsonDepth)
+          throw InputError(file_, pointer(),
+                           "nested deeper than " + std::to_string(kMaxJsonDepth) +
+                               " levels: expected a scene or study file (they nest a few levels)");
+        frames_.push_back({event == json::parse_event_t::array_start, {}, 0, {}});
         break;
       case json::parse_event_t::object_end:
       case json::parse_event_t::array_end:

@@ -325,6 +325,23 @@ void read_baffles(const Block& root, Scene& s) {
   if (derived && bs.count > kMaxPlates)
     b.fail("count", "at most " + std::to_string(kMaxPlates) +
                         " baffle plates can be simulated, found a count of " + std::to_string(bs.count));
+  // Fields an arrangement does not use are refused unless they hold their defaults (the
+  // canonical form writes every field, so a dump reads back): "none" has no plates, a
+  // "custom" list gives its own lengths and widths. Accepted, a study varying them would
+  // run the same scene under several cache keys (a review found N_b and W_b/R swept on
+  // "none": four identical simulations).
+  const BaffleSpec unused{};
+  auto refuse_if_set = [&](const char* key, double value, double fallback) {
+    if (b.has(key) && value != fallback)
+      b.fail(key, std::string("arrangement \"") + to_string(bs.arrangement) + "\" does not use " + key +
+                      (bs.arrangement == Arrangement::None ? " (it has no baffles)" : " (its plates give their own)") +
+                      ": expected it absent (or at its default " + fmt(fallback) + "), found " + fmt(value));
+  };
+  if (bs.arrangement == Arrangement::None || bs.arrangement == Arrangement::Custom) {
+    refuse_if_set("length_ratio", bs.length_ratio, unused.length_ratio);
+    refuse_if_set("width_ratio", bs.width_ratio, unused.width_ratio);
+  }
+  if (bs.arrangement == Arrangement::None) refuse_if_set("count", bs.count, unused.count);
   if (bs.arrangement == Arrangement::Traditional) {
     if (b.has("length_ratio") && bs.length_ratio != 1.0)
       b.fail("length_ratio",
@@ -445,6 +462,21 @@ void read_mixing(const Block& root, Scene& s) {
   require_whole_steps(b, "sample_interval", m.sample_interval, s.time.dt);
   m.target = b.number("target", m.target, kOpenUnit);
   m.stop_level = b.number("stop_level", m.stop_level, kOpenUnit);
+  // A run stops once M has stayed at stop_level for a revolution: a target above it may
+  // never be reached before the stop, and every point would be censored.
+  if (m.target > m.stop_level)
+    b.fail(b.has("target") ? "target" : "stop_level",
+           "expected target <= stop_level (a run stops once M has stayed at stop_level for a "
+           "revolution), found target " + fmt(m.target) + " > stop_level " + fmt(m.stop_level));
+  // At least one sample after the start of mixing (M at t = 0 is not one): a sample
+  // interval past t_max ran on past t_max to its first sample (a review: 100 x t_max).
+  if (m.sample_interval > s.time.t_max * (1.0 + 1e-12)) {
+    const std::string message = "expected sample_interval <= time.t_max (at least one sample of M before "
+                                "the run ends), found sample_interval " + fmt(m.sample_interval) +
+                                " s > t_max " + fmt(s.time.t_max) + " s";
+    if (b.has("sample_interval")) b.fail("sample_interval", message);
+    throw InputError(b.file(), "/time/t_max", message);
+  }
 }
 
 void read_rest(const Block& root, Scene& s) {
@@ -506,7 +538,7 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
   // The name is the default output directory, results/<name> (tumbler run): one plain
   // path component, so that a scene cannot write outside results/ or into it directly.
   if (!usable_as_directory_name(s.name))
-    root.fail("name", std::string(kDirectoryNameRule) + ", found \"" + s.name + "\"");
+    root.fail("name", std::string(kDirectoryNameRule) + ", found " + json(s.name).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   s.fidelity = root.string("fidelity", s.fidelity);
   s.seed = root.unsigned_integer("seed", s.seed);
   read_drum(root.child("drum", {"radius", "length", "rpm", "omega"}), s.drum);
@@ -529,8 +561,11 @@ Scene scene_from_json(const json& j, const std::string& source_name) {
 }
 
 bool usable_as_directory_name(const std::string& name) {
-  return !name.empty() && name != "." && name != ".." &&
-         name.find_first_of(std::string("/\\\0", 3)) == std::string::npos;
+  const bool control = std::any_of(name.begin(), name.end(), [](char c) {
+    return static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+  });
+  return !name.empty() && name != "." && name != ".." && name.size() <= kMaxNameBytes && !control &&
+         name.find_first_of("/\\") == std::string::npos;
 }
 
 Scene read_scene_file(const std::string& path) {

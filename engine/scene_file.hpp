@@ -45,8 +45,13 @@ Scene scene_from_json(const nlohmann::json& j, const std::string& source_name);
 // Scene and study names are their default output directories (results/<name>): one plain
 // path component, so that a file cannot make a command write outside results/ or into it
 // directly.
+// At most kMaxNameBytes: a directory name may hold 255 bytes (NAME_MAX), and the commands
+// add suffixes to it ("_confirm"); found only once every point had run, a name too long
+// was an exit 1 after the study's whole work (a review, session 34).
+inline constexpr std::size_t kMaxNameBytes = 200;
 inline constexpr const char* kDirectoryNameRule =
-    "expected a name usable as a directory name (not empty, \".\" or \"..\", without '/' or '\\')";
+    "expected a name usable as a directory name (not empty, \".\" or \"..\", at most 200 bytes, "
+    "without '/', '\\' or control characters)";
 bool usable_as_directory_name(const std::string& name);
 
 // Intervals sampled on the step grid must land on it (SPEC §6): "" when interval is a

@@ -1,6 +1,7 @@
 #include "study/drivers.hpp"
 
 #include <algorithm>
+#include <system_error>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -173,8 +174,26 @@ static void parallel_in_order(std::size_t n, int concurrency, const std::functio
       while (reported < n && finished[reported]) done(reported++);
     }
   };
+  // No more threads than tasks (a worker without a task only leaves). A thread the system
+  // refuses (std::system_error) ends the run as a task's error would: no new task starts,
+  // the started ones finish, every thread is joined (a joinable std::thread destroyed
+  // would terminate the process), and the error is reported.
+  const std::size_t count = std::min<std::size_t>(static_cast<std::size_t>(concurrency), n);
   std::vector<std::thread> threads;
-  for (int t = 0; t < concurrency; ++t) threads.emplace_back(worker);
+  threads.reserve(count);
+  for (std::size_t t = 0; t < count; ++t) {
+    try {
+      threads.emplace_back(worker);
+    } catch (const std::system_error& e) {
+      std::lock_guard<std::mutex> g(m);
+      if (!error) {
+        error = std::make_exception_ptr(std::runtime_error(
+            "could not start thread " + std::to_string(t + 1) + " of " + std::to_string(count) +
+            " for the points evaluated at once (" + e.what() + "); a smaller --concurrent helps"));
+      }
+      break;
+    }
+  }
   for (std::thread& t : threads) t.join();
   if (error) std::rethrow_exception(error);
 }

@@ -1,5 +1,9 @@
 #include "study/study_file.hpp"
 
+#include <algorithm>
+
+#include <limits>
+
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -240,6 +244,11 @@ json read_base_scene(const Obj& root, const std::string& file) {
   if (base.is_string()) {
     const std::string rel = base.get<std::string>();
     const std::string path = (fs::path(file).parent_path() / rel).lexically_normal().string();
+    // "" (or a directory) would open the study's own folder and be reported there.
+    std::error_code ec;
+    if (rel.empty() || fs::is_directory(path, ec))
+      root.fail("base_scene", "expected the path of a scene file (relative to the study file), found " +
+                                  (rel.empty() ? std::string("an empty string") : "the directory \"" + path + "\""));
     if (!std::ifstream(path))
       root.fail("base_scene", "cannot open the scene file \"" + path + "\" (\"" + rel +
                                   "\" relative to the study file): " + std::strerror(errno));
@@ -587,7 +596,7 @@ Study read_study_file(const std::string& path) {
                   "fidelity"});
   s.name = root.string("name", fs::path(path).stem().string());
   if (!engine::usable_as_directory_name(s.name))
-    root.fail("name", std::string(engine::kDirectoryNameRule) + ", found \"" + s.name + "\"");
+    root.fail("name", std::string(engine::kDirectoryNameRule) + ", found " + nlohmann::json(s.name).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
   s.objective =
       root.choice("objective", s.objective, {"t90_fit", "t90_raw", "t95_fit", "t95_raw", "k"});
   s.backend = root.choice("backend", s.backend, {"cpu", "cuda", "auto"});
@@ -661,6 +670,15 @@ Study read_study_file(const std::string& path) {
     s.sample.seed = o.seed("seed", s.sample.seed);
   }
   check_points_together(s);
+  // Replicate r runs seed base_seed + r: the last seed must not wrap past 2^64 - 1 to 0
+  // (the seed of another replicate set).
+  int most = s.replicates;
+  for (const int r : s.sweep.replicates) most = std::max(most, r);
+  if (static_cast<std::uint64_t>(most - 1) > std::numeric_limits<std::uint64_t>::max() - s.base_seed) {
+    root.fail("base_seed", "expected base_seed + replicates - 1 <= 18446744073709551615 (replicate r runs seed "
+                           "base_seed + r), found base_seed " + std::to_string(s.base_seed) + " with " +
+                               std::to_string(most) + " replicates");
+  }
   return s;
 }
 

@@ -644,7 +644,17 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
       {{"--frobnicate"}, "unknown option '--frobnicate': expected one of run, validate, bench"},
       {{"run", "--frobnicate", "--dry-run", kBaseCase}, "'tumbler run' does not take this argument: --frobnicate"},
       {{"run"}, "scene"},  // the positional it needs
-      {{"run", "--dry-run", kBaseCase, "--threads", "-1"}, "--threads: expected a finite number >= 0, found -1"},
+      {{"run", "--dry-run", kBaseCase, "--threads", "-1"}, "--threads: expected a whole number from 0 to 4096, found -1"},
+      // Counts: whole numbers in their range, checked before CLI11's conversion, which named
+      // no expectation ("Could not convert"); and no more threads than start.
+      {{"run", "--dry-run", kBaseCase, "--threads", "1.5"}, "--threads: expected a whole number from 0 to 4096, found 1.5"},
+      {{"sweep", kBaseCase, "--concurrent", "100000"}, "--concurrent: expected a whole number from 1 to 1024, found 100000"},
+      // A long drum past a scene's particle limit allocated 6.7 GB and more before failing.
+      {{"bench", "--sizes", "5e7", "--skip-base"}, "--sizes: expected a whole number from 1 to 40000000, found 5e7"},
+      {{"bench", "--repeats", "2.5"}, "--repeats: expected a whole number from 1 to 1000000, found 2.5"},
+      // An empty path was "not given": the default directory, over an earlier run there.
+      {{"run", kBaseCase, "--out", ""}, "--out: expected a path, found an empty value"},
+      {{"sweep", kBaseCase, "--cache", ""}, "--cache: expected a path, found an empty value"},
       {{"run", "--dry-run", kBaseCase, "--backend", "abacus"}, "abacus"},
       {{"validate", "--frobnicate"}, "--frobnicate"},
       {{"bench", "--steps", "0"}, "--steps"},

@@ -276,6 +276,25 @@ TEST(Sweep, FullFactorialTimesReplicates) {
   const auto evals = evaluate_points(points, ev, {});
   EXPECT_EQ(calls, 12);
   EXPECT_EQ(evals.size(), 12u);
+  // Far more points asked for at once than there are points (the driver starts one thread
+  // per point at most: 100,000 aborted the command where the system refused threads): the
+  // same evaluations in the same order.
+  std::mutex m;
+  int concurrent_calls = 0;
+  Study again = s;
+  again.cache_dir = (tmp.path / "cache_concurrent").string();
+  Evaluator many(again, [&](const engine::Scene& sc) {
+    std::lock_guard<std::mutex> g(m);
+    return analytic_runner(sc, &concurrent_calls);
+  });
+  many.set_quiet(true);
+  const auto at_once = evaluate_points(points, many, {}, 1024);
+  EXPECT_EQ(concurrent_calls, 12);
+  ASSERT_EQ(at_once.size(), evals.size());
+  for (std::size_t k = 0; k < evals.size(); ++k) {
+    EXPECT_EQ(at_once[k].request.values, evals[k].request.values);
+    EXPECT_EQ(at_once[k].objective, evals[k].objective);
+  }
 }
 
 TEST(Sample, StratifiedByBaffleCountWithReplicates) {

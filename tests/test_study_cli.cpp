@@ -456,6 +456,18 @@ TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   EXPECT_EQ(outside.code, 2) << outside.err;
   EXPECT_NE(outside.err.find("environment: SLURM_ARRAY_TASK_ID: expected a job array's task"), std::string::npos)
       << outside.err;
+  // Not a whole number: refused, where atoi read "x" as task 0 and "1x" as task 1, so that
+  // every task of a mistyped array ran the same shard.
+  for (const char* id : {"x", "1x", "1.5", ""}) {
+    const Outcome typo = run(sweep, tmp.path, std::string("SLURM_ARRAY_TASK_ID='") + id + "' SLURM_ARRAY_TASK_COUNT=2");
+    EXPECT_EQ(typo.code, 2) << id << ": " << typo.err;
+    EXPECT_NE(typo.err.find("environment: SLURM_ARRAY_TASK_ID: expected a whole number >= 0"), std::string::npos)
+        << typo.err;
+  }
+  const Outcome min_typo = run(sweep, tmp.path, "SLURM_ARRAY_TASK_ID=1 SLURM_ARRAY_TASK_MIN=o SLURM_ARRAY_TASK_COUNT=2");
+  EXPECT_EQ(min_typo.code, 2) << min_typo.err;
+  EXPECT_NE(min_typo.err.find("SLURM_ARRAY_TASK_MIN: expected a whole number"), std::string::npos) << min_typo.err;
+  EXPECT_EQ(cache_files(tmp.path / "slurm_cache").size(), 2u);  // none of them ran a point
   {
     std::ofstream f(tmp.path / "optimise.json");
     f << R"({"name": "opt", "base_scene": ")" << TUMBLER_SOURCE_DIR << R"(/tests/scenes/tiny_baffled.json",
@@ -726,4 +738,32 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
   EXPECT_EQ(row.at("confirm_fidelity"), "production");
   EXPECT_EQ(row.at("confirm_seeds"), "2");
   EXPECT_FALSE(row.at("confirm_mean").empty());
+}
+
+// A directory that cannot be made is found before any point runs, naming the option: the
+// check makes (and removes) one directory where the output would go, since access() says
+// yes to root everywhere and nothing of a virtual file system (/proc); a name longer than
+// a directory entry holds is refused likewise. Before, such a sweep evaluated every point
+// and then failed with exit 1.
+TEST(StudyCli, AnOutputDirectoryThatCannotBeMadeIsRefusedBeforeAnyPoint) {
+  if (!fs::is_directory("/proc/self")) GTEST_SKIP() << "no /proc here";
+  TempDir tmp;
+  const Outcome cache = run("sweep '" + kStudy + "' --cache /proc/tumbler_cache --out out", tmp.path);
+  EXPECT_EQ(cache.code, 2) << cache.err;
+  EXPECT_NE(cache.err.find("command line: --cache: expected an output directory"), std::string::npos) << cache.err;
+  // Root passes access() and meets the probe; another user is refused by access() first.
+  EXPECT_TRUE(cache.err.find("'/proc' does not take new directories") != std::string::npos ||
+              cache.err.find("'/proc' is not writable by this user") != std::string::npos)
+      << cache.err;
+  const Outcome out = run("sweep '" + kStudy + "' --cache cache --out /proc/tumbler_out", tmp.path);
+  EXPECT_EQ(out.code, 2) << out.err;
+  EXPECT_NE(out.err.find("command line: --out: expected an output directory"), std::string::npos) << out.err;
+  const Outcome long_name = run("sweep '" + kStudy + "' --cache cache --out 'a/" + std::string(300, 'n') + "'", tmp.path);
+  EXPECT_EQ(long_name.code, 2) << long_name.err;
+  EXPECT_NE(long_name.err.find("more than a directory entry holds (255)"), std::string::npos) << long_name.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "cache"));
+  EXPECT_FALSE(fs::exists(tmp.path / "a"));
+  for (const auto& e : fs::directory_iterator(tmp.path)) {
+    EXPECT_EQ(e.path().filename().string().find(".tumbler-probe"), std::string::npos) << e.path();
+  }
 }

@@ -242,6 +242,8 @@ const std::map<std::string, Expected>& table() {
       {"missing_driver.json", {"/driver", "missing"}},
       {"name_and_path.json", {"/parameters/0/path", "not both"}},
       {"negative_base_seed.json", {"/base_seed", "non-negative"}},
+      {"base_seed_wraps.json", {"/base_seed", "base_seed + replicates - 1 <= 18446744073709551615"}},
+      {"base_scene_empty.json", {"/base_scene", "expected the path of a scene file"}},
       {"no_parameters.json", {"/parameters", "non-empty"}},
       {"non_integer_count_value.json", {"/parameters/0/values/1", "integer"}},
       {"optimise_only_integers.json", {"/parameters", "continuous"}},
