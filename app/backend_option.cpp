@@ -62,7 +62,7 @@ CLI::Validator non_empty_path() {
 
 void add_threads_option(CLI::App& cmd, int& value) {
   cmd.add_option("--threads", value, "OpenMP threads for the CPU backend (0 = all cores)")
-      ->check(whole_number(0, 4096));
+      ->transform(whole_number(0, 4096));
 }
 
 engine::Backend resolve_backend(const std::string& value, const std::string& source, const std::string& field) {

@@ -409,9 +409,9 @@ Command add_bench_command(CLI::App& root) {
   auto args = std::make_shared<BenchArgs>();
   CLI::App* cmd = root.add_subcommand("bench", "Per-step latency and particle-steps per second");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
-  cmd->add_option("--steps", args->steps, "steps per timed repeat (default 2000; a long drum of --sizes takes fewer)")->check(whole_number(1, 1000000000000LL));
+  cmd->add_option("--steps", args->steps, "steps per timed repeat (default 2000; a long drum of --sizes takes fewer)")->transform(whole_number(1, 1000000000000LL));
   cmd->add_option("--repeats", args->repeats, "timed repeats, the median reported (default 5; --sizes take at most 3)")
-      ->check(whole_number(1, 1000000));
+      ->transform(whole_number(1, 1000000));
   cmd->add_option("--settle-time", args->settle_time, "settling before timing [s] (default 0.1)")
       ->check(finite_non_negative());
   cmd->add_option("--flow-time", args->flow_time,
@@ -423,7 +423,7 @@ Command add_bench_command(CLI::App& root) {
                 "CUDA: the base case for every step path and threads per particle");
   cmd->add_option("--check-interval", args->check_interval,
                   "steps between instability checks (default: the scene's)")
-      ->check(whole_number(1, 2147483647));
+      ->transform(whole_number(1, 2147483647));
   cmd->add_option("--path", args->path,
                   "CUDA step path: graph, persistent, plain, or auto (persistent for one scene of at "
                   "most 2e5 particles, else graph)")
@@ -450,15 +450,15 @@ Command add_bench_command(CLI::App& root) {
   cmd->add_option("--reorder-every", args->reorder_every,
                   "sort the particles by cell every N neighbour rebuilds (0: never; default: the "
                   "scene's neighbours.reorder_every)")
-      ->check(whole_number(0, 2147483647));
+      ->transform(whole_number(0, 2147483647));
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
                   "particle counts of long drums to time (e.g. 1e5 1e6 1e7; at most a scene's "
                   "40,000,000, engine::kMaxParticleCount)")
-      ->check(whole_number(1, engine::kMaxParticleCount));
+      ->transform(whole_number(1, engine::kMaxParticleCount));
   cmd->add_option("--concurrent", args->concurrent,
                   "numbers of base-case scenes to advance at once (e.g. 1 4 16 32; at most 1024)")
-      ->check(whole_number(1, kMaxConcurrent));
+      ->transform(whole_number(1, kMaxConcurrent));
   add_backend_option(*cmd, args->backend);
   add_threads_option(*cmd, args->threads);
   return [args] { return bench(*args); };

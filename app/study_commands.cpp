@@ -211,7 +211,7 @@ std::pair<int, int> shard_of_args(const StudyArgs& a, bool takes_array_task) {
       return v;
     };
     const long long task = whole("SLURM_ARRAY_TASK_ID", id) - (min ? whole("SLURM_ARRAY_TASK_MIN", min) : 0);
-    spec = std::to_string(task) + "/" + count;
+    spec = std::to_string(task) + "/" + std::to_string(whole("SLURM_ARRAY_TASK_COUNT", count));
   }
   int i = -1, n = 0;
   char extra = 0;
@@ -652,7 +652,7 @@ void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
                   "they share the GPU, each on its own stream); the search of each N_b is one "
                   "stream of points for optimise (whose searches still running take over the "
                   "--threads of those that ended); under mpirun, per worker rank; at most 1024")
-      ->check(whole_number(1, kMaxConcurrent));
+      ->transform(whole_number(1, kMaxConcurrent));
   cmd->add_option("--lanes", a.cuda.threads_per_particle,
                   "CUDA threads per particle (1, 2, 4, 8; default: by the particles of all "
                   "--concurrent points together, engine/cuda_execution.hpp threads_per_particle)")
@@ -718,9 +718,9 @@ Command add_confirm_command(CLI::App& root) {
       "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
   add_common(cmd, args->study, true);
   add_stop_after(cmd, args->study);
-  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->check(whole_number(1, 1000000));
+  cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->transform(whole_number(1, 1000000));
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");
-  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->check(whole_number(1, 1000000));
+  cmd->add_option("--replicates", args->replicates, "seeds per design (default 3)")->transform(whole_number(1, 1000000));
   return [args] {
     study::install_interrupt_handlers();
     return run_confirm(*args);

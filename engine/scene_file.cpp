@@ -325,23 +325,6 @@ void read_baffles(const Block& root, Scene& s) {
   if (derived && bs.count > kMaxPlates)
     b.fail("count", "at most " + std::to_string(kMaxPlates) +
                         " baffle plates can be simulated, found a count of " + std::to_string(bs.count));
-  // Fields an arrangement does not use are refused unless they hold their defaults (the
-  // canonical form writes every field, so a dump reads back): "none" has no plates, a
-  // "custom" list gives its own lengths and widths. Accepted, a study varying them would
-  // run the same scene under several cache keys (a review found N_b and W_b/R swept on
-  // "none": four identical simulations).
-  const BaffleSpec unused{};
-  auto refuse_if_set = [&](const char* key, double value, double fallback) {
-    if (b.has(key) && value != fallback)
-      b.fail(key, std::string("arrangement \"") + to_string(bs.arrangement) + "\" does not use " + key +
-                      (bs.arrangement == Arrangement::None ? " (it has no baffles)" : " (its plates give their own)") +
-                      ": expected it absent (or at its default " + fmt(fallback) + "), found " + fmt(value));
-  };
-  if (bs.arrangement == Arrangement::None || bs.arrangement == Arrangement::Custom) {
-    refuse_if_set("length_ratio", bs.length_ratio, unused.length_ratio);
-    refuse_if_set("width_ratio", bs.width_ratio, unused.width_ratio);
-  }
-  if (bs.arrangement == Arrangement::None) refuse_if_set("count", bs.count, unused.count);
   if (bs.arrangement == Arrangement::Traditional) {
     if (b.has("length_ratio") && bs.length_ratio != 1.0)
       b.fail("length_ratio",
@@ -367,6 +350,22 @@ void read_baffles(const Block& root, Scene& s) {
                           std::to_string(given.size()) + "), found " + std::to_string(bs.count));
     bs.count = static_cast<int>(given.size());
     bs.plates = given;  // resolve_plates keeps a custom list as it is
+  }
+  // Fields an arrangement does not use are set to their defaults, so that scenes that are
+  // the same simulation have one canonical form and one cache key: "none" has no plates,
+  // a "custom" list gives its own lengths and widths. Kept as written, a study varying
+  // N_b and W_b/R on "none" ran four identical simulations under four keys (a review,
+  // session 34). Scenes written with the defaults (every cached "none" point) keep their
+  // form. The phase of a custom list stays: turning a scene (baffles_turned_by) moves it.
+  const BaffleSpec unused{};
+  if (bs.arrangement == Arrangement::None) {
+    bs.count = unused.count;
+    bs.thickness = unused.thickness;
+    bs.phase = unused.phase;
+  }
+  if (bs.arrangement == Arrangement::None || bs.arrangement == Arrangement::Custom) {
+    bs.length_ratio = unused.length_ratio;
+    bs.width_ratio = unused.width_ratio;
   }
   bs.plates = resolve_plates(bs, s.drum);
   // The walls are a fixed-size table shared by both backends (engine/physics/walls.hpp:
@@ -462,12 +461,13 @@ void read_mixing(const Block& root, Scene& s) {
   require_whole_steps(b, "sample_interval", m.sample_interval, s.time.dt);
   m.target = b.number("target", m.target, kOpenUnit);
   m.stop_level = b.number("stop_level", m.stop_level, kOpenUnit);
-  // A run stops once M has stayed at stop_level for a revolution: a target above it may
-  // never be reached before the stop, and every point would be censored.
+  // A run stops once M has stayed at stop_level for a revolution: above it, the target
+  // may be cut off before M gets there, and a design that mixes is censored.
   if (m.target > m.stop_level)
     b.fail(b.has("target") ? "target" : "stop_level",
            "expected target <= stop_level (a run stops once M has stayed at stop_level for a "
-           "revolution), found target " + fmt(m.target) + " > stop_level " + fmt(m.stop_level));
+           "revolution, which may come before M reaches a higher target), found target " +
+               fmt(m.target) + " > stop_level " + fmt(m.stop_level));
   // At least one sample after the start of mixing (M at t = 0 is not one): a sample
   // interval past t_max ran on past t_max to its first sample (a review: 100 x t_max).
   if (m.sample_interval > s.time.t_max * (1.0 + 1e-12)) {

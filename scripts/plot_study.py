@@ -4,7 +4,8 @@
 usage: plot_study.py DIR STUDY_NAME
 Reads DIR/evaluations.csv and DIR/curves.csv and writes into DIR:
   mixing_curves.png         Lacey index against time for every evaluation
-  objective_vs_<param>.png  the objective against each parameter (failed points marked)
+  objective_vs_<param>.png  the objective against each parameter (failed points marked,
+                            runs whose settling was cut off at max_time hollow)
   history.png               objective in evaluation order, best so far (optimise)
   contour_N_b_<n>.png       objective over (L_b/L, W_b/R) per baffle count, where the
                             points span an area (at least 4 points, not on one line)
@@ -77,10 +78,19 @@ def main(out_dir, study):
 
     y = [number(r["objective"]) for r in rows]
     ok = [r["status"] in ("ok", "censored") and math.isfinite(v) for r, v in zip(rows, y)]
+    # Settling cut off at settling.max_time before the bed came to rest (settled_at_rest 0;
+    # empty for records older than schema 3, not known): such a run's mixing started from a
+    # bed still moving, so its point is drawn hollow.
+    cut = [number(r.get("settled_at_rest")) == 0.0 for r in rows]
     for p in params:
         x = [number(r[p]) for r in rows]
         fig, ax = plt.subplots(figsize=(6, 4))
-        ax.scatter([a for a, g in zip(x, ok) if g], [b for b, g in zip(y, ok) if g], label="evaluated")
+        rest = [g and not c for g, c in zip(ok, cut)]
+        ax.scatter([a for a, g in zip(x, rest) if g], [b for b, g in zip(y, rest) if g], label="evaluated")
+        moving = [g and c for g, c in zip(ok, cut)]
+        if any(moving):
+            ax.scatter([a for a, g in zip(x, moving) if g], [b for b, g in zip(y, moving) if g],
+                       facecolors="none", edgecolors="C0", label="evaluated, settling cut off at max_time")
         bad = [a for a, g in zip(x, ok) if not g]
         if bad:
             top = max([b for b, g in zip(y, ok) if g] or [1.0])

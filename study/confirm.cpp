@@ -1,5 +1,8 @@
 #include "study/confirm.hpp"
 
+#include <cstdint>
+#include <limits>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -84,6 +87,14 @@ Study confirmation_study(const Study& screening, const std::vector<DesignSummary
                          const std::string& fidelity, int replicates,
                          const std::string& fidelity_pointer) {
   const FidelityLevel& level = check_confirmation(screening, fidelity, fidelity_pointer);
+  // As read_study_file checks the study's own replicates: the last seed must not wrap.
+  if (replicates < 1 ||
+      static_cast<std::uint64_t>(replicates - 1) > std::numeric_limits<std::uint64_t>::max() - screening.base_seed) {
+    throw engine::InputError("command line", "--replicates",
+                             "expected 1 <= replicates and base_seed + replicates - 1 <= 18446744073709551615 "
+                             "(replicate r runs seed base_seed + r; the study's base_seed is " +
+                                 std::to_string(screening.base_seed) + "), found " + std::to_string(replicates));
+  }
   Study s = screening;
   s.name = screening.name + "_confirm";
   s.fidelity = level.name;

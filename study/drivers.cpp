@@ -396,8 +396,9 @@ OptimiseResult run_optimise(const Study& s, Evaluator& ev, const PointReport& re
   const int workers = std::max(1, concurrency);
   const int budget = std::max(caller_threads, std::min(caller_threads * workers, omp_get_num_procs()));
   // parallel_in_order runs a single search on this thread (no worker to leave), more on
-  // `workers` threads, each of which leaves through on_idle.
-  std::atomic<int> working{levels <= 1 ? 1 : workers};
+  // min(workers, levels) threads (no more threads than searches), each of which leaves
+  // through on_idle.
+  std::atomic<int> working{levels <= 1 ? 1 : std::min(workers, static_cast<int>(levels))};
   struct RestoreThreads {  // the single search ran here: give the caller its count back
     int n;
     ~RestoreThreads() { omp_set_num_threads(n); }

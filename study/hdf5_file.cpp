@@ -139,6 +139,8 @@ std::string seal_mismatch(const std::string& path) {
   if (!in) throw std::system_error(errno, std::generic_category(), "cannot open '" + path + "'");
   char head[kSealBytes] = {};
   in.read(head, kSealBytes);
+  // A read error is no damage (a short file is): the file must not be judged by it.
+  if (in.bad()) throw std::system_error(errno, std::generic_category(), "cannot read '" + path + "'");
   const std::size_t got = static_cast<std::size_t>(in.gcount());
   // The HDF5 signature at the first byte: no user block, no seal.
   if (got >= sizeof kHdf5Signature && std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature),
@@ -528,8 +530,11 @@ std::vector<unsigned char> File::image_and_close() {
   flush();
   const ssize_t size = H5Fget_file_image(id(), nullptr, 0);
   if (size < 0) fail("H5Fget_file_image", "/");
-  std::vector<unsigned char> image(static_cast<std::size_t>(size));
-  if (H5Fget_file_image(id(), image.data(), image.size()) != size) fail("H5Fget_file_image", "/");
+  // The image lands behind the seal's block, so sealing does not copy it (a checkpoint of
+  // a large scene is hundreds of MB).
+  std::vector<unsigned char> image(kSealBytes + static_cast<std::size_t>(size));
+  if (H5Fget_file_image(id(), image.data() + kSealBytes, static_cast<std::size_t>(size)) != size)
+    fail("H5Fget_file_image", "/");
   close();
   seal_image(image);
   return image;

@@ -194,6 +194,10 @@ class File : public Group {
   // Checks the seal first (seal_mismatch): a mismatch is an Hdf5Error saying the file is
   // damaged, and HDF5 never opens it.
   static File open_read_only(const std::string& path);
+  // Does not check the seal, and HDF5 rewrites a sealed file's superblock (its base
+  // address) even when nothing else changes, so the seal no longer matches: whoever opens
+  // a sealed file this way reseals it (seal_image) or means to damage it (the tests).
+  // The study layer opens only its own unsealed files so (snapshots).
   static File open_read_write(const std::string& path);
 
   void flush();

@@ -25,8 +25,6 @@ const std::map<std::string, Expected>& table() {
       {"t_max_below_sample_interval.json", {"/time/t_max", "sample_interval <= time.t_max"}},
       {"name_too_long.json", {"/name", "at most 200 bytes"}},
       {"name_control_character.json", {"/name", "\"a\\u0001b\""}},
-      {"none_with_count.json", {"/baffles/count", "does not use count (it has no baffles)"}},
-      {"custom_with_width_ratio.json", {"/baffles/width_ratio", "does not use width_ratio"}},
       {"nested_too_deep.json", {"/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0", "nested deeper than 64 levels"}},
       {"alternate_zero_count.json", {"/baffles/count", ">= 1"}},
       {"baffle_count_billion.json", {"/baffles/count", "at most 16 baffle plates"}},

@@ -417,10 +417,12 @@ TEST(Concurrency, ConcurrentPointsKeepTheCallersOpenMPThreadCount) {
   for (int t : seen) EXPECT_EQ(t, 3);
 }
 
-// The threads of a finished search are handed on: two searches at once at 1 thread each
-// (a budget of 2), one of them quick; once it has ended, the other's later points run at 2
-// threads. The quick search never sees more than 1 (the other still runs beside it), and
-// the caller's own count is left as it was.
+// The threads of a finished search are handed on: two searches at once, one of them quick,
+// share the budget (1 thread x --concurrent, at most the cores); once the quick one has
+// ended, the other's later points run on all of it. The caller's own count is left as it
+// was. With --concurrent 2 for the two searches, and with 16 (more workers asked for than
+// there are searches: the count of searches still running must start at 2, not 16, or
+// the finished search's threads are never handed on).
 TEST(Concurrency, AFinishedSearchHandsItsThreadsOn) {
   if (omp_get_num_procs() < 2) GTEST_SKIP() << "one core: nothing to hand on";
   TempDir tmp;
@@ -434,43 +436,50 @@ TEST(Concurrency, AFinishedSearchHandsItsThreadsOn) {
   const std::string three = "[2, 3, 4]";
   text.replace(text.find(three), three.size(), "[2, 3]");
   std::ofstream(path) << text;
-  const Study s = read_study_file(path);
-  const int before = omp_get_max_threads();
-  omp_set_num_threads(1);
-  std::mutex m;
-  std::vector<int> quick_threads, slow_threads;
-  std::atomic<int> quick_calls{0};
-  Evaluator ev(s, [&](const engine::Scene& sc) {
-    const bool quick = sc.baffles.count == 2;
-    const int threads = omp_get_max_threads();
-    {
-      std::lock_guard<std::mutex> g(m);
-      (quick ? quick_threads : slow_threads).push_back(threads);
-    }
-    if (quick) {
-      ++quick_calls;
-    } else if (slow_threads.size() == 1) {
-      // Hold the slow search's first point until the quick search has gone quiet (ended).
-      int seen = -1;
-      for (int waited = 0; waited < 5000 && seen != quick_calls.load(); waited += 100) {
-        seen = quick_calls.load();
-        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  for (const int concurrency : {2, 16}) {
+    SCOPED_TRACE("--concurrent " + std::to_string(concurrency));
+    Study s = read_study_file(path);
+    s.cache_dir = (tmp.path / ("cache_" + std::to_string(concurrency))).string();
+    const int before = omp_get_max_threads();
+    omp_set_num_threads(1);
+    std::mutex m;
+    std::vector<int> quick_threads, slow_threads;
+    std::atomic<int> quick_calls{0};
+    Evaluator ev(s, [&](const engine::Scene& sc) {
+      const bool quick = sc.baffles.count == 2;
+      const int threads = omp_get_max_threads();
+      {
+        std::lock_guard<std::mutex> g(m);
+        (quick ? quick_threads : slow_threads).push_back(threads);
       }
-    }
-    int c = 0;
-    return analytic_runner(sc, &c);
-  });
-  ev.set_quiet(true);
-  const OptimiseResult r = run_optimise(s, ev, {}, 2);
-  const int after = omp_get_max_threads();
-  omp_set_num_threads(before);
-  EXPECT_EQ(after, 1);
-  ASSERT_EQ(r.searches.size(), 2u);
-  ASSERT_GE(quick_threads.size(), 2u);
-  ASSERT_GE(slow_threads.size(), 3u);
-  for (int t : quick_threads) EXPECT_EQ(t, 1);
-  EXPECT_EQ(slow_threads.front(), 1);
-  for (std::size_t k = 1; k < slow_threads.size(); ++k) EXPECT_EQ(slow_threads[k], 2) << "point " << k;
+      if (quick) {
+        ++quick_calls;
+      } else if (slow_threads.size() == 1) {
+        // Hold the slow search's first point until the quick search has gone quiet (ended).
+        int seen = -1;
+        for (int waited = 0; waited < 5000 && seen != quick_calls.load(); waited += 100) {
+          seen = quick_calls.load();
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+      }
+      int c = 0;
+      return analytic_runner(sc, &c);
+    });
+    ev.set_quiet(true);
+    const OptimiseResult r = run_optimise(s, ev, {}, concurrency);
+    const int after = omp_get_max_threads();
+    omp_set_num_threads(before);
+    EXPECT_EQ(after, 1);
+    ASSERT_EQ(r.searches.size(), 2u);
+    ASSERT_GE(quick_threads.size(), 2u);
+    ASSERT_GE(slow_threads.size(), 3u);
+    // Two cores or more: the budget is min(1 x concurrency, cores) >= 2, shared by the two
+    // searches, then the slow one's alone (at most what the budget holds).
+    const int budget = std::min(concurrency, omp_get_num_procs());
+    for (int t : quick_threads) EXPECT_EQ(t, budget / 2);
+    EXPECT_EQ(slow_threads.front(), budget / 2);
+    for (std::size_t k = 1; k < slow_threads.size(); ++k) EXPECT_EQ(slow_threads[k], budget) << "point " << k;
+  }
 }
 
 // Two shards of a sample together are exactly the unsharded sample (job arrays).

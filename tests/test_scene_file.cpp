@@ -490,3 +490,30 @@ TEST(SceneFile, APolydispersePackingKeepsItsSizesAndOverlapsNothing) {
     }
   }
 }
+
+// Fields an arrangement does not use are set to their defaults on reading, so that scenes
+// that are one simulation have one canonical form (and so one cache key): "none" with any
+// count, ratios, thickness or phase, and "custom" with any ratios. The same fields still
+// matter where they are used (an alternate scene's count changes its dump).
+TEST(SceneFile, FieldsAnArrangementDoesNotUseDoNotChangeItsCanonicalForm) {
+  auto dump = [](const json& j) { return engine::scene_to_json(engine::scene_from_json(j, "test")).dump(); };
+  const json none_plain = {{"baffles", {{"arrangement", "none"}}}};
+  const json none_busy = {{"baffles",
+                           {{"arrangement", "none"}, {"count", 2}, {"length_ratio", 0.3}, {"width_ratio", 0.2},
+                            {"thickness", 0.001}, {"phase", 0.7}}}};
+  const json none_zero = {{"baffles", {{"arrangement", "none"}, {"count", 0}}}};
+  EXPECT_EQ(dump(none_busy), dump(none_plain));
+  EXPECT_EQ(dump(none_zero), dump(none_plain));
+  const json plate = {{"phi", 0.0}, {"r_inner", 0.02}, {"r_outer", 0.05}, {"z_begin", 0.04}, {"z_end", 0.06}};
+  const json custom_plain = {{"baffles", {{"arrangement", "custom"}, {"plates", {plate}}}}};
+  const json custom_ratios = {
+      {"baffles", {{"arrangement", "custom"}, {"length_ratio", 0.3}, {"width_ratio", 0.2}, {"plates", {plate}}}}};
+  EXPECT_EQ(dump(custom_ratios), dump(custom_plain));
+  // A canonical dump reads back to itself.
+  EXPECT_EQ(dump(json::parse(dump(none_busy))), dump(none_plain));
+  // Where they are used, they count.
+  EXPECT_NE(dump({{"baffles", {{"arrangement", "alternate"}, {"count", 2}}}}),
+            dump({{"baffles", {{"arrangement", "alternate"}, {"count", 4}}}}));
+  EXPECT_NE(dump({{"baffles", {{"arrangement", "alternate"}, {"width_ratio", 0.2}}}}),
+            dump({{"baffles", {{"arrangement", "alternate"}, {"width_ratio", 0.5}}}}));
+}
