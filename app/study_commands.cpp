@@ -28,6 +28,7 @@
 #include "study/farm_drivers.hpp"
 #include "study/interrupt.hpp"
 #include "study/mpi_task_farm.hpp"
+#include "study/point_cache.hpp"
 #include "study/report.hpp"
 #include "study/study_file.hpp"
 
@@ -49,7 +50,7 @@ struct StudyArgs {
   engine::CudaExecution cuda;  // --lanes, --blocks-per-sm, --pooled / --no-pooled
   std::string path = "auto";   // --path: CudaExecution::path
   double stop_after = -1.0;    // --stop-after [s]; negative: never
-  double checkpoint_every = 300.0;  // --checkpoint-every [s]; 0: no checkpoints
+  double checkpoint_every = 300.0;  // --checkpoint-every [s]; 0: none written (one there is still used)
 };
 
 using Clock = std::chrono::steady_clock;
@@ -159,6 +160,10 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
       !a.cache.empty() ? "--cache" : default_cache ? "/cache_dir (not set: the default)" : "/cache_dir";
   if (cache_use == CacheUse::Store) {
     check_output_directory(s.cache_dir, cache_source, cache_field);
+    // Orphans of writers killed mid-write (study::PointCache::remove_stale_temporaries).
+    for (const std::string& f : study::PointCache(s.cache_dir).remove_stale_temporaries()) {
+      if (!a.quiet) std::fprintf(stderr, "cache: removed '%s', a temporary over an hour old (its writer died)\n", f.c_str());
+    }
   } else if (!std::filesystem::exists(s.cache_dir)) {
     // Most likely a mistyped --cache or cache_dir; a report of it would list every point
     // as not evaluated, and replace a real report at the same --out.
@@ -676,7 +681,7 @@ void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
 void add_stop_after(CLI::App* cmd, StudyArgs& a) {
   cmd->add_option("--checkpoint-every", a.checkpoint_every,
                   "checkpoint a point being simulated every SECONDS of wall time (default 300; 0: "
-                  "never): a run stopped or killed continues from it when evaluated again "
+                  "none written, an existing one still continued from): a run stopped or killed continues from it when evaluated again "
                   "(CPU and CUDA backends; CACHE/checkpoints/, in the cache directory)")
       ->check(finite_non_negative());
   cmd->add_option("--stop-after", a.stop_after,

@@ -57,16 +57,18 @@ Evaluator::Evaluator(const Study& study, Runner runner)
       options.backend = engine::backend_from_name(study_.backend);
       options.cuda = cuda_;
       if (run_progress_) options.on_progress = run_progress_;
-      if (checkpoint_interval_ > 0.0) {
-        const std::filesystem::path dir = std::filesystem::path(study_.cache_dir) / "checkpoints";
-        std::filesystem::create_directories(dir);
-        options.checkpoint_path = (dir / (cache_key(scene) + ".h5")).string();
-        options.checkpoint_interval = checkpoint_interval_;
-        options.checkpoint_quarantine_dir = dir.string();
-        options.on_note = [this](const std::string& note) {
-          if (!quiet_) std::fprintf(stderr, "%s\n", note.c_str());
-        };
-      }
+      // The point's checkpoint is always looked for: --checkpoint-every 0 writes none, but
+      // continues from one an earlier run left (before, it ran the point from the start and
+      // then deleted that checkpoint: a review, session 34).
+      const std::filesystem::path dir = std::filesystem::path(study_.cache_dir) / "checkpoints";
+      options.write_checkpoints = checkpoint_interval_ > 0.0;
+      if (options.write_checkpoints) std::filesystem::create_directories(dir);
+      options.checkpoint_path = (dir / (cache_key(scene) + ".h5")).string();
+      options.checkpoint_interval = checkpoint_interval_;
+      options.checkpoint_quarantine_dir = dir.string();
+      options.on_note = [this](const std::string& note) {
+        if (!quiet_) std::fprintf(stderr, "%s\n", note.c_str());
+      };
       return run_scene(scene, options);
     };
   }

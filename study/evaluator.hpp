@@ -74,8 +74,8 @@ class Evaluator {
   void set_cuda_execution(const engine::CudaExecution& e) { cuda_ = e; }
   // Checkpoints of the points being simulated (study/checkpoint.hpp), for the default
   // runner: DIR/checkpoints/<key>.h5 beside the cache, written every `seconds` of wall time
-  // (<= 0: none), continued from when the point is evaluated again, removed once its result
-  // is stored. Default 300 s.
+  // (<= 0: none written), continued from when the point is evaluated again (also at <= 0),
+  // removed once its result is stored. Default 300 s.
   void set_checkpoint_interval(double seconds) { checkpoint_interval_ = seconds; }
   // From this time on, a point that is not in the cache is not simulated: evaluate()
   // throws StopTimeReached instead (cache hits are still returned). Thread-safe, so it

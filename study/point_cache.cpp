@@ -283,6 +283,27 @@ bool PointCache::store(const engine::Scene& scene, RunResult r) const {
                       r.status != RunStatus::Failed);
 }
 
+std::vector<std::string> PointCache::remove_stale_temporaries(double max_age_seconds) const {
+  std::vector<std::string> removed;
+  const auto now = fs::file_time_type::clock::now();
+  for (const fs::path& d : {fs::path(dir_), fs::path(dir_) / "checkpoints"}) {
+    std::error_code ec;
+    fs::directory_iterator it(d, ec);
+    if (ec) continue;  // not made yet
+    for (const fs::directory_entry& e : it) {
+      const std::string name = e.path().filename().string();
+      if (name.find(".h5.tmp.") == std::string::npos) continue;
+      std::error_code fe;
+      if (!e.is_regular_file(fe)) continue;
+      const auto written = fs::last_write_time(e.path(), fe);
+      if (fe) continue;
+      const double age = std::chrono::duration<double>(now - written).count();
+      if (age > max_age_seconds && fs::remove(e.path(), fe)) removed.push_back(e.path().string());
+    }
+  }
+  return removed;
+}
+
 std::vector<RunResult> PointCache::all(
     std::function<void(const std::string& path, const std::string& why)> on_corrupt) const {
   auto report = [&](const std::string& path, const std::string& why) {

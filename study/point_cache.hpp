@@ -127,6 +127,15 @@ class PointCache {
   std::vector<RunResult> all(
       std::function<void(const std::string& path, const std::string& why)> on_corrupt = {}) const;
 
+  // Removes the temporaries a killed writer left in dir and dir/checkpoints (NAME.tmp.*,
+  // temp_sibling_path) that are older than max_age_seconds, and returns their names. A
+  // writer renames its temporary within seconds of making it (a checkpoint of hundreds of
+  // MB in a minute or so), so an hour-old one is an orphan, whichever host of a shared
+  // cache made it (the name holds a pid, not a host, so a pid test would not do). A review
+  // (session 34) found SIGKILLs during writes leaving them for good: megabytes each for a
+  // base-case checkpoint. The study verbs that store call it at their start.
+  std::vector<std::string> remove_stale_temporaries(double max_age_seconds = 3600.0) const;
+
   const std::string& dir() const { return dir_; }
 
  private:

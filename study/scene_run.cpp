@@ -102,6 +102,18 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
 
   // A checkpoint to continue from (study/checkpoint.hpp), and whether to write them.
   const bool checkpoints = !options.checkpoint_path.empty() && sim->can_save_state() && !options.on_snapshot;
+  // Whether this run writes checkpoints: not where told not to (--checkpoint-every 0, which
+  // still continues from one that is there), and not over a file at the path that it did
+  // not use and could not set aside (a review, session 34: a foreign checkpoint "left in
+  // place" was overwritten by the run's own half a second later).
+  bool write_checkpoints = checkpoints && options.write_checkpoints;
+  auto keep_unused_file = [&](std::string& note) {
+    std::error_code ec;
+    if (write_checkpoints && std::filesystem::exists(options.checkpoint_path, ec)) {
+      write_checkpoints = false;
+      note += "; this run writes no checkpoint, so as not to replace it";
+    }
+  };
   std::optional<RunCheckpoint> resumed;
   if (checkpoints) {
     std::string note;
@@ -110,6 +122,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
                                   ? std::filesystem::path(options.checkpoint_path).parent_path().string()
                                   : options.checkpoint_quarantine_dir,
                               &note);
+    if (!resumed) keep_unused_file(note);
     if (!note.empty() && options.on_note) options.on_note(note);
   }
   double mixing_wall_before = 0.0;  // wall seconds of rotation in earlier processes
@@ -134,12 +147,15 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
                                               p.stem().string(), p.string());
       } catch (const std::exception&) {
       }
-      note("checkpoint '" + options.checkpoint_path + "' not used (" + e.what() + "); " + where);
+      std::string text = "checkpoint '" + options.checkpoint_path + "' not used (" + e.what() + "); " + where;
+      keep_unused_file(text);
+      note(text);
       resumed.reset();
       sim = engine::make_simulation(scene, options.backend, options.cuda);
       axial = objectives::AxialTracker(scene.drum.length);
     }
   }
+  const bool resumed_from_checkpoint = resumed.has_value();
 
   try {
     if (resumed) {
@@ -238,8 +254,10 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     auto stop_if_interrupted = [&] {
       const int sig = interrupt_signal();
       if (sig == 0) return;
-      std::string where = "checkpoints are off for this run, so it will start again";
-      if (checkpoints) {
+      std::string where = resumed_from_checkpoint && !write_checkpoints
+                              ? "it writes no checkpoint, so it will continue from the one it started from"
+                              : "checkpoints are off for this run, so it will start again";
+      if (write_checkpoints) {
         where = save_checkpoint() ? "its checkpoint is '" + options.checkpoint_path + "'"
                                   : "its checkpoint could not be written, so it will start again";
       }
@@ -266,7 +284,7 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
       }
       m = checked_sample();
       stop_rule.observe(sim->time(), m);
-      if (checkpoints && seconds_since(last_checkpoint) >= options.checkpoint_interval) {
+      if (write_checkpoints && seconds_since(last_checkpoint) >= options.checkpoint_interval) {
         save_checkpoint();
       }
       if (options.on_progress) {

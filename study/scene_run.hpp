@@ -39,8 +39,13 @@ struct RunOptions {
   // can save its state (engine::Simulation::can_save_state) and without on_snapshot (a
   // snapshot file would not continue); otherwise the path is ignored. A file there that is
   // not a usable checkpoint goes to checkpoint_quarantine_dir/quarantine/ and on_note says so.
+  // write_checkpoints false (--checkpoint-every 0): the run continues from a checkpoint at
+  // the path but writes none (the one it continued from stays until the result is stored).
+  // A file at the path that the run could not use and could not set aside is never
+  // replaced: the run then writes none either.
   std::string checkpoint_path;
   double checkpoint_interval = 300.0;
+  bool write_checkpoints = true;
   std::string checkpoint_quarantine_dir;
   std::function<void(const std::string&)> on_note;
 };

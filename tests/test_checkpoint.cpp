@@ -233,3 +233,77 @@ TEST(Checkpoint, TheEvaluatorContinuesAPointFromItsCheckpointAndRemovesIt) {
   EXPECT_EQ(failing.evaluate(other).result.status, RunStatus::Failed);
   EXPECT_TRUE(fs::exists(other_path)) << "a failed point lost its checkpoint";
 }
+
+// --checkpoint-every 0 writes no checkpoint but still continues from one an earlier run
+// left (before, the point ran from the start and the checkpoint was then deleted: hours of
+// a base-case point lost, a review in session 34); while it runs, the checkpoint it
+// started from stays byte for byte as it was, and it is removed once the result is stored.
+TEST(Checkpoint, WithCheckpointsOffAPointStillContinuesFromOneThere) {
+  TempDir tmp;
+  const fs::path file = tmp.path / "study.json";
+  std::ofstream(file) << R"({"name": "checkpointed", "base_scene": ")" << TUMBLER_SOURCE_DIR
+                      << R"(/tests/scenes/tiny_baffled.json",
+      "scene_overrides": {"time": {"t_max": 0.3}, "mixing": {"sample_interval": 0.02}},
+      "parameters": [{"name": "L_b/L", "values": [0.5]}, {"name": "N_b", "values": [2]}],
+      "backend": "cpu", "driver": "sweep", "sweep": {}, "cache_dir": ")"
+                      << (tmp.path / "cache").string() << R"("})";
+  const Study st = read_study_file(file.string());
+  const PointRequest point{{0.5, 2.0}, 1};
+  const engine::Scene s = scene_for_point(st, point.values, point.seed);
+  const RunResult straight = run_scene(s, {});
+  const fs::path dir = tmp.path / "cache" / "checkpoints";
+  fs::create_directories(dir);
+  const std::string path = (dir / (cache_key(s) + ".h5")).string();
+  RunOptions first;
+  first.checkpoint_path = path;
+  first.checkpoint_interval = 0.0;
+  int samples = 0;
+  first.on_progress = [&](const RunProgress& p) {
+    if (p.phase == "mixing" && ++samples == 3) throw Interrupted{};
+  };
+  EXPECT_THROW(run_scene(s, first), Interrupted);
+  ASSERT_TRUE(fs::exists(path));
+  auto bytes = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string written = bytes(path);
+
+  Evaluator ev(st);
+  ev.set_quiet(true);
+  ev.set_checkpoint_interval(0.0);
+  int mixing_samples = 0;
+  bool unchanged = true;
+  ev.set_run_progress([&](const RunProgress& p) {
+    mixing_samples += p.phase == "mixing";
+    unchanged = unchanged && bytes(path) == written;
+  });
+  const Evaluation e = ev.evaluate(point);
+  EXPECT_EQ(mixing_samples + 3 + 1, static_cast<int>(straight.curve.time.size()));  // from the third sample
+  expect_same_run(straight, e.result);
+  EXPECT_TRUE(unchanged) << "a checkpoint was written with checkpoints off";
+  EXPECT_FALSE(fs::exists(path)) << "the checkpoint outlived the stored result";
+}
+
+// A file at the checkpoint's path that the run cannot use and cannot set aside (here the
+// quarantine is blocked by a file of that name) is never replaced: the run writes no
+// checkpoint and gives the uninterrupted result; before, its own first checkpoint
+// overwrote the file it had just said was "left in place".
+TEST(Checkpoint, AnUnusableFileThatCannotBeSetAsideIsNotOverwritten) {
+  TempDir tmp;
+  const engine::Scene s = scene();
+  const RunResult straight = run_scene(s, {});
+  const std::string path = (tmp.path / "point.h5").string();
+  std::ofstream(path) << "another program's file";
+  std::ofstream(tmp.path / "quarantine") << "a file where the quarantine folder would be";
+  RunOptions o;
+  o.checkpoint_path = path;
+  o.checkpoint_interval = 0.0;  // at every sample, were it written
+  std::string notes;
+  o.on_note = [&](const std::string& n) { notes += n + "\n"; };
+  expect_same_run(straight, run_scene(s, o));
+  EXPECT_NE(notes.find("left in place"), std::string::npos) << notes;
+  EXPECT_NE(notes.find("this run writes no checkpoint, so as not to replace it"), std::string::npos) << notes;
+  std::ifstream in(path);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(in), {}), "another program's file");
+}

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -561,3 +562,32 @@ TEST(PointCache, ConcurrentWritersNeedNoLock) {
 }
 
 }  // namespace
+
+// The temporaries a killed writer leaves (NAME.h5.tmp.<pid>.<hex>) in the cache and its
+// checkpoints/ are removed once older than the age given, and nothing else: not a fresh
+// temporary (a writer may be about to rename it), not a record, not other files.
+TEST(PointCache, StaleTemporariesOfKilledWritersAreRemovedAndNothingElse) {
+  TempDir tmp;
+  const fs::path dir = tmp.path / "cache";
+  fs::create_directories(dir / "checkpoints");
+  auto touch = [](const fs::path& p, double age_s) {
+    std::ofstream(p) << "x";
+    fs::last_write_time(p, fs::file_time_type::clock::now() -
+                               std::chrono::duration_cast<fs::file_time_type::duration>(std::chrono::duration<double>(age_s)));
+  };
+  touch(dir / "0123456789abcdef.h5.tmp.4242.deadbeef", 7200);               // orphan
+  touch(dir / "checkpoints" / "0123456789abcdef.h5.tmp.17.cafe", 7200);     // orphan
+  touch(dir / "fedcba9876543210.h5.tmp.4243.beef", 60);                     // in flight
+  touch(dir / "0123456789abcdef.h5", 7200);                                 // a record
+  touch(dir / "notes.tmp.txt", 7200);                                       // someone's file
+  const study::PointCache cache(dir.string());
+  std::vector<std::string> removed = cache.remove_stale_temporaries(3600.0);
+  std::sort(removed.begin(), removed.end());
+  ASSERT_EQ(removed.size(), 2u);
+  EXPECT_EQ(removed[0], (dir / "0123456789abcdef.h5.tmp.4242.deadbeef").string());
+  EXPECT_EQ(removed[1], (dir / "checkpoints" / "0123456789abcdef.h5.tmp.17.cafe").string());
+  EXPECT_TRUE(fs::exists(dir / "fedcba9876543210.h5.tmp.4243.beef"));
+  EXPECT_TRUE(fs::exists(dir / "0123456789abcdef.h5"));
+  EXPECT_TRUE(fs::exists(dir / "notes.tmp.txt"));
+  EXPECT_TRUE(study::PointCache((tmp.path / "none").string()).remove_stale_temporaries().empty());
+}
