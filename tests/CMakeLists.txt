@@ -74,6 +74,13 @@ add_test(NAME Scripts.TableCompareAndGpuRate
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_table_scripts.sh)
 set_tests_properties(Scripts.TableCompareAndGpuRate PROPERTIES LABELS cli TIMEOUT 60)
 
+# The study plots (scripts/plot_study.py) on a made-up report, runs that settled at rest
+# and runs cut off at settling.max_time among them.
+add_test(NAME Scripts.PlotStudy
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_plot_study.sh)
+set_tests_properties(Scripts.PlotStudy PROPERTIES
+  LABELS cli SKIP_REGULAR_EXPRESSION "SKIPPED: " TIMEOUT 60)
+
 # The static instruction mix of a kernel (scripts/sass_mix.sh; issue 3) on a made-up
 # disassembly.
 add_test(NAME Scripts.SassMix
