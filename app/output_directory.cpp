@@ -32,6 +32,9 @@ void check_output_directory(const std::string& dir, const std::string& source,
   // The path itself, or its nearest existing ancestor, decides.
   for (fs::path at = p;; at = at.parent_path()) {
     const fs::file_status st = fs::status(at, ec);
+    // A link to nothing is not a missing directory: making one there fails ("File exists").
+    if (!fs::exists(st) && fs::is_symlink(fs::symlink_status(at, ec)))
+      fail("but '" + at.string() + "' is a symbolic link to nothing");
     if (fs::exists(st)) {
       if (!fs::is_directory(st))
         fail(at == p ? "found a file: '" + dir + "'"

@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -575,6 +576,39 @@ const char* to_string(Driver d) {
 
 namespace {
 void check_points_together(const Study& s);
+
+// A study's evaluations (points x replicates; an optimisation's maxeval x replicates per
+// level) are listed in memory: a sweep of four integer ranges of 10,000 values each (1e16
+// points), or replicates of 1e9, ran out of memory before anything was said (a review,
+// session 34). Refused past kMaxEvaluations, at the field that sets the count.
+constexpr long double kMaxEvaluations = 1e6;
+void check_evaluation_count(const Study& s) {
+  long double n = s.replicates;
+  std::string where = "/parameters";
+  if (s.driver == Driver::Sweep && !s.sweep.points.empty()) {
+    n = 0;
+    for (const int r : s.sweep.replicates) n += r;
+    where = "/sweep/points";
+  } else if (s.driver == Driver::Sweep) {
+    for (const Parameter& p : s.parameters) n *= static_cast<long double>(std::max<std::size_t>(1, p.values.size()));
+  } else if (s.driver == Driver::Sample) {
+    n *= s.sample.points;
+    where = "/sample/points";
+  } else {
+    n *= s.optimise.maxeval;
+    for (const Parameter& p : s.parameters)
+      if (p.integer) n *= static_cast<long double>(std::max<std::size_t>(1, p.values.size()));
+    where = "/optimise/maxeval";
+  }
+  if (s.replicates > kMaxEvaluations && where == "/parameters") where = "/replicates";
+  if (n > kMaxEvaluations) {
+    char count[64];
+    std::snprintf(count, sizeof count, "%.3Lg", n);
+    throw InputError(s.file, where,
+                     std::string("expected at most 1000000 evaluations (points x replicates) in one study, found ") +
+                         count + ": split it into several studies (they may share one cache)");
+  }
+}
 }  // namespace
 
 Study read_study_file(const std::string& path) {
@@ -669,6 +703,7 @@ Study read_study_file(const std::string& path) {
     s.sample.points = o.integer("points", s.sample.points, 1);
     s.sample.seed = o.seed("seed", s.sample.seed);
   }
+  check_evaluation_count(s);  // before check_points_together, which visits the corners
   check_points_together(s);
   // Replicate r runs seed base_seed + r: the last seed must not wrap past 2^64 - 1 to 0
   // (the seed of another replicate set).

@@ -761,6 +761,13 @@ TEST(StudyCli, AnOutputDirectoryThatCannotBeMadeIsRefusedBeforeAnyPoint) {
   const Outcome long_name = run("sweep '" + kStudy + "' --cache cache --out 'a/" + std::string(300, 'n') + "'", tmp.path);
   EXPECT_EQ(long_name.code, 2) << long_name.err;
   EXPECT_NE(long_name.err.find("more than a directory entry holds (255)"), std::string::npos) << long_name.err;
+  // A symbolic link to nothing: making the directory there would fail ("File exists").
+  fs::create_symlink(tmp.path / "nowhere", tmp.path / "dangling");
+  const Outcome dangling = run("sweep '" + kStudy + "' --cache cache --out dangling", tmp.path);
+  EXPECT_EQ(dangling.code, 2) << dangling.err;
+  EXPECT_NE(dangling.err.find("--out: expected an output directory"), std::string::npos) << dangling.err;
+  EXPECT_NE(dangling.err.find("is a symbolic link to nothing"), std::string::npos) << dangling.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "nowhere"));
   EXPECT_FALSE(fs::exists(tmp.path / "cache"));
   EXPECT_FALSE(fs::exists(tmp.path / "a"));
   for (const auto& e : fs::directory_iterator(tmp.path)) {

@@ -242,6 +242,8 @@ const std::map<std::string, Expected>& table() {
       {"missing_driver.json", {"/driver", "missing"}},
       {"name_and_path.json", {"/parameters/0/path", "not both"}},
       {"negative_base_seed.json", {"/base_seed", "non-negative"}},
+      {"too_many_evaluations.json", {"/parameters", "at most 1000000 evaluations (points x replicates)"}},
+      {"point_replicates_billion.json", {"/sweep/points", "at most 1000000 evaluations"}},
       {"base_seed_wraps.json", {"/base_seed", "base_seed + replicates - 1 <= 18446744073709551615"}},
       {"base_scene_empty.json", {"/base_scene", "expected the path of a scene file"}},
       {"no_parameters.json", {"/parameters", "non-empty"}},
