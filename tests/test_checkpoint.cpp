@@ -58,6 +58,46 @@ void expect_same_run(const RunResult& a, const RunResult& b) {
   EXPECT_EQ(a.axial.convective_share, b.axial.convective_share);
 }
 
+
+// The point of a one-point sweep study on the tiny drum, checkpointed at every sample
+// through DIR/checkpoints/ and interrupted at its third mixing sample, and the same run
+// uninterrupted: how the Evaluator's tests start.
+struct InterruptedPoint {
+  Study study;
+  PointRequest point;
+  engine::Scene scene;
+  RunResult straight;
+  fs::path dir;      // DIR/checkpoints
+  std::string path;  // the point's checkpoint there
+};
+
+InterruptedPoint interrupted_point(const fs::path& tmp) {
+  const fs::path file = tmp / "study.json";
+  std::ofstream(file) << R"({"name": "checkpointed", "base_scene": ")" << TUMBLER_SOURCE_DIR
+                      << R"(/tests/scenes/tiny_baffled.json",
+      "scene_overrides": {"time": {"t_max": 0.3}, "mixing": {"sample_interval": 0.02}},
+      "parameters": [{"name": "L_b/L", "values": [0.5]}, {"name": "N_b", "values": [2]}],
+      "backend": "cpu", "driver": "sweep", "sweep": {}, "cache_dir": ")"
+                      << (tmp / "cache").string() << R"("})";
+  InterruptedPoint ip;
+  ip.study = read_study_file(file.string());
+  ip.point = PointRequest{{0.5, 2.0}, 1};
+  ip.scene = scene_for_point(ip.study, ip.point.values, ip.point.seed);
+  ip.straight = run_scene(ip.scene, {});
+  ip.dir = tmp / "cache" / "checkpoints";
+  fs::create_directories(ip.dir);
+  ip.path = (ip.dir / (cache_key(ip.scene) + ".h5")).string();
+  RunOptions first;
+  first.checkpoint_path = ip.path;
+  first.checkpoint_interval = 0.0;
+  int samples = 0;
+  first.on_progress = [&](const RunProgress& p) {
+    if (p.phase == "mixing" && ++samples == 3) throw Interrupted{};
+  };
+  EXPECT_THROW(run_scene(ip.scene, first), Interrupted);
+  return ip;
+}
+
 }  // namespace
 
 TEST(Checkpoint, AnInterruptedRunContinuesAsTheUninterruptedOne) {
@@ -174,29 +214,13 @@ TEST(Checkpoint, AFileThatIsNotACheckpointOfTheSceneIsSetAsideNotUsed) {
 // DIR/checkpoints/ continues from it, its result is stored, and the checkpoint is removed.
 TEST(Checkpoint, TheEvaluatorContinuesAPointFromItsCheckpointAndRemovesIt) {
   TempDir tmp;
-  const fs::path file = tmp.path / "study.json";
-  std::ofstream(file) << R"({"name": "checkpointed", "base_scene": ")" << TUMBLER_SOURCE_DIR
-                      << R"(/tests/scenes/tiny_baffled.json",
-      "scene_overrides": {"time": {"t_max": 0.3}, "mixing": {"sample_interval": 0.02}},
-      "parameters": [{"name": "L_b/L", "values": [0.5]}, {"name": "N_b", "values": [2]}],
-      "backend": "cpu", "driver": "sweep", "sweep": {}, "cache_dir": ")"
-                      << (tmp.path / "cache").string() << R"("})";
-  const Study st = read_study_file(file.string());
-  const PointRequest point{{0.5, 2.0}, 1};
-  const engine::Scene s = scene_for_point(st, point.values, point.seed);
-  const RunResult straight = run_scene(s, {});
-
-  const fs::path dir = tmp.path / "cache" / "checkpoints";
-  fs::create_directories(dir);
-  const std::string path = (dir / (cache_key(s) + ".h5")).string();
-  RunOptions first;
-  first.checkpoint_path = path;
-  first.checkpoint_interval = 0.0;
-  int samples = 0;
-  first.on_progress = [&](const RunProgress& p) {
-    if (p.phase == "mixing" && ++samples == 3) throw Interrupted{};
-  };
-  EXPECT_THROW(run_scene(s, first), Interrupted);
+  const InterruptedPoint ip = interrupted_point(tmp.path);
+  const Study& st = ip.study;
+  const PointRequest& point = ip.point;
+  const engine::Scene& s = ip.scene;
+  const RunResult& straight = ip.straight;
+  const fs::path& dir = ip.dir;
+  const std::string& path = ip.path;
   ASSERT_TRUE(fs::exists(path));
 
   Evaluator ev(st);
@@ -240,28 +264,11 @@ TEST(Checkpoint, TheEvaluatorContinuesAPointFromItsCheckpointAndRemovesIt) {
 // started from stays byte for byte as it was, and it is removed once the result is stored.
 TEST(Checkpoint, WithCheckpointsOffAPointStillContinuesFromOneThere) {
   TempDir tmp;
-  const fs::path file = tmp.path / "study.json";
-  std::ofstream(file) << R"({"name": "checkpointed", "base_scene": ")" << TUMBLER_SOURCE_DIR
-                      << R"(/tests/scenes/tiny_baffled.json",
-      "scene_overrides": {"time": {"t_max": 0.3}, "mixing": {"sample_interval": 0.02}},
-      "parameters": [{"name": "L_b/L", "values": [0.5]}, {"name": "N_b", "values": [2]}],
-      "backend": "cpu", "driver": "sweep", "sweep": {}, "cache_dir": ")"
-                      << (tmp.path / "cache").string() << R"("})";
-  const Study st = read_study_file(file.string());
-  const PointRequest point{{0.5, 2.0}, 1};
-  const engine::Scene s = scene_for_point(st, point.values, point.seed);
-  const RunResult straight = run_scene(s, {});
-  const fs::path dir = tmp.path / "cache" / "checkpoints";
-  fs::create_directories(dir);
-  const std::string path = (dir / (cache_key(s) + ".h5")).string();
-  RunOptions first;
-  first.checkpoint_path = path;
-  first.checkpoint_interval = 0.0;
-  int samples = 0;
-  first.on_progress = [&](const RunProgress& p) {
-    if (p.phase == "mixing" && ++samples == 3) throw Interrupted{};
-  };
-  EXPECT_THROW(run_scene(s, first), Interrupted);
+  const InterruptedPoint ip = interrupted_point(tmp.path);
+  const Study& st = ip.study;
+  const PointRequest& point = ip.point;
+  const RunResult& straight = ip.straight;
+  const std::string& path = ip.path;
   ASSERT_TRUE(fs::exists(path));
   auto bytes = [](const std::string& p) {
     std::ifstream in(p, std::ios::binary);
