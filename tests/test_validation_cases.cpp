@@ -104,6 +104,30 @@ TEST(Validation, SphereRestingInDrumDoesNotCreepAndSitsAtHertzOverlap) {
   EXPECT_NEAR(r.overlap, r.expected_overlap, 0.01 * r.expected_overlap);
 }
 
+// Coulomb sliding to rolling on a plate, without rolling friction (the closed forms in
+// validation_cases.hpp): friction mu_s m g while the contact point slips, then rolling at
+// (5/7) v0 or (2/7) R omega0, with m v + (I/R) omega unchanged throughout.
+TEST(Validation, SlidingAndSpinningSpheresEndRollingAtTheClosedFormSpeed) {
+  const double v0 = 0.2, omega0 = 100.0, mu = kSpec.friction;
+  const SlideToRoll slide = slide_to_roll(Backend::Cpu, false);
+  EXPECT_DOUBLE_EQ(slide.expected_rolling_speed, 5.0 / 7.0 * v0);
+  EXPECT_NEAR(slide.halfway_speed, v0 - mu * kG * (v0 / (7.0 * mu * kG)), 1e-3 * v0);
+  EXPECT_NEAR(slide.rolling_speed, 5.0 / 7.0 * v0, 1e-3 * v0);
+  EXPECT_LT(slide.invariant_change, 1e-9);
+  const SlideToRoll spin = slide_to_roll(Backend::Cpu, true);
+  EXPECT_DOUBLE_EQ(spin.expected_rolling_speed, 2.0 / 7.0 * kR * omega0);
+  EXPECT_NEAR(spin.halfway_speed, kR * omega0 / 7.0, 1e-3 * kR * omega0 / 7.0);
+  EXPECT_NEAR(spin.rolling_speed, 2.0 / 7.0 * kR * omega0, 1e-3 * 2.0 / 7.0 * kR * omega0);
+  EXPECT_LT(spin.invariant_change, 1e-9);
+}
+
+// The cylinder's surface moves with the drum: a grain started in rigid rotation with it
+// keeps its angle (a wall velocity of zero leaves it 0.28 rad behind after a quarter
+// revolution; tried in session 35).
+TEST(Validation, GrainInRigidRotationWithTheDrumKeepsItsAngle) {
+  EXPECT_LT(corotating_lag(Backend::Cpu), 1e-4);
+}
+
 TEST(Validation, BaseCaseCountAndTimeStepCriteria) {
   const std::vector<CaseResult> cases = base_case_checks(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
   ASSERT_EQ(cases.size(), 3u);  // N, dt_R, dt_H: a loop over none would pass

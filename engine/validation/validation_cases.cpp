@@ -225,15 +225,84 @@ RestingSphere resting_sphere(Backend b, long long steps, ForcePrecision precisio
   return r;
 }
 
+SlideToRoll slide_to_roll(Backend b, bool spinning) {
+  Scene s = plate_scene(1e-6);
+  s.gravity[1] = -kG;
+  s.particle_wall.rolling_friction = 0.0;  // the closed forms are for Coulomb friction alone
+  auto sim = make_simulation(s, b);
+  const double m = particle_mass();
+  const double inertia = 0.4 * m * kRadius * kRadius;
+  const double mu = s.particle_wall.friction;
+  const double dt = s.time.dt;
+  // Set down at the static Hertz overlap, so the normal force is m g from the first step.
+  const double y = kRadius - static_overlap(s.particle_wall, m * kG);
+  const double v0 = 0.2, omega0 = 100.0;  // [m/s], [rad/s]: a contact point slipping at 0.2 or 0.15 m/s
+  // On the plane y = 0 the contact point is at -R y^ from the centre, so rolling along +z
+  // is omega_x = v_z / R and the friction's torque about x is -R F_z.
+  if (spinning) {
+    sim->set_state({{0.25, y, 0.1}}, {{}}, {{omega0, 0, 0}}, {kRadius});
+  } else {
+    sim->set_state({{0.25, y, 0.1}}, {{0, 0, v0}}, {{}}, {kRadius});
+  }
+  auto invariant = [&](const Snapshot& sn) {
+    return m * sn.velocity[0].z + inertia / kRadius * sn.angular_velocity[0].x;
+  };
+  const double c0 = invariant(sim->snapshot(true));
+  const double slip0 = spinning ? kRadius * omega0 : v0;
+  const double t_slide = 2.0 * slip0 / (7.0 * mu * kG);
+  SlideToRoll r;
+  r.expected_halfway_speed = spinning ? kRadius * omega0 / 7.0 : 6.0 / 7.0 * v0;
+  r.expected_rolling_speed = spinning ? 2.0 / 7.0 * kRadius * omega0 : 5.0 / 7.0 * v0;
+  const long long half = std::llround(0.5 * t_slide / dt);
+  sim->advance(half);
+  r.halfway_speed = sim->snapshot(true).velocity[0].z;
+  sim->advance(std::llround(2.0 * t_slide / dt) - half);
+  // Once stuck, the tangential spring (undamped in SPEC's law) rings at about 1 kHz with a
+  // few tenths of a percent of the speed: the mean over 20 ms (the distance covered over
+  // the time) averages that out to about 0.02 %.
+  const long long window = 20000;
+  const double z_start = sim->snapshot(false).position[0].z;
+  sim->advance(window);
+  const Snapshot end = sim->snapshot(true);
+  r.rolling_speed = (end.position[0].z - z_start) / (static_cast<double>(window) * dt);
+  r.invariant_change = std::abs(invariant(end) / c0 - 1.0);
+  return r;
+}
+
+double corotating_lag(Backend b) {
+  Scene s = free_scene(1e-6, 1);
+  s.drum.radius = 0.05;
+  s.drum.length = 0.10;
+  s.drum.omega = kPi;  // the base case's 30 rpm
+  auto sim = make_simulation(s, b);
+  const double omega = s.drum.omega;
+  const double m = particle_mass();
+  // The radius where the cylinder's Hertz force m omega^2 r holds the grain on its circle
+  // (the overlap is 1e-5 of r, so one correction of the load settles it).
+  const double touch = s.drum.radius - kRadius;
+  double delta = static_overlap(s.particle_wall, m * omega * omega * touch);
+  delta = static_overlap(s.particle_wall, m * omega * omega * (touch + delta));
+  const double r0 = touch + delta;
+  sim->set_state({{r0, 0, 0.5 * s.drum.length}}, {{0, omega * r0, 0}}, {{0, 0, omega}}, {kRadius});
+  sim->start_mixing();
+  const double theta0 = sim->drum_angle();
+  sim->advance(std::llround(0.5 * kPi / omega / s.time.dt));
+  const Snapshot sn = sim->snapshot(false);
+  const double angle = std::atan2(sn.position[0].y, sn.position[0].x);
+  return std::abs(std::remainder(angle - (sim->drum_angle() - theta0), 2.0 * kPi));
+}
+
 std::vector<CaseResult> base_case_checks(const std::string& base_case_path) {
   const Scene s = read_scene_file(base_case_path);
   const TimeStepCriteria c = time_step_criteria(s);
+  // SPEC §5 quotes the criteria to three digits: they can agree only to half a unit of the
+  // last one (0.5e-7 s), which the tolerances are.
   return {
       judge({"base case particle count", "N", 14030, static_cast<double>(s.particles.count), 0.0,
              false, false, "SPEC §5"}),
-      judge({"base case Rayleigh step", "dt_R [s]", 9.18e-5, c.rayleigh, 0.0006, true, false,
+      judge({"base case Rayleigh step", "dt_R [s]", 9.18e-5, c.rayleigh, 0.5e-7 / 9.18e-5, true, false,
              "SPEC §5 (9.18e-5 s)"}),
-      judge({"base case Hertz step", "dt_H [s]", 1.27e-5, c.hertz, 0.0016, true, false,
+      judge({"base case Hertz step", "dt_H [s]", 1.27e-5, c.hertz, 0.5e-7 / 1.27e-5, true, false,
              "SPEC §5 (1.27e-5 s)"}),
   };
 }
@@ -279,6 +348,23 @@ std::vector<CaseResult> run_all(Backend b, const std::string& base_case_path) {
     out.push_back(judge({"held on a 1 deg incline", "travel in 1e5 steps [m]", 0.0, travel,
                          1e-6, false, false, "rolling friction holds below 1.9 deg"}));
   }
+  for (bool spinning : {false, true}) {
+    const SlideToRoll r = slide_to_roll(b, spinning);
+    const std::string what = spinning ? "spinning sphere" : "sliding sphere";
+    // Halfway the friction has acted at mu_s m g for 1e4 steps; the tangential spring
+    // reaches its cap within two steps of the start (delta_s_max / slip speed), 2e-4 of it.
+    out.push_back(judge({what + ": speed at t_slide / 2", "v [m/s]", r.expected_halfway_speed,
+                         r.halfway_speed, 0.001, true, false,
+                         spinning ? "mu_s g t_slide / 2 = (1/7) R omega0" : "v0 - mu_s g t_slide / 2 = (6/7) v0"}));
+    out.push_back(judge({what + ": rolling speed", "v [m/s]", r.expected_rolling_speed, r.rolling_speed,
+                         0.001, true, false, spinning ? "(2/7) R omega0" : "(5/7) v0"}));
+    // The same impulse on m v and (I/R) omega each step: only rounding changes C.
+    out.push_back(judge({what + ": m v + (I/R) omega", "|C/C0 - 1|", 0.0, r.invariant_change, 1e-9,
+                         false, false, "conserved about the contact line"}));
+  }
+  out.push_back(judge({"grain turning with the drum", "lag after 1/4 revolution [rad]", 0.0,
+                       corotating_lag(b), 1e-4, false, false,
+                       "rigid rotation: the wall moves with its contact point"}));
   {
     const RestingSphere r = resting_sphere(b, 100000);
     out.push_back(judge({"sphere resting in the drum: drift", "drift in 1e5 steps [m]", 0.0,

@@ -52,6 +52,30 @@ struct RestingSphere {
 RestingSphere resting_sphere(Backend b, long long steps,
                              ForcePrecision precision = ForcePrecision::Double);
 
+// A sphere set down on a horizontal plate (without rolling friction) either sliding at
+// v0 without spin, or spinning at omega0 without moving, slides under Coulomb friction
+// mu_s m g until its contact point comes to rest, and rolls from then on. Closed forms
+// (I = (2/5) m R^2): the friction changes m v and (I/R) omega by the same impulse with
+// opposite signs, so C = m v + (I/R) omega is conserved (exactly, step by step, in the
+// leap-frog too) and the rolling speed is C / ((7/5) m): (5/7) v0 or (2/7) R omega0,
+// reached after t_slide = 2 v0 / (7 mu_s g) or 2 R omega0 / (7 mu_s g); halfway, the
+// speed is (6/7) v0 or (1/7) R omega0.
+struct SlideToRoll {
+  double halfway_speed = 0.0, expected_halfway_speed = 0.0;  // at t_slide / 2 [m/s]
+  double rolling_speed = 0.0, expected_rolling_speed = 0.0;  // mean over a window after 2 t_slide [m/s]
+  double invariant_change = 0.0;  // |C_end / C_0 - 1|
+};
+SlideToRoll slide_to_roll(Backend b, bool spinning);
+
+// A grain in a turning drum (no gravity, no baffles) started in rigid rotation with it:
+// at the radius where the cylinder's Hertz force is its centripetal force m Omega^2 r,
+// moving at Omega r and spinning at Omega. Its contact point then moves with the wall, no
+// friction acts, and it must stay at the drum's angle: the returned lag is
+// |angle(grain) - angle(drum)| after a quarter revolution [rad]. A wall whose surface
+// velocity were left out (or given the wrong sign) would drag the grain by friction
+// mu_s m Omega^2 r at a slip of Omega R and leave it tenths of a radian behind.
+double corotating_lag(Backend b);
+
 // Base-case scene quantities (particle count, dt criteria) against SPEC §5.
 std::vector<CaseResult> base_case_checks(const std::string& base_case_path);
 
