@@ -9,12 +9,17 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <cerrno>
 #include <charconv>
 #include <filesystem>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
@@ -267,10 +272,26 @@ void print_optimum(const study::Study& s, const study::OptimiseResult& r) {
   }
 }
 
-int make_plots(const std::string& dir, const study::Study& s) {
+// Runs scripts/plot_study.py on the report in `dir`. The arguments go to the interpreter
+// as they are (posix_spawn, no shell): a study name or --out path holding a quote or a
+// `$(...)` is a name, never a command.
+int make_plots(const std::string& dir, const study::Study& s, bool quiet) {
+  const std::string python = "/usr/bin/python3";
   const std::string script = std::string(TUMBLER_SOURCE_DIR) + "/scripts/plot_study.py";
-  const std::string cmd = "/usr/bin/python3 '" + script + "' '" + dir + "' '" + s.name + "'";
-  return std::system(cmd.c_str());
+  std::vector<std::string> args{python, script};
+  if (quiet) args.push_back("--quiet");
+  args.push_back(dir);
+  args.push_back(s.name);
+  std::vector<char*> argv;
+  for (std::string& x : args) argv.push_back(x.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return -1;
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 int report_files(const StudyArgs& a, const study::Study& s, const DriverRun& run) {
@@ -278,7 +299,7 @@ int report_files(const StudyArgs& a, const study::Study& s, const DriverRun& run
   const study::ReportFiles f = study::write_report(s, run.evaluations, run.search, dir);
   if (!a.quiet) std::fprintf(stderr, "wrote %s, %s, %s\n", f.evaluations_csv.c_str(),
                              f.evaluations_h5.c_str(), f.curves_csv.c_str());
-  if (!a.no_plots && make_plots(dir, s) != 0) {
+  if (!a.no_plots && make_plots(dir, s, a.quiet) != 0) {
     std::fprintf(stderr, "tumbler: the plots could not be drawn (python3-matplotlib?)\n");
     return kExitFailed;
   }

@@ -98,6 +98,21 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
 
+  // The plot script takes the study's name and the output path as arguments, never through
+  // a shell (a name with a quote broke the command, and `$(...)` in it ran); --quiet names
+  // no plot written.
+  if (plots) {
+    nlohmann::json quoted = nlohmann::json::parse(std::ifstream(kStudy));
+    quoted["name"] = "it's $(touch pwned)";
+    quoted["base_scene"] = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json";
+    std::ofstream(tmp.path / "quoted.json") << quoted.dump();
+    const Outcome q = run("report quoted.json --cache cache --out \"o'ut\" --quiet", tmp.path);
+    ASSERT_EQ(q.code, 0) << q.err;
+    EXPECT_TRUE(fs::exists(tmp.path / "o'ut" / "history.png"));
+    EXPECT_FALSE(fs::exists(tmp.path / "pwned"));
+    EXPECT_EQ(q.err.find("wrote"), std::string::npos) << q.err;
+  }
+
   // A corrupt entry is bad input by default: report and sweep stop with exit 2 naming the
   // file, leave it byte for byte as it is and evaluate nothing. With --quarantine-corrupt,
   // report (which only reads the cache) says so even under --quiet, lists the point as
