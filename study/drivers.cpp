@@ -252,6 +252,33 @@ SearchSetup search_setup(const Study& s) {
 void check_search_setup(const Study& s) {
   if (s.driver != Driver::Optimise) return;
   SearchSetup su = search_setup(s);
+  // The local algorithms take their first steps start +- initial_step. Where that leaves
+  // the bounds, NLopt does not refuse: LN_BOBYQA moves the start inward to one step from
+  // the bound (Powell's rule; a start on the bound stays), LN_COBYLA and LN_SBPLX were seen
+  // to replace the step by a quarter of the range. Either way the search is not the one
+  // the study file asks for, so it is bad input here.
+  const bool bobyqa = su.opt.get_algorithm() == nlopt::LN_BOBYQA;
+  if (su.opt.get_algorithm() != nlopt::GN_DIRECT_L) {
+    const std::vector<int> conts = continuous_indices(s);
+    const std::vector<double> step = su.opt.get_initial_step_(su.x0);
+    for (std::size_t k = 0; k < conts.size(); ++k) {
+      const double x = su.x0[k], lo = su.lo[k], hi = su.hi[k], h = step[k];
+      const double slack = 1e-12 * (hi - lo);  // a start and step that meet a bound exactly, rounded
+      const bool inside = x - h >= lo - slack && x + h <= hi + slack;
+      const bool kept_on_bound = bobyqa && ((x == lo && x + h <= hi + slack) || (x == hi && x - h >= lo - slack));
+      if (inside || kept_on_bound) continue;
+      char text[400];
+      std::snprintf(text, sizeof text,
+                    "expected start +- initial_step within the bounds of %s ([%.6g, %.6g]%s); "
+                    "start %.6g with step %.6g reaches %.6g (NLopt's %s would %s without a word)",
+                    s.parameters[conts[k]].name.c_str(), lo, hi,
+                    bobyqa ? ", or the start on a bound and one step inside" : "", x, h,
+                    x - h < lo ? x - h : x + h, s.optimise.algorithm.c_str(),
+                    bobyqa ? "move the start" : "replace the step");
+      throw engine::InputError(s.file, s.optimise.start_given ? "/optimise/start" : "/optimise/initial_step",
+                               text);
+    }
+  }
   // NLopt checks its arguments when a search starts, before or at its first point: an
   // objective that stops at once finds out without evaluating anything.
   su.opt.set_min_objective(
@@ -264,7 +291,7 @@ void check_search_setup(const Study& s) {
     // the setup was accepted
   } catch (const std::invalid_argument& e) {
     const std::string field = !s.optimise.initial_step.empty() ? "/optimise/initial_step"
-                              : !s.optimise.start.empty()      ? "/optimise/start"
+                              : s.optimise.start_given         ? "/optimise/start"
                                                                : "/optimise/algorithm";
     throw engine::InputError(s.file, field,
                              "expected a search setup that NLopt's " + s.optimise.algorithm +

@@ -480,6 +480,7 @@ void read_optimise(const Obj& root, Study& s) {
       o.fail("initial_step/" + std::to_string(i),
              "expected a step > 0, found " + fmt(spec.initial_step[i]));
   spec.start = o.numbers("start", n, "continuous parameter");
+  spec.start_given = o.has("start");
   for (std::size_t i = 0; i < n; ++i) {
     const Parameter& p = *continuous[i];
     if (!o.has("start")) {

@@ -71,6 +71,7 @@ struct OptimiseSpec {
   std::vector<double> initial_step;  // one per continuous parameter, or empty
   double ftol_abs = 0.0, xtol_abs = 0.0;
   std::vector<double> start;  // one per continuous parameter (resolved)
+  bool start_given = false;   // the file gave "start" (else the bounds' midpoints)
 };
 
 struct SampleSpec {

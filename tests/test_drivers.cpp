@@ -93,6 +93,45 @@ TEST(Optimise, ASetupNloptRefusesIsBadInputBeforeAnyPoint) {
   EXPECT_NO_THROW(check_search_setup(ok));
 }
 
+// A start closer to a bound than its initial step: NLopt would not refuse it, but
+// LN_BOBYQA moves the start (to 0.2 + 0.2 here, one step inside) and LN_COBYLA replaces
+// the step, without a word; the study file asked for neither, so it is bad input naming
+// the start, or the step where the start is the default midpoint. LN_BOBYQA keeps a start
+// on a bound, so that one passes.
+TEST(Optimise, AStartNearerABoundThanItsStepIsBadInput) {
+  struct Case {
+    const char* block;
+    const char* field;  // "" where the setup is accepted
+  };
+  const Case cases[] = {
+      {R"("algorithm": "LN_BOBYQA", "start": [0.25, 0.5])", "/optimise/start"},  // default step 0.2
+      {R"("algorithm": "LN_COBYLA", "start": [0.6, 0.5], "initial_step": [0.1, 0.45])", "/optimise/start"},
+      {R"("algorithm": "LN_SBPLX", "initial_step": [0.1, 0.45])", "/optimise/initial_step"},
+      {R"("algorithm": "LN_COBYLA", "start": [1.0, 0.5], "initial_step": [0.1, 0.1])", "/optimise/start"},
+      {R"("algorithm": "LN_BOBYQA", "start": [1.0, 0.1], "initial_step": [0.1, 0.1])", ""},
+      {R"("algorithm": "LN_BOBYQA", "start": [0.4, 0.3], "initial_step": [0.2, 0.2])", ""},  // exactly at the bounds
+      {R"("algorithm": "GN_DIRECT_L", "start": [0.25, 0.5])", ""},  // a global search takes no step
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.block);
+    TempDir tmp;
+    const Study s = read_study_file(
+        write_study(tmp.path, std::string(R"("driver": "optimise", "optimise": {"maxeval": 4, )") + c.block + "}"));
+    if (std::string(c.field).empty()) {
+      EXPECT_NO_THROW(check_search_setup(s));
+      continue;
+    }
+    try {
+      check_search_setup(s);
+      ADD_FAILURE() << "accepted";
+    } catch (const engine::InputError& e) {
+      EXPECT_EQ(e.file(), s.file);
+      EXPECT_EQ(e.json_path(), c.field);
+      EXPECT_NE(std::string(e.what()).find("within the bounds of"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Optimise, FindsTheKnownMinimumPerBaffleCountAndOverall) {
   TempDir tmp;
   const Study s = read_study_file(write_study(
@@ -195,7 +234,7 @@ TEST(Optimise, PointsStayWithinTheBoundsAndFailuresAreRecorded) {
   TempDir tmp;
   const Study s = read_study_file(write_study(
       tmp.path, R"("driver": "optimise", "optimise": {"algorithm": "LN_SBPLX", "maxeval": 15,
-                   "start": [0.5, 0.8]})"));
+                   "start": [0.5, 0.7]})"));
   int calls = 0;
   // A runner that fails for wide baffles: the failure is stored, not lost, and NLopt sees
   // the penalty.
