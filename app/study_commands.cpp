@@ -258,17 +258,25 @@ DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::P
   return run;
 }
 
+// ", censored: 2 of 3 seeds fitted past t_max" where the best point's runs never reached
+// the target (its objective is then an extrapolation), else nothing.
+std::string censored_note(const study::Study& s, const study::SearchResult& sr) {
+  if (sr.best_censored == 0) return "";
+  return "  [censored: " + std::to_string(sr.best_censored) + " of " + std::to_string(s.replicates) +
+         (s.replicates == 1 ? " seed" : " seeds") + " never reached the target, fitted past t_max]";
+}
+
 void print_optimum(const study::Study& s, const study::OptimiseResult& r) {
   std::printf("best design per level:\n");
   for (const study::SearchResult& sr : r.searches) {
-    std::printf("  %s  %s  (%d points, %s)\n", study::describe(s, sr.best_values).c_str(),
+    std::printf("  %s  %s  (%d points, %s)%s\n", study::describe(s, sr.best_values).c_str(),
                 study::objective_text(s.objective, sr.best_objective).c_str(), sr.evaluations,
-                sr.stop_reason.c_str());
+                sr.stop_reason.c_str(), censored_note(s, sr).c_str());
   }
   if (r.best >= 0) {
     const study::SearchResult& b = r.searches[r.best];
-    std::printf("best overall: %s  %s\n", study::describe(s, b.best_values).c_str(),
-                study::objective_text(s.objective, b.best_objective).c_str());
+    std::printf("best overall: %s  %s%s\n", study::describe(s, b.best_values).c_str(),
+                study::objective_text(s.objective, b.best_objective).c_str(), censored_note(s, b).c_str());
   }
 }
 

@@ -332,13 +332,14 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
   auto objective = [&](const std::vector<double>& x) {
     const std::vector<double> values = search_point_values(s, x, level);
     double sum = 0.0;
-    int finite = 0;
+    int finite = 0, censored = 0;
     bool missing = false;
     for (int r = 0; r < s.replicates; ++r) {
       const Evaluation e =
           ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r), level_index});
       if (on_evaluation) on_evaluation(e);
       missing = missing || !e.evaluated;
+      if (e.result.status == RunStatus::Censored) ++censored;
       if (std::isfinite(e.objective)) {
         sum += e.objective;
         ++finite;
@@ -354,6 +355,7 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
     if (f < sr.best_objective) {
       sr.best_objective = f;
       sr.best_values = values;
+      sr.best_censored = censored;
     }
     return f;
   };

@@ -34,6 +34,9 @@ struct SearchResult {
   std::vector<double> level;  // values of the integer parameters of this search
   std::vector<double> best_values;  // full parameter vector of the best point
   double best_objective = 0.0;      // mean over replicates
+  // Replicates of the best point that were censored (never reached the target by t_max,
+  // so their objective is the fit's extrapolation): the printed optimum says so.
+  int best_censored = 0;
   int evaluations = 0;              // design points (each with all its replicates)
   std::string stop_reason;          // NLopt's result code, or the exception it raised
 };

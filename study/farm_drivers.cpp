@@ -160,6 +160,7 @@ FarmOptimise run_optimise_on_farm(const Study& s, Evaluator* worker, const Point
           for (double v : sr.best_values) best.push_back(number(v));
           return json{{"best_values", best},
                       {"best_objective", number(sr.best_objective)},
+                      {"best_censored", sr.best_censored},
                       {"evaluations", sr.evaluations},
                       {"stop_reason", sr.stop_reason},
                       {"points", points}};
@@ -172,6 +173,7 @@ FarmOptimise run_optimise_on_farm(const Study& s, Evaluator* worker, const Point
         sr.level = levels[static_cast<std::size_t>(li)];
         for (const json& v : j.at("best_values")) sr.best_values.push_back(number(v));
         sr.best_objective = number(j.at("best_objective"));
+        sr.best_censored = j.at("best_censored").get<int>();
         sr.evaluations = j.at("evaluations").get<int>();
         sr.stop_reason = j.at("stop_reason").get<std::string>();
         std::vector<Evaluation>& evals = per_search[static_cast<std::size_t>(li)];

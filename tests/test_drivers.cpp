@@ -162,6 +162,30 @@ TEST(Optimise, FindsTheKnownMinimumPerBaffleCountAndOverall) {
   EXPECT_EQ(r2.searches[r2.best].best_objective, r.searches[r.best].best_objective);
 }
 
+// The best point's censored replicates are counted (the printed optimum says its objective
+// is an extrapolation): a runner that censors every run with N_b = 3, the optimum level,
+// and none of the others.
+TEST(Optimise, TheBestPointsCensoredRunsAreCounted) {
+  TempDir tmp;
+  const Study s = read_study_file(write_study(
+      tmp.path, R"("replicates": 2, "driver": "optimise", "optimise": {"algorithm": "LN_BOBYQA", "maxeval": 6})"));
+  int calls = 0;
+  Evaluator ev(s, [&](const engine::Scene& sc) {
+    RunResult r = analytic_runner(sc, &calls);
+    if (sc.baffles.count == 3) {
+      r.status = RunStatus::Censored;
+      r.mixing.reached = false;
+    }
+    return r;
+  });
+  ev.set_quiet(true);
+  const OptimiseResult r = run_optimise(s, ev, {});
+  ASSERT_EQ(r.searches.size(), 3u);
+  for (const SearchResult& sr : r.searches) {
+    EXPECT_EQ(sr.best_censored, sr.level.at(0) == 3.0 ? 2 : 0) << "N_b = " << sr.level.at(0);
+  }
+}
+
 // A report of a search that has not ended (cache-only replay) lists the designs cached so
 // far and then exactly one not evaluated: the design the real search asks for next. A
 // 6-evaluation run fills the cache; a 12-evaluation run in another cache is the reference
