@@ -93,18 +93,16 @@ if(TUMBLER_SANITIZE)
   target_link_options(tumbler_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
-# Provenance recorded in every result file.
+# Provenance recorded in every result file: the version and physics version at configure
+# time (engine/version.hpp), the commit at every build (cmake/git_commit.cmake writes
+# engine/git_commit.hpp; the two files that record it depend on the target).
 find_package(Git QUIET)
-set(TUMBLER_GIT_COMMIT "unknown")
-if(GIT_FOUND)
-  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short=12 HEAD
-    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} OUTPUT_VARIABLE _commit
-    OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _rc)
-  if(_rc EQUAL 0)
-    set(TUMBLER_GIT_COMMIT ${_commit})
-  endif()
-endif()
 configure_file(engine/version.hpp.in ${CMAKE_BINARY_DIR}/generated/engine/version.hpp @ONLY)
+add_custom_target(tumbler_git_commit
+  COMMAND ${CMAKE_COMMAND} -DGIT=${GIT_EXECUTABLE} -DSOURCE=${CMAKE_SOURCE_DIR}
+          -DOUT=${CMAKE_BINARY_DIR}/generated/engine/git_commit.hpp -P ${CMAKE_SOURCE_DIR}/cmake/git_commit.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/engine/git_commit.hpp
+  COMMENT "Stamping the git commit")
 
 add_subdirectory(engine)
 add_subdirectory(objectives)

@@ -14,3 +14,4 @@ add_executable(tumbler
 target_link_libraries(tumbler PRIVATE tumbler_study tumbler_validation tumbler_objectives
   tumbler_engine CLI11::CLI11 tumbler_warnings)
 target_compile_definitions(tumbler PRIVATE TUMBLER_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(tumbler tumbler_git_commit)  # main.cpp prints the commit (--version)

@@ -7,6 +7,7 @@
 #include "app/commands.hpp"
 #include "app/parse_error.hpp"
 #include "engine/errors.hpp"
+#include "engine/git_commit.hpp"
 #include "engine/version.hpp"
 
 int main(int argc, char** argv) {

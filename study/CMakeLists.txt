@@ -22,6 +22,7 @@ target_link_libraries(tumbler_study PUBLIC tumbler_backends tumbler_objectives $
   nlohmann_json::nlohmann_json
   ${TUMBLER_NLOPT_TARGET} PRIVATE tumbler_warnings)
 target_compile_definitions(tumbler_study PUBLIC ${HDF5_DEFINITIONS})
+add_dependencies(tumbler_study tumbler_git_commit)  # scene_run.cpp records the commit
 
 # The MPI task farm: the real one where MPI was found, else a stub that throws (the CLI
 # refuses an MPI launch of such a build first). Only this file includes mpi.h.

@@ -12,6 +12,7 @@
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "engine/scene_file.hpp"
+#include "engine/git_commit.hpp"
 #include "engine/version.hpp"
 #include "objectives/axial_transport.hpp"
 #include "objectives/lacey.hpp"
