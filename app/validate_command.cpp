@@ -1,4 +1,5 @@
 // tumbler validate: the physics validation cases as a table (or JSON); exit 0 iff all pass.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -88,12 +89,18 @@ int validate(const ValidateArgs& a) {
     }
     std::cout << j.dump(2) << "\n";
   } else {
-    std::printf("%-44s %-26s %13s %13s %10s  %s\n", "case", "quantity", "expected", "measured",
-                "tolerance", "pass");
+    // The text columns as wide as their longest entry, so every row lines up.
+    int name_w = 4, quantity_w = 8;
+    for (const auto& c : cases) {
+      name_w = std::max(name_w, static_cast<int>(c.name.size()));
+      quantity_w = std::max(quantity_w, static_cast<int>(c.quantity.size()));
+    }
+    std::printf("%-*s %-*s %13s %13s %10s  %s\n", name_w, "case", quantity_w, "quantity", "expected",
+                "measured", "tolerance", "pass");
     for (const auto& c : cases) {
       char tol[32];
       std::snprintf(tol, sizeof tol, c.relative ? "%.2g%%" : "%.2g", c.relative ? 100 * c.tolerance : c.tolerance);
-      std::printf("%-44s %-26s %13.6g %13.6g %10s  %s\n", c.name.c_str(), c.quantity.c_str(),
+      std::printf("%-*s %-*s %13.6g %13.6g %10s  %s\n", name_w, c.name.c_str(), quantity_w, c.quantity.c_str(),
                   c.expected, c.measured, tol, c.pass ? "yes" : "NO");
     }
     std::printf("%s\n", all ? "all cases pass" : "SOME CASES FAIL");
@@ -107,7 +114,9 @@ Command add_validate_command(CLI::App& root) {
   auto args = std::make_shared<ValidateArgs>();
   CLI::App* cmd = root.add_subcommand("validate", "Run the physics validation cases");
   cmd->add_flag("--json", args->json, "print the table as JSON");
-  cmd->add_option("--base-case", args->base_case, "base case scene file")->check(CLI::ExistingFile);
+  cmd->add_option("--base-case", args->base_case,
+                  "the base case's scene file (default studies/base_case.json); its particle count and "
+                  "time-step criteria are checked against SPEC §5's numbers, so any other scene fails those cases")->check(CLI::ExistingFile);
   cmd->add_option("--repose", args->repose_scene,
                   "measure the dynamic angle of repose of one revolution of this scene")
       ->check(CLI::ExistingFile);
