@@ -373,8 +373,10 @@ int bench(const BenchArgs& a) {
     const int copies = std::max(1, static_cast<int>(std::lround(target / base_bed.position.size())));
     const engine::Scene s = long_drum_scene(base, copies, static_cast<std::int64_t>(base_bed.position.size()));
     const BedState tiled = prepared(tile_along_axis(base_bed, copies, base.drum.length));
-    // Fewer steps for the big drums: each step is long enough to time on its own.
-    const long long steps = std::max(50LL, std::min<long long>(a.steps, static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count)));
+    // Fewer steps for the big drums (each step is long enough to time on its own), but not
+    // below 50 on that account; never more than --steps asks for.
+    const long long budget = static_cast<long long>(4e8 / (cuda ? 1.0 : 50.0) / s.particles.count);
+    const long long steps = std::min<long long>(a.steps, std::max(50LL, budget));
     // Without --lanes, every lane count a default can take (2 where a kernel exists for it).
     std::vector<engine::CudaExecution> runs{automatic};
     if (cuda && a.lanes == 0) {
@@ -453,7 +455,8 @@ Command add_bench_command(CLI::App& root) {
       ->transform(whole_number(0, 2147483647));
   cmd->add_flag("--skip-base", args->skip_base, "leave out the base and 1/8-size cases");
   cmd->add_option("--sizes", args->sizes,
-                  "particle counts of long drums to time (e.g. 1e5 1e6 1e7; at most a scene's "
+                  "particle counts of long drums to time (e.g. 1e5 1e6 1e7; each the nearest whole number of copies "
+                  "of the base bed, at least one; at most a scene's "
                   "40,000,000, engine::kMaxParticleCount)")
       ->transform(whole_number(1, engine::kMaxParticleCount));
   cmd->add_option("--concurrent", args->concurrent,

@@ -826,8 +826,9 @@ TEST(CliBench, ShortJsonBenchmark) {
   const long long full_count = dry_run(scene, cwd.path()).at("particles").at("count").get<long long>();
   const long long half_count = dry_run(half_file, cwd.path()).at("particles").at("count").get<long long>();
   fs::remove(half_file);
-  // With a long drum of two copies of the bed too, which is timed with at least 50 steps
-  // and at most 3 repeats: each case says what it timed.
+  // With a long drum of two copies of the bed too, which is timed with at most 3 repeats
+  // and never more steps than --steps asks for (a floor of 50 once ran it 50 for --steps
+  // 20): each case says what it timed.
   const Outcome o = tumbler({"bench", "--base-case", scene, "--steps", "20", "--repeats", "4", "--json",
                              "--settle-time", "0.001", "--threads", "2", "--sizes", std::to_string(2 * full_count)},
                             cwd.path());
@@ -845,7 +846,7 @@ TEST(CliBench, ShortJsonBenchmark) {
   EXPECT_LT(half_count, full_count / 4);  // an eighth of the volume at the same fill
   for (int k = 0; k < 3; ++k) {
     const json& c = j["cases"][k];
-    EXPECT_EQ(c.at("steps_per_repeat").get<long long>(), k < 2 ? 20 : 50) << k;
+    EXPECT_EQ(c.at("steps_per_repeat").get<long long>(), 20) << k;
     EXPECT_EQ(c.at("repeats").get<int>(), k < 2 ? 4 : 3) << k;
     EXPECT_GT(c.at("us_per_step_median").get<double>(), 0.0);
     EXPECT_GE(c.at("us_per_step_median").get<double>(), c.at("us_per_step_min").get<double>());
