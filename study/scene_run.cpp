@@ -189,8 +189,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
         p.phase_end = scene.settling.max_time;
         p.steps = so_far.steps;
         p.steps_per_second = so_far.steps / std::max(1e-9, so_far.wall_seconds);
-        p.eta_seconds = (scene.settling.max_time - so_far.simulated_time) / dt /
-                        std::max(1e-9, p.steps_per_second);
+        // Not below 0: the last look may be a step past max_time's rounding ("ETA <= -0 s").
+        p.eta_seconds = std::max(0.0, (scene.settling.max_time - so_far.simulated_time) / dt /
+                                          std::max(1e-9, p.steps_per_second));
         options.on_progress(p);
       });
       r.timings.settle_simulated = settle.simulated_time;
@@ -212,6 +213,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
     }
     const auto t_mix = Clock::now();
     const long long s_mix = resumed ? resumed->mixing_start_step : sim->step_count();
+    // The rate shown is this run's: a point continued from a checkpoint has s_mix in an
+    // earlier run, whose steps took none of this run's wall time (it showed 2.7x the rate).
+    const long long s_this_run = sim->step_count();
     MixingStopRule stop_rule(scene.mixing.stop_level, revolution, dt, resumed ? resumed->above_since : nan);
     // The engine checks its state every diagnostics.check_interval steps, which need not
     // divide the steps between samples: check here too, so that no sample (and no status
@@ -296,8 +300,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
         p.phase_end = scene.time.t_max;
         p.lacey = m;
         p.steps = sim->step_count() - s_mix;
-        p.steps_per_second = p.steps / std::max(1e-9, wall);
-        p.eta_seconds = (scene.time.t_max - sim->time()) / dt / std::max(1e-9, p.steps_per_second);
+        p.steps_per_second = static_cast<double>(sim->step_count() - s_this_run) / std::max(1e-9, wall);
+        p.eta_seconds =
+            std::max(0.0, (scene.time.t_max - sim->time()) / dt / std::max(1e-9, p.steps_per_second));
         options.on_progress(p);
       }
     }
