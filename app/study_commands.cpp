@@ -358,9 +358,12 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
     // A shard's table would be partial: `tumbler report` gathers every shard's points.
     if (!a.quiet) {
       // The command as it must be typed: the cache given on this command line too.
+      // The command as it must be typed: the cache and output directory given on this
+      // command line too.
       const std::string cache = a.cache.empty() ? "" : " --cache '" + a.cache + "'";
-      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s%s` gathers all shards\n",
-                   st.shard.first, st.shard.second, a.study.c_str(), cache.c_str());
+      const std::string out = a.out.empty() ? "" : " --out '" + a.out + "'";
+      std::fprintf(stderr, "shard %d/%d done; `tumbler report %s%s%s` gathers all shards\n",
+                   st.shard.first, st.shard.second, a.study.c_str(), cache.c_str(), out.c_str());
     }
     return kExitOk;
   }
@@ -588,8 +591,8 @@ struct ConfirmArgs {
 void print_designs(const char* what, const study::Study& s, const std::vector<study::DesignSummary>& ds) {
   std::fprintf(stderr, "%s:\n", what);
   for (const study::DesignSummary& d : ds) {
-    std::fprintf(stderr, "  %s  %s (mean of %d seeds)\n", study::describe(s, d.values).c_str(),
-                 study::objective_text(s.objective, d.mean).c_str(), d.finite);
+    std::fprintf(stderr, "  %s  %s (mean of %d seed%s)\n", study::describe(s, d.values).c_str(),
+                 study::objective_text(s.objective, d.mean).c_str(), d.finite, d.finite == 1 ? "" : "s");
   }
 }
 

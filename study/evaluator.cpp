@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "engine/backends.hpp"
+#include "study/drivers.hpp"  // describe(): a point by its parameters in messages
 #include "engine/errors.hpp"
 #include "study/interrupt.hpp"
 #include "study/scene_run.hpp"
@@ -131,13 +132,13 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     e.evaluated = false;
   } else {
     if (interrupt_requested()) {
-      throw Interrupted(signal_name(interrupt_signal()) + " had arrived when point " + e.cache_key +
-                        " (seed " + std::to_string(p.seed) + ") was due; it was not started");
+      throw Interrupted(signal_name(interrupt_signal()) + " had arrived when point " + describe(study_, p.values) +
+                        " (seed " + std::to_string(p.seed) + ", key " + e.cache_key + ") was due; it was not started");
     }
     if (std::chrono::steady_clock::now().time_since_epoch().count() >=
         stop_at_.load(std::memory_order_relaxed)) {
-      throw StopTimeReached("the stop time had passed when point " + e.cache_key + " (seed " +
-                            std::to_string(p.seed) + ") was due; it was not started");
+      throw StopTimeReached("the stop time had passed when point " + describe(study_, p.values) + " (seed " +
+                            std::to_string(p.seed) + ", key " + e.cache_key + ") was due; it was not started");
     }
     {
       std::lock_guard<std::mutex> guard(mutex_);

@@ -317,6 +317,9 @@ TEST(StudyCli, StopAfterStartsNoPointLaterAndExitsFour) {
   EXPECT_EQ(stopped.code, 4) << stopped.err;
   EXPECT_NE(stopped.err.find("stopped by --stop-after 0 s"), std::string::npos) << stopped.err;
   EXPECT_NE(stopped.err.find("Run the same command again to continue"), std::string::npos) << stopped.err;
+  // The point not started is named by its parameters (the smoke sweep's first: L_b/L = 0.5,
+  // N_b = 2), not by its cache key alone.
+  EXPECT_NE(stopped.err.find("when point L_b/L=0.5 N_b=2 (seed "), std::string::npos) << stopped.err;
   EXPECT_TRUE(cache_files(tmp.path / "cache").empty());
   EXPECT_FALSE(fs::exists(tmp.path / "report" / "evaluations.csv"));
 
@@ -441,9 +444,15 @@ TEST(StudyCli, BadStudyFilesExitTwoAndWriteNothing) {
 TEST(StudyCli, ShardsThenReportGatherEveryPoint) {
   TempDir tmp;
   for (const char* shard : {"0/2", "1/2"}) {
-    const Outcome o = run("sweep '" + kStudy + "' --cache cache --shard " + shard + " --threads 1", tmp.path);
+    // The second shard names an output directory: the hint to report carries it too.
+    const bool out = std::string(shard) == "1/2";
+    const Outcome o = run("sweep '" + kStudy + "' --cache cache --shard " + shard + " --threads 1" +
+                              (out ? " --out gathered" : ""),
+                          tmp.path);
     ASSERT_EQ(o.code, 0) << o.err;
-    EXPECT_NE(o.err.find("`tumbler report " + kStudy + " --cache 'cache'` gathers all shards"), std::string::npos)
+    EXPECT_NE(o.err.find("`tumbler report " + kStudy + " --cache 'cache'" + (out ? " --out 'gathered'" : "") +
+                         "` gathers all shards"),
+              std::string::npos)
         << o.err;
     if (std::string(shard) == "0/2") {
       // Half the points are in: the report counts both kinds.
