@@ -189,6 +189,22 @@ std::string PointCache::path_for(const engine::Scene& scene) const {
   return (fs::path(dir_) / (cache_key(scene) + ".h5")).string();
 }
 
+namespace {
+// `why` (a CorruptResult's text or a mismatch, which name the file) for a message that
+// names the file itself: "result file 'P': file 'P' is damaged: ..." -> "the file is
+// damaged: ...".
+std::string reason_without_path(std::string why, const std::string& path) {
+  for (const std::string& prefix : {"result file '" + path + "': ", "cache file '" + path + "': "}) {
+    if (why.rfind(prefix, 0) == 0) why.erase(0, prefix.size());
+  }
+  const std::string named = "file '" + path + "'";
+  for (std::size_t at = why.find(named); at != std::string::npos; at = why.find(named, at)) {
+    why.replace(at, named.size(), "the file");
+  }
+  return why;
+}
+}  // namespace
+
 CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool stop_on_corrupt) const {
   const std::string canonical = canonical_scene_json(scene);
   const std::string key = key_of_scene(scene, canonical);
@@ -217,14 +233,26 @@ CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool 
 
     CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
     if (stop_on_corrupt) {
+      // The error names the file already: its reason without the path again.
+      const std::string reason = reason_without_path(why, path);
+      if (read_only) {
+        throw engine::InputError(path, "",
+                                 "expected a valid cache record: " + reason +
+                                     ". It was left in place and no table was written: move it out "
+                                     "of the cache (or delete it) and run again, or run with "
+                                     "--quarantine-corrupt, which lists its point as missing (a study "
+                                     "command with it moves such files to '" +
+                                     (fs::path(dir_) / "quarantine").string() +
+                                     "' and evaluates their points again)");
+      }
       throw engine::InputError(path, "",
-                               "expected a valid cache record: " + why +
+                               "expected a valid cache record: " + reason +
                                    ". It was left in place and its point was not evaluated (nor any "
                                    "point not started yet): move it out of the cache (or delete "
                                    "it) and run again, or run with "
                                    "--quarantine-corrupt, which moves such files to '" +
                                    (fs::path(dir_) / "quarantine").string() +
-                                   "' and evaluates their points again (report: lists them as missing)");
+                                   "' and evaluates their points again");
     }
     if (read_only) {
       out.message = why + "; left in place (this look at the cache only reads it; the next study "

@@ -136,6 +136,13 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
               std::string::npos)
         << stop.err;
     EXPECT_NE(stop.err.find("--quarantine-corrupt"), std::string::npos) << stop.err;
+    // The file named once (its reason said "result file 'X': file 'X' is damaged"), and what
+    // was not done as this verb would have done it: report evaluates nothing anyway.
+    const std::string name = bad.filename().string();
+    EXPECT_EQ(stop.err.find(name), stop.err.rfind(name)) << stop.err;
+    EXPECT_NE(stop.err.find(std::string(verb) == "report" ? "no table was written" : "its point was not evaluated"),
+              std::string::npos)
+        << stop.err;
     EXPECT_EQ(cache_files(tmp.path / "cache").at(entries.begin()->first), truncated) << verb;
     EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u) << verb;
     EXPECT_FALSE(fs::exists(tmp.path / "cache" / "quarantine")) << verb;
