@@ -252,29 +252,46 @@ SearchSetup search_setup(const Study& s) {
 void check_search_setup(const Study& s) {
   if (s.driver != Driver::Optimise) return;
   SearchSetup su = search_setup(s);
-  // The local algorithms take their first steps start +- initial_step. Where that leaves
-  // the bounds, NLopt does not refuse: LN_BOBYQA moves the start inward to one step from
-  // the bound (Powell's rule; a start on the bound stays), LN_COBYLA and LN_SBPLX were seen
-  // to replace the step by a quarter of the range. Either way the search is not the one
-  // the study file asks for, so it is bad input here.
-  const bool bobyqa = su.opt.get_algorithm() == nlopt::LN_BOBYQA;
-  if (su.opt.get_algorithm() != nlopt::GN_DIRECT_L) {
+  // Where a local algorithm's first steps from the start would leave the bounds, NLopt
+  // does not refuse: it changes the search without a word, which the study file did not
+  // ask for, so that is bad input here. What NLopt 2.7 does (its first points recorded
+  // for each algorithm, session 35):
+  //   LN_BOBYQA    x +- h both; a start nearer a bound than h moves to one step from it
+  //                (Powell's rule), a start on a bound stays;
+  //   LN_COBYLA    x + h, or x - h where x + h is past the upper bound; the step shrinks
+  //                where both are past;
+  //   LN_SBPLX,    x + h, cut at the upper bound where it is past, or x - h where the
+  //   LN_NELDERMEAD start is within h/10 of the upper bound.
+  const nlopt::algorithm algorithm = su.opt.get_algorithm();
+  if (algorithm != nlopt::GN_DIRECT_L) {
     const std::vector<int> conts = continuous_indices(s);
     const std::vector<double> step = su.opt.get_initial_step_(su.x0);
     for (std::size_t k = 0; k < conts.size(); ++k) {
       const double x = su.x0[k], lo = su.lo[k], hi = su.hi[k], h = step[k];
       const double slack = 1e-12 * (hi - lo);  // a start and step that meet a bound exactly, rounded
-      const bool inside = x - h >= lo - slack && x + h <= hi + slack;
-      const bool kept_on_bound = bobyqa && ((x == lo && x + h <= hi + slack) || (x == hi && x - h >= lo - slack));
-      if (inside || kept_on_bound) continue;
-      char text[400];
+      const bool up = x + h <= hi + slack, down = x - h >= lo - slack;
+      const char* rule = nullptr;  // what the first steps need, where they do not have it
+      const char* change = nullptr;
+      if (algorithm == nlopt::LN_BOBYQA) {
+        if ((up && down) || (x == lo && up) || (x == hi && down)) continue;
+        rule = "start +- initial_step within the bounds, or the start on a bound and one step inside";
+        change = "move the start";
+      } else if (algorithm == nlopt::LN_COBYLA) {
+        if (up || down) continue;
+        rule = "start + initial_step or start - initial_step within the bounds";
+        change = "shrink the step";
+      } else {
+        if (up || (hi - x <= 0.1 * h && down)) continue;
+        rule = "start + initial_step within the bounds (or the start within a tenth of a step of the "
+               "upper bound and start - initial_step within them)";
+        change = "cut the step at the bound";
+      }
+      char text[600];
       std::snprintf(text, sizeof text,
-                    "expected start +- initial_step within the bounds of %s ([%.6g, %.6g]%s); "
-                    "start %.6g with step %.6g reaches %.6g (NLopt's %s would %s without a word)",
-                    s.parameters[conts[k]].name.c_str(), lo, hi,
-                    bobyqa ? ", or the start on a bound and one step inside" : "", x, h,
-                    x - h < lo ? x - h : x + h, s.optimise.algorithm.c_str(),
-                    bobyqa ? "move the start" : "replace the step");
+                    "expected %s for %s ([%.6g, %.6g]); start %.6g with step %.6g reaches %.6g "
+                    "(NLopt's %s would %s without a word)",
+                    rule, s.parameters[conts[k]].name.c_str(), lo, hi, x, h, up ? x - h : x + h,
+                    s.optimise.algorithm.c_str(), change);
       throw engine::InputError(s.file, s.optimise.start_given ? "/optimise/start" : "/optimise/initial_step",
                                text);
     }

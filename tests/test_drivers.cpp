@@ -93,23 +93,28 @@ TEST(Optimise, ASetupNloptRefusesIsBadInputBeforeAnyPoint) {
   EXPECT_NO_THROW(check_search_setup(ok));
 }
 
-// A start closer to a bound than its initial step: NLopt would not refuse it, but
-// LN_BOBYQA moves the start (to 0.2 + 0.2 here, one step inside) and LN_COBYLA replaces
-// the step, without a word; the study file asked for neither, so it is bad input naming
-// the start, or the step where the start is the default midpoint. LN_BOBYQA keeps a start
-// on a bound, so that one passes.
+// A start whose first steps would leave the bounds: NLopt does not refuse it but changes
+// the search without a word (LN_BOBYQA moves the start, LN_COBYLA shrinks the step,
+// LN_SBPLX and LN_NELDERMEAD cut it at the bound; their first points recorded with NLopt
+// 2.7.1 in session 35), so it is bad input naming the start, or the step where the start
+// is the default midpoint. Starts each algorithm takes as asked pass, on a bound too.
+// Bounds: L_b/L [0.2, 1], W_b/R [0.1, 0.9]; the default step is a quarter of the range.
 TEST(Optimise, AStartNearerABoundThanItsStepIsBadInput) {
   struct Case {
     const char* block;
     const char* field;  // "" where the setup is accepted
   };
   const Case cases[] = {
-      {R"("algorithm": "LN_BOBYQA", "start": [0.25, 0.5])", "/optimise/start"},  // default step 0.2
+      {R"("algorithm": "LN_BOBYQA", "start": [0.25, 0.5])", "/optimise/start"},  // moved to 0.4
+      {R"("algorithm": "LN_BOBYQA", "start": [1.0, 0.1], "initial_step": [0.1, 0.1])", ""},  // on bounds
+      {R"("algorithm": "LN_BOBYQA", "start": [0.4, 0.3], "initial_step": [0.2, 0.2])", ""},  // meets them exactly
       {R"("algorithm": "LN_COBYLA", "start": [0.6, 0.5], "initial_step": [0.1, 0.45])", "/optimise/start"},
-      {R"("algorithm": "LN_SBPLX", "initial_step": [0.1, 0.45])", "/optimise/initial_step"},
-      {R"("algorithm": "LN_COBYLA", "start": [1.0, 0.5], "initial_step": [0.1, 0.1])", "/optimise/start"},
-      {R"("algorithm": "LN_BOBYQA", "start": [1.0, 0.1], "initial_step": [0.1, 0.1])", ""},
-      {R"("algorithm": "LN_BOBYQA", "start": [0.4, 0.3], "initial_step": [0.2, 0.2])", ""},  // exactly at the bounds
+      {R"("algorithm": "LN_COBYLA", "start": [1.0, 0.5], "initial_step": [0.1, 0.1])", ""},   // steps down
+      {R"("algorithm": "LN_COBYLA", "start": [0.25, 0.5], "initial_step": [0.2, 0.2])", ""},  // steps up
+      {R"("algorithm": "LN_SBPLX", "initial_step": [0.1, 0.45])", "/optimise/initial_step"},  // 0.95 cut to 0.9
+      {R"("algorithm": "LN_SBPLX", "start": [1.0, 0.5], "initial_step": [0.1, 0.1])", ""},    // steps down
+      {R"("algorithm": "LN_NELDERMEAD", "start": [0.95, 0.5], "initial_step": [0.2, 0.2])", "/optimise/start"},
+      {R"("algorithm": "LN_NELDERMEAD", "start": [0.25, 0.5], "initial_step": [0.2, 0.2])", ""},
       {R"("algorithm": "GN_DIRECT_L", "start": [0.25, 0.5])", ""},  // a global search takes no step
   };
   for (const Case& c : cases) {
@@ -127,7 +132,7 @@ TEST(Optimise, AStartNearerABoundThanItsStepIsBadInput) {
     } catch (const engine::InputError& e) {
       EXPECT_EQ(e.file(), s.file);
       EXPECT_EQ(e.json_path(), c.field);
-      EXPECT_NE(std::string(e.what()).find("within the bounds of"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("without a word"), std::string::npos) << e.what();
     }
   }
 }
