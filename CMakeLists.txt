@@ -102,7 +102,7 @@ add_custom_target(tumbler_git_commit
   COMMAND ${CMAKE_COMMAND} -DGIT=${GIT_EXECUTABLE} -DSOURCE=${CMAKE_SOURCE_DIR}
           -DOUT=${CMAKE_BINARY_DIR}/generated/engine/git_commit.hpp -P ${CMAKE_SOURCE_DIR}/cmake/git_commit.cmake
   BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/engine/git_commit.hpp
-  COMMENT "Stamping the git commit")
+  COMMENT "Stamping the git commit" VERBATIM)
 
 add_subdirectory(engine)
 add_subdirectory(objectives)

@@ -282,8 +282,8 @@ void print_optimum(const study::Study& s, const study::OptimiseResult& r) {
 
 // Runs scripts/plot_study.py on the report in `dir`. The arguments go to the interpreter
 // as they are (posix_spawn, no shell): a study name or --out path holding a quote or a
-// `$(...)` is a name, never a command.
-int make_plots(const std::string& dir, const study::Study& s, bool quiet) {
+// `$(...)` is a name, never a command. Returns "" when the plots were drawn, else why not.
+std::string make_plots(const std::string& dir, const study::Study& s, bool quiet) {
   const std::string python = "/usr/bin/python3";
   const std::string script = std::string(TUMBLER_SOURCE_DIR) + "/scripts/plot_study.py";
   std::vector<std::string> args{python, script};
@@ -294,12 +294,19 @@ int make_plots(const std::string& dir, const study::Study& s, bool quiet) {
   for (std::string& x : args) argv.push_back(x.data());
   argv.push_back(nullptr);
   pid_t pid = 0;
-  if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) return -1;
+  if (const int rc = posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ); rc != 0) {
+    return "could not start " + python + ": " + std::strerror(rc) + " (python3-matplotlib, scripts/setup.sh)";
+  }
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return -1;
+    if (errno != EINTR) return std::string("lost the plot script: ") + std::strerror(errno);
   }
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (WIFSIGNALED(status)) return std::string("the plot script was stopped by ") + strsignal(WTERMSIG(status));
+  if (WEXITSTATUS(status) != 0) {
+    return "the plot script failed with exit status " + std::to_string(WEXITSTATUS(status)) +
+           " (its message above; python3-matplotlib missing?)";
+  }
+  return "";
 }
 
 int report_files(const StudyArgs& a, const study::Study& s, const DriverRun& run) {
@@ -307,9 +314,13 @@ int report_files(const StudyArgs& a, const study::Study& s, const DriverRun& run
   const study::ReportFiles f = study::write_report(s, run.evaluations, run.search, dir);
   if (!a.quiet) std::fprintf(stderr, "wrote %s, %s, %s\n", f.evaluations_csv.c_str(),
                              f.evaluations_h5.c_str(), f.curves_csv.c_str());
-  if (!a.no_plots && make_plots(dir, s, a.quiet) != 0) {
-    std::fprintf(stderr, "tumbler: the plots could not be drawn (python3-matplotlib?)\n");
-    return kExitFailed;
+  if (!a.no_plots) {
+    const std::string why = make_plots(dir, s, a.quiet);
+    if (!why.empty()) {
+      std::fprintf(stderr, "tumbler: the tables are written, the plots not: %s\n", why.c_str());
+      // Ctrl-C reaches the script too: the command was interrupted, not the plots broken.
+      return study::interrupt_requested() ? kExitStopped : kExitFailed;
+    }
   }
   return kExitOk;
 }

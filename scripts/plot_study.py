@@ -13,11 +13,11 @@ naming each file written):
   contour_N_b_<n>.png       objective over (L_b/L, W_b/R) per baffle count (contour.png
                             where N_b is not a parameter), where the points span an area
                             (at least 4 points, not on one line)
+  stability_map.png         where the time step varies: each run at (dt/dt_H, Y), marked
+                            by how it ended (survived, or the instability that stopped it)
 The objective is drawn as the commands print it: times in s, and for the objective k the
 rate k itself in 1/s (the table's objective column holds -k, what the optimiser
 minimises), best being the largest.
-  stability_map.png         where the time step varies: each run at (dt/dt_H, Y), marked
-                            by how it ended (survived, or the instability that stopped it)
 """
 import csv
 import math
@@ -63,12 +63,12 @@ def objective_axis(rows):
 
     The table's objective column is what the optimiser minimises; for k (the fitted mixing
     rate, larger mixes faster) that is -k. The plots show k itself, as the commands print
-    it (from k_per_s, or -objective for a table without that column)."""
+    it."""
     name = rows[0]["objective_name"] if rows else "objective"
     if name == "k":
-        values = [number(r["k_per_s"]) if r.get("k_per_s") not in (None, "") else -number(r["objective"])
-                  for r in rows]
-        return values, "k [1/s]", True
+        # -objective, not k_per_s: a failed fit leaves the objective empty (NaN, drawn as
+        # failed) while k_per_s still holds the fit's unusable k.
+        return [-number(r["objective"]) for r in rows], "k [1/s]", True
     return [number(r["objective"]) for r in rows], f"{name} [s]", False
 
 
@@ -83,9 +83,15 @@ def best_so_far(values, usable, larger_is_better):
 
 
 def curve_label(row, params):
-    """'#3 L_b/L=0.75 W_b/R=0.5': the evaluation's index and its parameter values."""
-    values = " ".join(f"{p}={row[p]}" for p in params if row.get(p) not in (None, ""))
-    return f"#{row['index']} {values}".strip()
+    """'#3 L_b/L=0.75 W_b/R=0.5 seed 2': the evaluation's index, its parameter values to
+    four significant digits (a label as the table holds them, such as an arrangement,
+    as it is) and its seed."""
+    def shown(text):
+        v = number(text)
+        return f"{v:.4g}" if math.isfinite(v) else text
+    values = " ".join(f"{p}={shown(row[p])}" for p in params if row.get(p) not in (None, ""))
+    seed = f" seed {row['seed']}" if row.get("seed") not in (None, "") else ""
+    return f"#{row['index']} {values}{seed}".replace("  ", " ").strip()
 
 
 def main(out_dir, study, quiet=False):
@@ -112,10 +118,11 @@ def main(out_dir, study, quiet=False):
     ax.set_ylabel("Lacey index M")
     ax.set_title(f"{study}: mixing curves")
     if len(by_index) <= 12 and by_index:
-        ax.legend(fontsize=7, ncol=2)
+        # Beside the axes, so long labels are neither clipped nor over the curves.
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     written.append(os.path.join(out_dir, "mixing_curves.png"))
-    fig.savefig(written[-1], dpi=120)
+    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
     plt.close(fig)
 
     ok = [r["status"] in ("ok", "censored") and math.isfinite(v) for r, v in zip(rows, y)]

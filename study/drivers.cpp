@@ -356,8 +356,9 @@ SearchResult run_search(const Study& s, Evaluator& ev, int level_index,
           ev.evaluate({values, s.base_seed + static_cast<std::uint64_t>(r), level_index});
       if (on_evaluation) on_evaluation(e);
       missing = missing || !e.evaluated;
-      if (e.result.status == RunStatus::Censored) ++censored;
       if (std::isfinite(e.objective)) {
+        // Only runs whose extrapolation entered the mean: a failed fit has no objective.
+        if (e.result.status == RunStatus::Censored) ++censored;
         sum += e.objective;
         ++finite;
       }

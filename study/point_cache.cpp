@@ -238,12 +238,14 @@ CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool 
       if (read_only) {
         throw engine::InputError(path, "",
                                  "expected a valid cache record: " + reason +
-                                     ". It was left in place and no table was written: move it out "
-                                     "of the cache (or delete it) and run again, or run with "
-                                     "--quarantine-corrupt, which lists its point as missing (a study "
-                                     "command with it moves such files to '" +
+                                     ". It was left in place and nothing was written: move it out "
+                                     "of the cache (or delete it) and run again; `report "
+                                     "--quarantine-corrupt` lists its point as missing, and the "
+                                     "study's own command (optimise, sweep or sample) with "
+                                     "--quarantine-corrupt moves such files to '" +
                                      (fs::path(dir_) / "quarantine").string() +
-                                     "' and evaluates their points again)");
+                                     "' and evaluates their points again, as confirm needs before "
+                                     "it can choose the best designs");
       }
       throw engine::InputError(path, "",
                                "expected a valid cache record: " + reason +

@@ -140,7 +140,7 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
     // was not done as this verb would have done it: report evaluates nothing anyway.
     const std::string name = bad.filename().string();
     EXPECT_EQ(stop.err.find(name), stop.err.rfind(name)) << stop.err;
-    EXPECT_NE(stop.err.find(std::string(verb) == "report" ? "no table was written" : "its point was not evaluated"),
+    EXPECT_NE(stop.err.find(std::string(verb) == "report" ? "nothing was written" : "its point was not evaluated"),
               std::string::npos)
         << stop.err;
     EXPECT_EQ(cache_files(tmp.path / "cache").at(entries.begin()->first), truncated) << verb;
