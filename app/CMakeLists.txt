@@ -7,6 +7,7 @@ add_executable(tumbler
   progress_printer.cpp
   backend_option.cpp
   output_directory.cpp
+  json_output.cpp
   study_commands.cpp
   mpi_launch_check.cpp
   parse_error.cpp

@@ -23,6 +23,8 @@
 #include "app/backend_option.hpp"
 #include "app/bench_scenes.hpp"
 #include "app/commands.hpp"
+#include "app/json_output.hpp"
+#include "app/output_directory.hpp"
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "engine/json_file.hpp"
@@ -57,6 +59,7 @@ struct BenchArgs {
   std::vector<int> concurrent;
   bool phases = false;
   std::string fidelity;  // "": the base case as written
+  std::string out;  // --out: also DIR/bench.json
 };
 
 struct Figure {
@@ -205,8 +208,7 @@ engine::Scene scene_at_fidelity(const std::string& file, const std::string& leve
   return engine::scene_from_json(study::apply_fidelity(level, user, file), file);
 }
 
-void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
-  if (a.json) {
+nlohmann::json figures_json(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
     nlohmann::json j;
     j["backend"] = engine::to_string(backend);
     j["threads"] = omp_get_max_threads();
@@ -232,7 +234,15 @@ void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backe
         j["cases"].back()["phases"].push_back({{"name", p.name}, {"value", p.value}, {"unit", p.unit}});
       }
     }
-    std::cout << j.dump(2) << "\n";
+    return j;
+}
+
+void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
+  if (!a.out.empty()) {
+    std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "bench.json", figures_json(figures, a, backend)).c_str());
+  }
+  if (a.json) {
+    std::cout << figures_json(figures, a, backend).dump(2) << "\n";
     return;
   }
   std::printf("backend %s, %lld steps x %d repeats (median; min, max)\n", engine::to_string(backend),
@@ -272,6 +282,7 @@ engine::CellOrder cell_order_of(const BenchArgs& a) {
 }
 
 int bench(const BenchArgs& a) {
+  if (!a.out.empty()) check_output_directory(a.out, "command line", "--out");  // before minutes of timing
   apply_threads(a.threads);
   const engine::Backend backend = resolve_backend(a.backend);
   const bool cuda = backend == engine::Backend::Cuda;
@@ -411,6 +422,8 @@ Command add_bench_command(CLI::App& root) {
   auto args = std::make_shared<BenchArgs>();
   CLI::App* cmd = root.add_subcommand("bench", "Per-step latency and particle-steps per second");
   cmd->add_flag("--json", args->json, "print the figures as JSON");
+  cmd->add_option("--out", args->out, "also write the figures as JSON to DIR/bench.json")
+      ->transform(non_empty_path());
   cmd->add_option("--steps", args->steps, "steps per timed repeat (default 2000; a long drum of --sizes takes fewer)")->transform(whole_number(1, 1000000000000LL));
   cmd->add_option("--repeats", args->repeats, "timed repeats, the median reported (default 5; --sizes take at most 3)")
       ->transform(whole_number(1, 1000000));

@@ -8,6 +8,8 @@
 
 #include "app/backend_option.hpp"
 #include "app/commands.hpp"
+#include "app/json_output.hpp"
+#include "app/output_directory.hpp"
 #include "engine/scene_file.hpp"
 #include "engine/validation/validation_cases.hpp"
 #include "study/fidelity_levels.hpp"
@@ -22,6 +24,7 @@ struct ValidateArgs {
   bool json = false;
   int threads = 0;
   std::string repose_scene;  // set: measure the dynamic angle of repose of this scene instead
+  std::string out;  // --out: also DIR/validation.json (DIR/repose.json with --repose)
 };
 
 // The dynamic angle of repose of one revolution (engine::validation's protocol): a
@@ -31,16 +34,18 @@ int repose(const ValidateArgs& a) {
   const auto m = engine::validation::revolution_angle_of_repose(s, resolve_backend(a.backend));
   const bool measured = std::isfinite(m.angle_degrees);
   const auto revolutions = [](std::size_t k) { return 0.6 + 0.1 * static_cast<double>(k); };  // of sample k
+  nlohmann::json j = {{"scene", s.name}, {"device", m.device}, {"particles", s.particles.count},
+                      {"min_columns", m.min_columns}};
+  // A sample without a fitted surface is null (JSON has no NaN), and so is the mean then.
+  j["angle_degrees"] = measured ? nlohmann::json(m.angle_degrees) : nlohmann::json(nullptr);
+  for (std::size_t k = 0; k < m.samples.size(); ++k) {
+    j["samples"].push_back({{"revolutions", revolutions(k)},
+                            {"angle_degrees", std::isfinite(m.samples[k]) ? nlohmann::json(m.samples[k])
+                                                                           : nlohmann::json(nullptr)}});
+  }
+  // Only a measurement is written: a failed one exits 1 and leaves no file.
+  if (!a.out.empty() && measured) std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "repose.json", j).c_str());
   if (a.json) {
-    nlohmann::json j = {{"scene", s.name}, {"device", m.device}, {"particles", s.particles.count},
-                        {"min_columns", m.min_columns}};
-    // A sample without a fitted surface is null (JSON has no NaN), and so is the mean then.
-    j["angle_degrees"] = measured ? nlohmann::json(m.angle_degrees) : nlohmann::json(nullptr);
-    for (std::size_t k = 0; k < m.samples.size(); ++k) {
-      j["samples"].push_back({{"revolutions", revolutions(k)},
-                              {"angle_degrees", std::isfinite(m.samples[k]) ? nlohmann::json(m.samples[k])
-                                                                             : nlohmann::json(nullptr)}});
-    }
     std::cout << j.dump(2) << "\n";
   } else {
     for (std::size_t k = 0; k < m.samples.size(); ++k) {
@@ -68,6 +73,7 @@ int repose(const ValidateArgs& a) {
 }
 
 int validate(const ValidateArgs& a) {
+  if (!a.out.empty()) check_output_directory(a.out, "command line", "--out");  // before anything runs
   apply_threads(a.threads);
   if (!a.repose_scene.empty()) return repose(a);
   // The base case's errors are its file's, before any case runs.
@@ -75,18 +81,19 @@ int validate(const ValidateArgs& a) {
   const auto cases = engine::validation::run_all(resolve_backend(a.backend), a.base_case);
   bool all = true;
   for (const auto& c : cases) all = all && c.pass;
+  nlohmann::json j = nlohmann::json::array();
+  for (const auto& c : cases) {
+    j.push_back({{"name", c.name},
+                 {"quantity", c.quantity},
+                 {"expected", c.expected},
+                 {"measured", c.measured},
+                 {"tolerance", c.tolerance},
+                 {"tolerance_is_relative", c.relative},
+                 {"reference", c.reference},
+                 {"pass", c.pass}});
+  }
+  if (!a.out.empty()) std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "validation.json", j).c_str());
   if (a.json) {
-    nlohmann::json j = nlohmann::json::array();
-    for (const auto& c : cases) {
-      j.push_back({{"name", c.name},
-                   {"quantity", c.quantity},
-                   {"expected", c.expected},
-                   {"measured", c.measured},
-                   {"tolerance", c.tolerance},
-                   {"tolerance_is_relative", c.relative},
-                   {"reference", c.reference},
-                   {"pass", c.pass}});
-    }
     std::cout << j.dump(2) << "\n";
   } else {
     // The text columns as wide as their longest entry, so every row lines up.
@@ -114,6 +121,9 @@ Command add_validate_command(CLI::App& root) {
   auto args = std::make_shared<ValidateArgs>();
   CLI::App* cmd = root.add_subcommand("validate", "Run the physics validation cases");
   cmd->add_flag("--json", args->json, "print the table as JSON");
+  cmd->add_option("--out", args->out,
+                  "also write the table as JSON to DIR/validation.json (DIR/repose.json with --repose)")
+      ->transform(non_empty_path());
   cmd->add_option("--base-case", args->base_case,
                   "the base case's scene file (default studies/base_case.json); its particle count and "
                   "time-step criteria are checked against SPEC §5's numbers, so any other scene fails those cases")->check(CLI::ExistingFile);

@@ -570,6 +570,15 @@ TEST(CliValidate, JsonTableAllPass) {
                                  c["tolerance_is_relative"].get<bool>(), c["pass"].get<bool>());
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));
+  // --out writes the same table, whatever is printed (the cases are deterministic).
+  const Outcome written = tumbler({"validate", "--threads", "2", "--out", "v"}, cwd.path());
+  EXPECT_EQ(written.code, 0) << written;
+  EXPECT_TRUE(contains(written.out, "all cases pass")) << written;
+  EXPECT_EQ(json::parse(slurp(cwd / "v" / "validation.json")), j);
+  // An --out that is a file is bad input before any case runs.
+  const Outcome bad = tumbler({"validate", "--out", (cwd / "v" / "validation.json").string()}, cwd.path());
+  EXPECT_EQ(bad.code, 2) << bad;
+  EXPECT_TRUE(contains(bad.err, "--out: expected an output directory")) << bad;
 }
 
 // `validate --repose` on a drum too narrow for the protocol: 2R = 8.8 mm splits into one
@@ -585,8 +594,10 @@ TEST(CliValidate, ReposeWithoutAFittableSurfaceFailsAndSaysWhy) {
   narrow["drum"] = {{"radius", 0.0044}, {"length", 0.06}};
   narrow["particles"]["fill"] = 0.1;
   write_text(scene, narrow.dump());
-  const Outcome o = tumbler({"validate", "--repose", scene.string(), "--json", "--threads", "2"}, cwd.path());
+  const Outcome o = tumbler({"validate", "--repose", scene.string(), "--json", "--threads", "2", "--out", "r"},
+                            cwd.path());
   EXPECT_EQ(o.code, 1) << o;
+  EXPECT_FALSE(fs::exists(cwd / "r" / "repose.json")) << "a failed measurement leaves no file";
   EXPECT_TRUE(contains(o.err, scene.string() + ": no dynamic angle of repose")) << o;
   json j;
   ASSERT_NO_THROW(j = json::parse(o.out)) << o;
@@ -854,6 +865,16 @@ TEST(CliBench, ShortJsonBenchmark) {
     EXPECT_GT(c.at("particle_steps_per_second").get<double>(), 0.0);
   }
   EXPECT_TRUE(dir_is_empty(cwd.path()));
+  // --out: the same figures as --json, in DIR/bench.json, the table printed as usual.
+  const Outcome out = tumbler({"bench", "--base-case", scene, "--steps", "5", "--repeats", "1", "--settle-time",
+                               "0.001", "--threads", "2", "--out", "b"},
+                              cwd.path());
+  ASSERT_EQ(out.code, 0) << out;
+  EXPECT_TRUE(contains(out.out, "backend cpu, 5 steps x 1 repeats")) << out;
+  const json b = json::parse(slurp(cwd / "b" / "bench.json"));
+  EXPECT_EQ(b.at("steps_per_repeat").get<long long>(), 5);
+  ASSERT_EQ(b.at("cases").size(), 2u);  // the base case and its 1/8-size case
+  EXPECT_EQ(b["cases"][0].at("particles").get<long long>(), full_count);
 }
 
 // A base case too small for the 1/8-size case: exit 2 naming the base-case file, the
