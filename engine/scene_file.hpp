@@ -24,7 +24,9 @@
 //   fails over a stale derived value.
 // - "numerics": "force_precision" "double" (default) or "float": the precision of each
 //   contact's kinematics and force law (positions, velocities, time and history stay
-//   double). The CUDA backend refuses "float" for now (engine/backends.cpp).
+//   double). The CUDA backend runs it on the graph and plain step paths at the default
+//   register budget, and refuses it with --pooled, on the persistent path and at 6 or 8
+//   blocks per SM (engine/cuda/cuda_simulation.cu).
 // - "diagnostics": "max_stability_number" (default 1) is the run-time limit on a grain's
 //   leap-frog stability number (engine/physics/stability.hpp).
 // - "fidelity": the name of the study fidelity level the scene was resolved at (a label
