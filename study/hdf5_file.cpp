@@ -370,9 +370,20 @@ std::vector<hsize_t> Dataset::dims() const {
   return space.dims();
 }
 
+// An object creation property list of class `cls` (group, dataset, file) without the
+// access, modification, change and birth times HDF5 stores by default: the same content
+// gives the same bytes, so a report regenerated from the same cache leaves a tracked
+// evaluations.h5 as it was (and a record's only clock is its finished_utc attribute).
+static Handle untimed(hid_t cls, const std::string& object) {
+  Handle p(H5Pcreate(cls), H5Pclose);
+  if (!p.valid() || H5Pset_obj_track_times(p.get(), false) < 0) throw_error("H5Pset_obj_track_times", "", object);
+  return p;
+}
+
 Group Group::create_group(const std::string& name) {
   const std::string object = child_path(name);
-  Handle g(H5Gcreate2(id(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  Handle gcpl = untimed(H5P_GROUP_CREATE, object);
+  Handle g(H5Gcreate2(id(), name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
   if (!g.valid()) fail("H5Gcreate2", object);
   return Group(std::move(g), file_, object);
 }
@@ -402,7 +413,8 @@ Dataset Group::write_array(const std::string& name, const T* data,
                            const std::vector<hsize_t>& dims) {
   const std::string object = child_path(name);
   Dataspace space = Dataspace::simple(dims);
-  Handle d(H5Dcreate2(id(), name.c_str(), Type<T>::file(), space.id(), H5P_DEFAULT, H5P_DEFAULT,
+  Handle dcpl = untimed(H5P_DATASET_CREATE, object);
+  Handle d(H5Dcreate2(id(), name.c_str(), Type<T>::file(), space.id(), H5P_DEFAULT, dcpl.get(),
                       H5P_DEFAULT),
            H5Dclose);
   if (!d.valid()) fail("H5Dcreate2", object);
@@ -508,7 +520,8 @@ Handle strong_close_fapl(const std::string& path) {
 File File::create(const std::string& path) {
   silence_errors();
   Handle fapl = strong_close_fapl(path);
-  Handle f(H5Fcreate(path.c_str(), H5F_ACC_EXCL, H5P_DEFAULT, fapl.get()), H5Fclose);
+  Handle fcpl = untimed(H5P_FILE_CREATE, "/");
+  Handle f(H5Fcreate(path.c_str(), H5F_ACC_EXCL, fcpl.get(), fapl.get()), H5Fclose);
   if (!f.valid()) throw_error("H5Fcreate", path, "/");
   return File(std::move(f), path, "/");
 }
@@ -521,7 +534,8 @@ File File::create_in_memory(const std::string& path) {
   // A unique name: HDF5 identifies open files by name, and two writers of one path (two
   // threads storing the same point) must not meet.
   const std::string name = temp_sibling_path(path) + ".mem";
-  Handle f(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
+  Handle fcpl = untimed(H5P_FILE_CREATE, "/");
+  Handle f(H5Fcreate(name.c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get()), H5Fclose);
   if (!f.valid()) throw_error("H5Fcreate (in memory)", path, "/");
   return File(std::move(f), path, "/");
 }

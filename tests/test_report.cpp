@@ -67,3 +67,31 @@ TEST(Report, AxialColumnsComeLastAndAreEmptyForOldRecords) {
   std::error_code ec;
   fs::remove_all(dir, ec);
 }
+
+// The same evaluations give the same evaluations.h5, byte for byte, whenever the report is
+// written: HDF5 stores no object times in it (it did, so every regeneration of a tracked
+// report changed its file). Two reports 1.1 s apart, past the times' 1 s resolution.
+TEST(Report, TheSameEvaluationsGiveTheSameBytes) {
+  const fs::path dir = fs::temp_directory_path() /
+                       ("tumbler_report_bytes_" + std::to_string(::getpid()) + "_" +
+                        std::to_string(std::random_device{}()));
+  study::Study s;
+  s.name = "report_bytes";
+  std::vector<study::Evaluation> ev(2);
+  for (auto& e : ev) e.evaluated = true;
+  ev[0].result.axial.present = true;
+  ev[0].result.axial.convective_share = 0.5;
+  auto bytes = [](const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  study::write_report(s, ev, {-1, -1}, (dir / "a").string());
+  usleep(1100000);
+  study::write_report(s, ev, {-1, -1}, (dir / "b").string());
+  const std::string a = bytes(dir / "a" / "evaluations.h5"), b = bytes(dir / "b" / "evaluations.h5");
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(a == b);
+  fs::remove_all(dir);
+}
