@@ -238,9 +238,6 @@ nlohmann::json figures_json(const std::vector<Figure>& figures, const BenchArgs&
 }
 
 void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
-  if (!a.out.empty()) {
-    std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "bench.json", figures_json(figures, a, backend)).c_str());
-  }
   if (a.json) {
     std::cout << figures_json(figures, a, backend).dump(2) << "\n";
     return;
@@ -412,6 +409,11 @@ int bench(const BenchArgs& a) {
   if (cuda && !a.json) {
     std::printf("device copy bandwidth (cudaMemcpy, read + write): %.3e bytes/s\n",
                 engine::cuda_copy_bandwidth());
+  }
+  // Printed first, written second: a file that cannot be written loses no figure.
+  if (!a.out.empty()) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "bench.json", figures_json(figures, a, backend)).c_str());
   }
   return kExitOk;
 }

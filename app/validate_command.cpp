@@ -43,8 +43,6 @@ int repose(const ValidateArgs& a) {
                             {"angle_degrees", std::isfinite(m.samples[k]) ? nlohmann::json(m.samples[k])
                                                                            : nlohmann::json(nullptr)}});
   }
-  // Only a measurement is written: a failed one exits 1 and leaves no file.
-  if (!a.out.empty() && measured) std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "repose.json", j).c_str());
   if (a.json) {
     std::cout << j.dump(2) << "\n";
   } else {
@@ -60,6 +58,10 @@ int repose(const ValidateArgs& a) {
                   m.device.c_str(), static_cast<long long>(s.particles.count), m.angle_degrees);
     }
   }
+  // Printed first, written second: a file that cannot be written loses no figure. A failed
+  // measurement is written too (angle_degrees null), so no earlier run's file is left
+  // looking like this one's.
+  if (!a.out.empty()) std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "repose.json", j).c_str());
   if (!measured) {
     // Not a number to compare backends with: the measurement failed on this scene.
     std::fprintf(stderr,
@@ -92,7 +94,6 @@ int validate(const ValidateArgs& a) {
                  {"reference", c.reference},
                  {"pass", c.pass}});
   }
-  if (!a.out.empty()) std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "validation.json", j).c_str());
   if (a.json) {
     std::cout << j.dump(2) << "\n";
   } else {
@@ -111,6 +112,11 @@ int validate(const ValidateArgs& a) {
                   c.expected, c.measured, tol, c.pass ? "yes" : "NO");
     }
     std::printf("%s\n", all ? "all cases pass" : "SOME CASES FAIL");
+  }
+  // Printed first, written second: a file that cannot be written loses no figure.
+  if (!a.out.empty()) {
+    std::fflush(stdout);
+    std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "validation.json", j).c_str());
   }
   return all ? kExitOk : kExitFailed;
 }

@@ -597,7 +597,9 @@ TEST(CliValidate, ReposeWithoutAFittableSurfaceFailsAndSaysWhy) {
   const Outcome o = tumbler({"validate", "--repose", scene.string(), "--json", "--threads", "2", "--out", "r"},
                             cwd.path());
   EXPECT_EQ(o.code, 1) << o;
-  EXPECT_FALSE(fs::exists(cwd / "r" / "repose.json")) << "a failed measurement leaves no file";
+  // --out writes the failed measurement too (angle null): no earlier file is left
+  // looking like this run's.
+  EXPECT_TRUE(json::parse(slurp(cwd / "r" / "repose.json")).at("angle_degrees").is_null()) << o;
   EXPECT_TRUE(contains(o.err, scene.string() + ": no dynamic angle of repose")) << o;
   json j;
   ASSERT_NO_THROW(j = json::parse(o.out)) << o;
