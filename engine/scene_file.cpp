@@ -349,6 +349,25 @@ void read_baffles(const Block& root, Scene& s) {
       b.fail("count", "custom count must equal the number of plates (" +
                           std::to_string(given.size()) + "), found " + std::to_string(bs.count));
     bs.count = static_cast<int>(given.size());
+    // Two plates on the same half-plane (phi equal modulo 2 pi) whose rectangles overlap
+    // are one wall given twice: a grain touching the overlap would feel it twice. Plates
+    // that only meet along an edge, or lie on opposite half-planes (phi and phi + pi),
+    // are separate walls.
+    for (std::size_t j = 1; j < given.size(); ++j) {
+      for (std::size_t i = 0; i < j; ++i) {
+        const Plate& p = given[i];
+        const Plate& q = given[j];
+        const bool same_half_plane = std::fabs(std::remainder(p.phi - q.phi, 2.0 * kPi)) <= 1e-12;
+        const bool overlap = std::min(p.r_outer, q.r_outer) > std::max(p.r_inner, q.r_inner) &&
+                             std::min(p.z_end, q.z_end) > std::max(p.z_begin, q.z_begin);
+        if (same_half_plane && overlap) {
+          b.fail("plates/" + std::to_string(j),
+                 "expected plates that do not overlap, but this one overlaps plate " + std::to_string(i) +
+                     " on the same half-plane (phi " + fmt(q.phi) + " and " + fmt(p.phi) +
+                     "): a grain would feel the overlap twice; join them into one plate");
+        }
+      }
+    }
     bs.plates = given;  // resolve_plates keeps a custom list as it is
   }
   // Fields an arrangement does not use are set to their defaults, so that scenes that are

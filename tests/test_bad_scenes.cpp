@@ -36,6 +36,7 @@ const std::map<std::string, Expected>& table() {
       {"custom_plate_inverted.json", {"/baffles/plates/0/z_end", "z_begin = 0.06"}},
       {"custom_plate_missing_key.json", {"/baffles/plates/0/z_end", "missing"}},
       {"custom_plate_outside.json", {"/baffles/plates/1/r_outer", "inside the drum"}},
+      {"custom_plates_overlapping.json", {"/baffles/plates/2", "overlaps plate 0 on the same half-plane"}},
       {"custom_without_plates.json", {"/baffles/plates", "custom"}},
       {"diameter_above_radius.json", {"/particles/diameter", "radius"}},
       {"drum_beyond_particle_limit.json", {"/particles/fill", "at most 40000000 can be simulated"}},
