@@ -209,32 +209,32 @@ engine::Scene scene_at_fidelity(const std::string& file, const std::string& leve
 }
 
 nlohmann::json figures_json(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
-    nlohmann::json j;
-    j["backend"] = engine::to_string(backend);
-    j["threads"] = omp_get_max_threads();
-    j["steps_per_repeat"] = a.steps;  // as asked; each case says what it timed
-    j["repeats"] = a.repeats;
-    for (const Figure& f : figures) {
-      j["cases"].push_back({{"name", f.name},
-                            {"execution", f.execution},
-                            {"steps_per_repeat", f.steps},
-                            {"repeats", f.repeats},
-                            {"particles", f.particles},
-                            {"scenes", f.scenes},
-                            {"us_per_step_median", f.us_per_step},
-                            {"us_per_step_min", f.us_per_step_min},
-                            {"us_per_step_max", f.us_per_step_max},
-                            {"particle_steps_per_second", f.particle_steps_per_second},
-                            {"rebuilds_per_1000_steps", f.rebuilds_per_1000_steps},
-                            {"sorts_by_cell", f.sorts},
-                            {"max_neighbours", f.max_neighbours},
-                            {"contacts_per_particle", f.contacts_per_particle},
-                            {"device_bytes_per_particle", f.device_bytes_per_particle}});
-      for (const engine::PhaseTime& p : f.phases) {
-        j["cases"].back()["phases"].push_back({{"name", p.name}, {"value", p.value}, {"unit", p.unit}});
-      }
+  nlohmann::json j;
+  j["backend"] = engine::to_string(backend);
+  j["threads"] = omp_get_max_threads();
+  j["steps_per_repeat"] = a.steps;  // as asked; each case says what it timed
+  j["repeats"] = a.repeats;
+  for (const Figure& f : figures) {
+    j["cases"].push_back({{"name", f.name},
+                          {"execution", f.execution},
+                          {"steps_per_repeat", f.steps},
+                          {"repeats", f.repeats},
+                          {"particles", f.particles},
+                          {"scenes", f.scenes},
+                          {"us_per_step_median", f.us_per_step},
+                          {"us_per_step_min", f.us_per_step_min},
+                          {"us_per_step_max", f.us_per_step_max},
+                          {"particle_steps_per_second", f.particle_steps_per_second},
+                          {"rebuilds_per_1000_steps", f.rebuilds_per_1000_steps},
+                          {"sorts_by_cell", f.sorts},
+                          {"max_neighbours", f.max_neighbours},
+                          {"contacts_per_particle", f.contacts_per_particle},
+                          {"device_bytes_per_particle", f.device_bytes_per_particle}});
+    for (const engine::PhaseTime& p : f.phases) {
+      j["cases"].back()["phases"].push_back({{"name", p.name}, {"value", p.value}, {"unit", p.unit}});
     }
-    return j;
+  }
+  return j;
 }
 
 void print(const std::vector<Figure>& figures, const BenchArgs& a, engine::Backend backend) {
@@ -410,11 +410,7 @@ int bench(const BenchArgs& a) {
     std::printf("device copy bandwidth (cudaMemcpy, read + write): %.3e bytes/s\n",
                 engine::cuda_copy_bandwidth());
   }
-  // Printed first, written second: a file that cannot be written loses no figure.
-  if (!a.out.empty()) {
-    std::fflush(stdout);
-    std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "bench.json", figures_json(figures, a, backend)).c_str());
-  }
+  if (!a.out.empty()) write_json_output(a.out, "bench.json", figures_json(figures, a, backend));
   return kExitOk;
 }
 

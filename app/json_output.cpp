@@ -1,16 +1,18 @@
 #include "app/json_output.hpp"
 
+#include <cstdio>
 #include <filesystem>
 
 #include "study/atomic_text_file.hpp"
 
 namespace app {
 
-std::string write_json_output(const std::string& dir, const std::string& name, const nlohmann::json& j) {
+void write_json_output(const std::string& dir, const std::string& name, const nlohmann::json& j) {
+  std::fflush(stdout);
   std::filesystem::create_directories(dir);
   const std::filesystem::path path = std::filesystem::path(dir) / name;
   study::write_text_atomically(path, j.dump(2) + "\n");
-  return path.string();
+  std::fprintf(stderr, "wrote %s\n", path.string().c_str());
 }
 
 }  // namespace app

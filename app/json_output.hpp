@@ -8,7 +8,8 @@
 
 namespace app {
 
-// The path written.
-std::string write_json_output(const std::string& dir, const std::string& name, const nlohmann::json& j);
+// Called after the figures are printed (a file that cannot be written then loses none):
+// flushes stdout, writes, and says "wrote PATH" on stderr.
+void write_json_output(const std::string& dir, const std::string& name, const nlohmann::json& j);
 
 }  // namespace app

@@ -368,7 +368,6 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
   if (st.shard.second > 1) {
     // A shard's table would be partial: `tumbler report` gathers every shard's points.
     if (!a.quiet) {
-      // The command as it must be typed: the cache given on this command line too.
       // The command as it must be typed: the cache and output directory given on this
       // command line too.
       const std::string cache = a.cache.empty() ? "" : " --cache '" + a.cache + "'";

@@ -58,10 +58,9 @@ int repose(const ValidateArgs& a) {
                   m.device.c_str(), static_cast<long long>(s.particles.count), m.angle_degrees);
     }
   }
-  // Printed first, written second: a file that cannot be written loses no figure. A failed
-  // measurement is written too (angle_degrees null), so no earlier run's file is left
-  // looking like this one's.
-  if (!a.out.empty()) std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "repose.json", j).c_str());
+  // A failed measurement is written too (angle_degrees null), so no earlier run's file is
+  // left looking like this one's.
+  if (!a.out.empty()) write_json_output(a.out, "repose.json", j);
   if (!measured) {
     // Not a number to compare backends with: the measurement failed on this scene.
     std::fprintf(stderr,
@@ -113,11 +112,7 @@ int validate(const ValidateArgs& a) {
     }
     std::printf("%s\n", all ? "all cases pass" : "SOME CASES FAIL");
   }
-  // Printed first, written second: a file that cannot be written loses no figure.
-  if (!a.out.empty()) {
-    std::fflush(stdout);
-    std::fprintf(stderr, "wrote %s\n", write_json_output(a.out, "validation.json", j).c_str());
-  }
+  if (!a.out.empty()) write_json_output(a.out, "validation.json", j);
   return all ? kExitOk : kExitFailed;
 }
 

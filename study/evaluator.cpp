@@ -8,8 +8,8 @@
 #include <limits>
 
 #include "engine/backends.hpp"
-#include "study/drivers.hpp"  // describe(): a point by its parameters in messages
 #include "engine/errors.hpp"
+#include "study/drivers.hpp"  // describe(): a point by its parameters in messages
 #include "study/interrupt.hpp"
 #include "study/scene_run.hpp"
 

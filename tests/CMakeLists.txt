@@ -84,7 +84,8 @@ set_tests_properties(Scripts.PlotStudy PROPERTIES
 # The build-time stamp of the commit (cmake/git_commit.cmake) on a throw-away repository.
 add_test(NAME Scripts.GitCommitStamp
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_git_commit_stamp.sh)
-set_tests_properties(Scripts.GitCommitStamp PROPERTIES LABELS cli TIMEOUT 60)
+set_tests_properties(Scripts.GitCommitStamp PROPERTIES
+  LABELS cli SKIP_REGULAR_EXPRESSION "SKIPPED: " TIMEOUT 60)
 
 # The static instruction mix of a kernel (scripts/sass_mix.sh; issue 3) on a made-up
 # disassembly.

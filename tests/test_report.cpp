@@ -13,6 +13,7 @@
 
 #include "csv_rows.hpp"
 #include "study/report.hpp"
+#include "temp_dir.hpp"
 
 namespace {
 
@@ -72,9 +73,8 @@ TEST(Report, AxialColumnsComeLastAndAreEmptyForOldRecords) {
 // written: HDF5 stores no object times in it (it did, so every regeneration of a tracked
 // report changed its file). Two reports 1.1 s apart, past the times' 1 s resolution.
 TEST(Report, TheSameEvaluationsGiveTheSameBytes) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("tumbler_report_bytes_" + std::to_string(::getpid()) + "_" +
-                        std::to_string(std::random_device{}()));
+  const TempDir tmp;
+  const fs::path& dir = tmp.path;
   study::Study s;
   s.name = "report_bytes";
   std::vector<study::Evaluation> ev(2);
@@ -93,5 +93,4 @@ TEST(Report, TheSameEvaluationsGiveTheSameBytes) {
   const std::string a = bytes(dir / "a" / "evaluations.h5"), b = bytes(dir / "b" / "evaluations.h5");
   ASSERT_FALSE(a.empty());
   EXPECT_TRUE(a == b);
-  fs::remove_all(dir);
 }

@@ -6,6 +6,8 @@
 # (so a build after no commit recompiles nothing).
 set -u -o pipefail
 src=$(cd "$(dirname "$0")/../.." && pwd)
+# A machine without git (a source tarball) builds with the stamp "unknown"; nothing to test.
+command -v git > /dev/null || { echo "SKIPPED: no git"; exit 0; }
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fails=0
 check() { if eval "$2"; then echo "ok: $1"; else echo "FAILED: $1"; fails=$((fails + 1)); fi; }
