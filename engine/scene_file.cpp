@@ -345,6 +345,11 @@ void read_baffles(const Block& root, Scene& s) {
   }
   if (bs.arrangement == Arrangement::Custom) {
     if (!b.has("plates")) b.fail("plates", "arrangement \"custom\" requires a \"plates\" list");
+    // An empty list is the unbaffled drum, which has one canonical form ("none") and so one
+    // cache key; accepted, the same simulation would be run and cached under two.
+    if (given.empty())
+      b.fail("plates", "expected at least one plate in a \"custom\" list, found none; an "
+                       "unbaffled drum is arrangement \"none\"");
     if (b.has("count") && static_cast<std::size_t>(bs.count) != given.size())
       b.fail("count", "custom count must equal the number of plates (" +
                           std::to_string(given.size()) + "), found " + std::to_string(bs.count));

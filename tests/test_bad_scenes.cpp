@@ -38,6 +38,7 @@ const std::map<std::string, Expected>& table() {
       {"custom_plate_outside.json", {"/baffles/plates/1/r_outer", "inside the drum"}},
       {"custom_plates_overlapping.json", {"/baffles/plates/2", "overlaps plate 0 on the same half-plane"}},
       {"custom_without_plates.json", {"/baffles/plates", "custom"}},
+      {"custom_with_empty_plates.json", {"/baffles/plates", "unbaffled drum is arrangement \"none\""}},
       {"diameter_above_radius.json", {"/particles/diameter", "radius"}},
       {"drum_beyond_particle_limit.json", {"/particles/fill", "at most 40000000 can be simulated"}},
       {"dt_above_criteria.json", {"/time/dt", "allow_unstable_dt"}},
