@@ -644,6 +644,13 @@ int run_confirm(const ConfirmArgs& c) {
                                              " yet: run the study first, then confirm its best");
   }
   const study::Study cs = study::confirmation_study(s, best, c.fidelity, c.replicates);
+  // Fewer ranked designs than --best asked for is not an error (the study may still be
+  // running), but the user should not read the shorter table as the whole request.
+  if (!a.quiet && best.size() < static_cast<std::size_t>(c.best)) {
+    std::fprintf(stderr, "note: --best %d asked for %d designs; the cache %s holds %zu with a %s: confirming %s\n",
+                 c.best, c.best, s.cache_dir.c_str(), best.size(), s.objective.c_str(),
+                 best.size() == 1 ? "that one" : "those");
+  }
   if (!a.quiet) print_designs(("the best of " + s.name + " (" + (s.fidelity.empty() ? "as given" : s.fidelity) +
                                "), to confirm at " + cs.fidelity).c_str(), s, best);
   if (!a.quiet) print_fidelity_step(cs);

@@ -16,6 +16,7 @@
 #include <functional>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -727,6 +728,18 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
   EXPECT_NE(run("confirm '" + kStudy + "' --cache cache_bad --out conf --quarantine-corrupt", tmp.path)
                 .err.find("could confirm another design"),
             std::string::npos);
+
+  // More designs asked for than the cache ranks: said, then those it has are confirmed
+  // (--stop-after 0 starts none of them, exit 4, the cache unchanged).
+  std::set<std::string> designs;
+  for (const auto& row : read_csv_rows(tmp.path / "sweep" / "evaluations.csv")) designs.insert(row.at("L_b/L") + "," + row.at("N_b"));
+  const Outcome more = run("confirm '" + kStudy + "' --cache cache --out conf_more --best 99 --stop-after 0 --threads 2", tmp.path);
+  EXPECT_EQ(more.code, 4) << more.err;
+  EXPECT_NE(more.err.find("--best 99 asked for 99 designs; the cache cache holds " + std::to_string(designs.size()) +
+                          " with a "),
+            std::string::npos)
+      << more.err;
+  EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
 
   const Outcome o = run("confirm '" + kStudy + "' --cache cache --out conf --best 1 --replicates 2 --no-plots --threads 2", tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;
