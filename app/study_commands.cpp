@@ -179,8 +179,23 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
   } else if (!std::filesystem::is_directory(s.cache_dir)) {
     throw engine::InputError(cache_source, cache_field, "expected the cache directory, found a file: '" + s.cache_dir + "'");
   }
-  check_output_directory(a.out.empty() ? (std::filesystem::path("results") / (s.name + out_suffix)).string() : a.out,
-                         a.out.empty() ? s.file : "command line", a.out.empty() ? "/name" : "--out");
+  const std::string out = a.out.empty() ? (std::filesystem::path("results") / (s.name + out_suffix)).string() : a.out;
+  const std::string out_source = a.out.empty() ? s.file : "command line";
+  const std::string out_field = a.out.empty() ? "/name" : "--out";
+  check_output_directory(out, out_source, out_field);
+  // The reports (evaluations.h5 among them) would sit among the records, where a look over
+  // the cache's files takes them for entries with bad names; one directory for both is
+  // most likely a slip (a study named "cache" reports to results/cache, the default cache).
+  const auto same_place = [](const std::string& x) {
+    std::error_code ec;
+    const std::filesystem::path p = std::filesystem::weakly_canonical(std::filesystem::absolute(x), ec);
+    return (ec ? std::filesystem::absolute(x).lexically_normal() : p).lexically_normal();
+  };
+  if (same_place(out) == same_place(s.cache_dir)) {
+    throw engine::InputError(out_source, out_field,
+                             "expected a report directory other than the cache directory '" + s.cache_dir +
+                                 "': the reports would be written among the cache's records (give --out)");
+  }
   return s;
 }
 

@@ -814,6 +814,17 @@ TEST(StudyCli, AnOutputDirectoryThatCannotBeMadeIsRefusedBeforeAnyPoint) {
   EXPECT_FALSE(fs::exists(tmp.path / "nowhere"));
   EXPECT_FALSE(fs::exists(tmp.path / "cache"));
   EXPECT_FALSE(fs::exists(tmp.path / "a"));
+  // The report directory the cache directory itself (spelt another way): the reports would
+  // sit among the records. Refused for every study verb and for report, before any point.
+  for (const std::string verb : {"sweep", "report"}) {
+    fs::create_directories(tmp.path / "shared");
+    const Outcome same = run(verb + " '" + kStudy + "' --cache shared --out ./shared/ --no-plots", tmp.path);
+    EXPECT_EQ(same.code, 2) << verb << ": " << same.err;
+    EXPECT_NE(same.err.find("--out: expected a report directory other than the cache directory 'shared'"),
+              std::string::npos)
+        << verb << ": " << same.err;
+    EXPECT_TRUE(fs::is_empty(tmp.path / "shared")) << verb;
+  }
   for (const auto& e : fs::directory_iterator(tmp.path)) {
     EXPECT_EQ(e.path().filename().string().find(".tumbler-probe"), std::string::npos) << e.path();
   }
