@@ -66,7 +66,7 @@ add_dependencies(cli_tests tumbler)
 add_test(NAME Scripts.DeviceUnpackKeepsEveryResult
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test_device_unpack.sh)
 set_tests_properties(Scripts.DeviceUnpackKeepsEveryResult PROPERTIES
-  LABELS cli SKIP_REGULAR_EXPRESSION "SKIPPED: " TIMEOUT 60)
+  LABELS cli SKIP_REGULAR_EXPRESSION "SKIPPED: " TIMEOUT 240)  # 10 s alone; 60 s under a full -j run on a loaded machine was not enough (session 36)
 
 # The multi-GPU record's helpers (scripts/compare_tables.py, scripts/mpi_gpu_rate.py; issue 8)
 # on made-up tables, caches and nvidia-smi logs.
