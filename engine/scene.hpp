@@ -53,6 +53,12 @@ struct ContactSpec {
 // scene file asking for more is refused before anything is allocated.
 inline constexpr std::int64_t kMaxParticleCount = 40'000'000;
 
+// The most Lacey sample cells over a drum (mixing.cell_size): two counts per cell are held
+// at each sample, so 1e8 cells take 800 MB of host memory. Cells must also be at least a
+// grain across (engine/scene_file.cpp); a drum of tens of millions of grains may need
+// larger cells than that to stay below this count.
+inline constexpr double kMaxSampleCells = 1e8;
+
 struct ParticleSpec {
   double diameter = 0.003;       // mean d [m]
   double diameter_spread = 0.0;  // uniform in d*(1 -+ spread); 0 = monodisperse

@@ -479,8 +479,26 @@ void read_mixing(const Block& root, Scene& s) {
       b.choice("split", 0, {"axial", "radial"}) == 0 ? SpeciesSplit::Axial : SpeciesSplit::Radial;
   m.cell_size =
       b.length_or_multiple("cell_size", "cell_size_d", s.particles.diameter, 5.0, kPositive);
+  // Sample cells finer than a grain measure nothing (SPEC §6 counts cells of several grains,
+  // 5 d by default), and their grid (objectives/lacey.cpp: (2 ceil(R/c))^2 2 ceil(L/2c)
+  // cells) outgrew memory: 1e-5 m ran out of it, 1e-300 overflowed the count to a 2x2x2
+  // grid and measured another M without a word (a review, session 36).
+  const std::string cell_field = b.has("cell_size_d") ? "cell_size_d" : "cell_size";
+  if (m.cell_size < s.particles.diameter * (1.0 - 1e-12))
+    b.fail(cell_field, "expected a sample cell of at least one grain diameter d = " + fmt(s.particles.diameter) +
+                           " m (cell_size_d >= 1; the default is 5 d), found " + fmt(m.cell_size) + " m");
+  const double cells = std::pow(2.0 * std::ceil(s.drum.radius / m.cell_size), 2) *
+                       (2.0 * std::ceil(0.5 * s.drum.length / m.cell_size));
+  if (cells > kMaxSampleCells)
+    b.fail(cell_field, "expected at most " + fmt(kMaxSampleCells) + " sample cells over the drum, found " +
+                           fmt(cells) + " for cell size " + fmt(m.cell_size) + " m: choose larger cells");
   m.n_min = static_cast<int>(b.integer("n_min", m.n_min, 1));
   m.axial_slices = static_cast<int>(b.integer("axial_slices", m.axial_slices, 1));
+  // More slices than grains leave most slices empty (a count near INT_MAX took gigabytes).
+  // Slices thinner than a grain are allowed: the default 10 is that in a test drum of 6 d.
+  if (m.axial_slices > s.particles.count)
+    b.fail("axial_slices", "expected at most as many axial slices as particles (" +
+                               std::to_string(s.particles.count) + "), found " + std::to_string(m.axial_slices));
   m.sample_interval = b.number("sample_interval", m.sample_interval, kPositive);
   require_whole_steps(b, "sample_interval", m.sample_interval, s.time.dt);
   m.target = b.number("target", m.target, kOpenUnit);
