@@ -677,6 +677,13 @@ Study read_study_file(const std::string& path) {
     Parameter p = read_parameter(o, resolved, is_custom(s.base_scene));
     if (!fields.insert(canonical_pointer(p.pointer)).second)
       o.fail("", "a second parameter for the field " + canonical_pointer(p.pointer));
+    // Fill and count are two fields that set one number, the particle count; varied
+    // together, the later one won and the table showed values of the other never run (a
+    // review, session 36).
+    if ((p.pointer == "/particles/fill" || p.pointer == "/particles/count") &&
+        !fields.insert("the particle count").second)
+      o.fail("path", "a second parameter for the particle count: /particles/fill and /particles/count both "
+                     "set it; vary one of them");
     for (const std::string& field : fidelity_fields())
       if (!s.fidelity.empty() && canonical_pointer(p.pointer) == field)
         o.fail("path", "fidelity level \"" + s.fidelity + "\" sets " + field +

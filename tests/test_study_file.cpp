@@ -229,6 +229,7 @@ const std::map<std::string, Expected>& table() {
       {"base_scene_not_scene.json", {"/base_scene", "path"}},
       {"bound_invalid_for_scene.json", {"/parameters/0/max", "/baffles/width_ratio"}},
       {"duplicate_field.json", {"/parameters/1", "second parameter"}},
+      {"fill_and_count.json", {"/parameters/1/path", "second parameter for the particle count"}},
       {"duplicate_key.json", {"/replicates", "duplicate"}},
       {"empty_values.json", {"/parameters/0/values", "non-empty"}},
       {"initial_step_wrong_length.json", {"/optimise/initial_step", "array of 2"}},
