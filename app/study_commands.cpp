@@ -165,6 +165,17 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
       !a.cache.empty() ? "--cache" : default_cache ? "/cache_dir (not set: the default)" : "/cache_dir";
   if (cache_use == CacheUse::Store) {
     check_output_directory(s.cache_dir, cache_source, cache_field);
+    // Its checkpoints/ directory too: a file there made every point fail (exit 0, the
+    // cause only in the records; a review, session 36).
+    const std::filesystem::path checkpoints = std::filesystem::path(s.cache_dir) / "checkpoints";
+    std::error_code ec;
+    if (std::filesystem::exists(std::filesystem::symlink_status(checkpoints, ec)) &&
+        !std::filesystem::is_directory(checkpoints, ec)) {
+      throw engine::InputError(cache_source, cache_field,
+                               "expected '" + checkpoints.string() +
+                                   "' to be a directory (the checkpoints of points being simulated go there), "
+                                   "found something else: move it away; nothing was written");
+    }
     // Orphans of writers killed mid-write (study::PointCache::remove_stale_temporaries).
     for (const std::string& f : study::PointCache(s.cache_dir).remove_stale_temporaries()) {
       if (!a.quiet) std::fprintf(stderr, "cache: removed '%s', a temporary over an hour old (its writer died)\n", f.c_str());

@@ -63,8 +63,21 @@ Evaluator::Evaluator(const Study& study, Runner runner)
       // then deleted that checkpoint: a review, session 34).
       const std::filesystem::path dir = std::filesystem::path(study_.cache_dir) / "checkpoints";
       options.write_checkpoints = checkpoint_interval_ > 0.0;
-      if (options.write_checkpoints) std::filesystem::create_directories(dir);
-      options.checkpoint_path = (dir / (cache_key(scene) + ".h5")).string();
+      const std::string key = cache_key(scene);
+      // A checkpoint never makes a point fail (the README): a directory that cannot be made
+      // (a file named checkpoints, made after the command's own check) means none written.
+      std::error_code made;
+      if (options.write_checkpoints && !std::filesystem::create_directories(dir, made) && made) {
+        options.write_checkpoints = false;
+        if (!quiet_)
+          std::fprintf(stderr, "cache: checkpoints of point %s cannot be written ('%s': %s); it runs without\n",
+                       key.c_str(), dir.string().c_str(), made.message().c_str());
+      }
+      options.checkpoint_path = (dir / (key + ".h5")).string();
+      options.on_foreign_checkpoint_kept = [this, key] {
+        std::lock_guard<std::mutex> guard(mutex_);
+        foreign_checkpoints_.insert(key);
+      };
       options.checkpoint_interval = checkpoint_interval_;
       options.checkpoint_quarantine_dir = dir.string();
       options.on_note = [this](const std::string& note) {
@@ -166,8 +179,14 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
                    "meanwhile, which is kept\n", e.cache_key.c_str(), e.result.message.c_str());
     }
     // Stored: the point's checkpoint (if it had one) has served; the result supersedes it.
-    // A failure keeps it, so that the retry continues from it instead of from the start.
-    if (e.result.status != RunStatus::Failed) {
+    // A failure keeps it, so that the retry continues from it instead of from the start. A
+    // file there that the run said it left in place is not the point's: it stays.
+    bool foreign = false;
+    {
+      std::lock_guard<std::mutex> guard(mutex_);
+      foreign = foreign_checkpoints_.erase(e.cache_key) > 0;
+    }
+    if (e.result.status != RunStatus::Failed && !foreign) {
       std::error_code ec;
       std::filesystem::remove(checkpoint, ec);
     }

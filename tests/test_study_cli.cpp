@@ -679,6 +679,41 @@ TEST(StudyCli, ReportRefusesTheSimulationOptions) {
   }
 }
 
+// The cache's checkpoints/ directory (a review, session 36). A file in its place is bad
+// input before any point (it made every point fail, exit 0, the cause only in the
+// records), and nothing is written. A file at a point's checkpoint path that the run can
+// neither use nor set aside (the quarantine cannot be made) is said to be left in place,
+// and it is: storing the point's result no longer removes it.
+TEST(StudyCli, TheCheckpointDirectoryAndAForeignCheckpointAreKept) {
+  TempDir tmp;
+  ASSERT_EQ(run("sweep '" + kStudy + "' --cache cache --out out --no-plots --threads 2 --quiet", tmp.path).code, 0);
+  const auto records = cache_files(tmp.path / "cache");
+  ASSERT_EQ(records.size(), 4u);
+  const std::string key = records.begin()->first;  // "<16 hex>.h5"
+  fs::remove(tmp.path / "cache" / key);
+  fs::remove_all(tmp.path / "cache" / "checkpoints");
+  { std::ofstream(tmp.path / "cache" / "checkpoints") << "not a directory"; }
+  const Outcome file = run("sweep '" + kStudy + "' --cache cache --out out2 --no-plots --threads 2", tmp.path);
+  EXPECT_EQ(file.code, 2) << file.err;
+  EXPECT_NE(file.err.find("--cache: expected 'cache/checkpoints' to be a directory"), std::string::npos) << file.err;
+  EXPECT_EQ(cache_files(tmp.path / "cache").size(), 3u);
+  EXPECT_FALSE(fs::exists(tmp.path / "out2"));
+
+  fs::remove(tmp.path / "cache" / "checkpoints");
+  fs::create_directories(tmp.path / "cache" / "checkpoints");
+  const std::string foreign = "these bytes are no checkpoint";
+  { std::ofstream(tmp.path / "cache" / "checkpoints" / key, std::ios::binary) << foreign; }
+  { std::ofstream(tmp.path / "cache" / "checkpoints" / "quarantine") << "a file, so no quarantine directory"; }
+  const Outcome kept = run("sweep '" + kStudy + "' --cache cache --out out2 --no-plots --threads 2", tmp.path);
+  ASSERT_EQ(kept.code, 0) << kept.err;
+  EXPECT_NE(kept.err.find("left in place"), std::string::npos) << kept.err;
+  EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);  // the point ran and was stored
+  std::ifstream f(tmp.path / "cache" / "checkpoints" / key, std::ios::binary);
+  std::stringstream now;
+  now << f.rdbuf();
+  EXPECT_EQ(now.str(), foreign);
+}
+
 // `tumbler confirm` (issue 7's production confirmation): after the tiny sweep, the design
 // with the lowest objective in the sweep's own table (found here from the CSV, not by the
 // code under test) is evaluated again at `production` with 2 seeds; its rows carry that
