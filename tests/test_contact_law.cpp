@@ -203,3 +203,34 @@ void expect_exact_antisymmetry() {
 
 TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetric) { expect_exact_antisymmetry<double>(); }
 TEST(ContactLaw, PairEvaluationIsExactlyAntisymmetricInFloat) { expect_exact_antisymmetry<float>(); }
+
+// SPEC §4 scales the tangential force by |F_n| including its damping term: on a contact
+// that is closing (v.n < 0) and sliding, |F_s| = mu_s |F_n| with |F_n| = E sqrt(Rbar delta)
+// ((2/3) delta - gamma_n v.n), not mu_s times the elastic part alone. The other tangential
+// tests have v.n = 0, where the two are the same number.
+TEST(ContactLaw, TangentialForceScalesWithTheDampedNormalForce) {
+  const double delta = 2e-6, rbar = 0.5 * kR, dt = 1e-6;
+  const double e = 2e7 / (1.0 - 0.09);
+  const double vn = -0.05;  // approaching
+  const double fn = e * std::sqrt(rbar * delta) * (2.0 / 3.0 * delta - 1e-5 * vn);
+  const double elastic = 2.0 / 3.0 * e * std::sqrt(rbar) * std::pow(delta, 1.5);
+  ASSERT_GT(fn, 1.3 * elastic);  // the damping is a third of the force here
+  const double s_max = 0.3 * delta * (2.0 - 0.3) / (2.0 * (1.0 - 0.3));
+  ContactKinematics k;
+  k.n = {0, 0, 1};
+  k.overlap = delta;
+  k.rbar = rbar;
+  k.arm = kR;
+  k.inv_inertia_sum = 1.0;
+  // Sliding from the first step: slip dt * v_t = 2 s_max.
+  k.v_rel = {2.0 * s_max / dt, 0, vn};
+  Vec3 hist{};
+  ContactForce f = contact_force(kBase, k, dt, hist);
+  EXPECT_NEAR(f.normal, fn, 1e-12 * fn);
+  EXPECT_NEAR(-f.force.x, 0.3 * fn, 1e-12 * fn);
+  // Sticking at s = s_max / 2: mu_s |F_n| (1 - (1/2)^1.5).
+  k.v_rel = {0.5 * s_max / dt, 0, vn};
+  hist = Vec3{};
+  f = contact_force(kBase, k, dt, hist);
+  EXPECT_NEAR(-f.force.x, 0.3 * fn * (1.0 - std::pow(0.5, 1.5)), 1e-9 * fn);
+}

@@ -571,3 +571,68 @@ TEST(EngineInvariants, FrictionChangesAngularMomentumByTheOverlapTimesTheTangent
   EXPECT_LT(norm((l1 - l0) - defect), 1e-6 * norm(defect) + 1e-13 * scale)  // 6e-10 measured
       << "change " << norm(l1 - l0) << ", predicted " << norm(defect);
 }
+
+// Two grains that start further apart than the Verlet skin are not in each other's list:
+// the list must be rebuilt before they can touch (each grain moves at most skin/2 between
+// rebuilds, SPEC §4's "history must survive rebuilds" presumes contacts are found at all).
+// Closed forms as in UnequalSpheresCollideAsHertzSays: the undamped head-on collision of
+// equal spheres reaches Hertz's delta* = (15 m* u^2 / (16 E* sqrt(R*)))^(2/5) and exchanges
+// the velocities.
+TEST(EngineInvariants, GrainsApproachingFromBeyondTheSkinCollideAsHertzSays) {
+  Scene s = free_space(2);
+  s.particle_particle.damping = 0.0;
+  s.time.dt = 1e-7;
+  const double skin = s.neighbours.skin;
+  CpuSimulation sim(s);
+  const double r = kR, v = 0.1, pi = 3.141592653589793;
+  const double m = s.particles.density * 4.0 / 3.0 * pi * r * r * r;
+  const double gap = 1.8 * skin;  // outside the first list by 0.8 skin
+  sim.set_state({{-r - 0.5 * gap, 0.0, 0.25}, {r + 0.5 * gap, 0.0, 0.25}}, {{v, 0.0, 0.0}, {-v, 0.0, 0.0}},
+                {{}, {}}, {r, r});
+  const double m_star = 0.5 * m, r_star = 0.5 * r, rel = 2.0 * v;
+  const double nu = s.particle_particle.poisson_ratio;
+  const double e_star = 0.5 * s.particle_particle.youngs_modulus / (1.0 - nu * nu);
+  const double delta_star = std::pow(15.0 * m_star * rel * rel / (16.0 * e_star * std::sqrt(r_star)), 0.4);
+  const double t_contact = 2.9432 * delta_star / rel;
+  const long long approach = std::llround(gap / rel / s.time.dt);
+  double largest = 0.0;
+  for (long long k = 0; k < approach + 2 * std::llround(t_contact / s.time.dt) + 100; ++k) {
+    sim.advance(1);
+    const Snapshot sn = sim.snapshot(false);
+    largest = std::max(largest, 2.0 * r - (sn.position[1].x - sn.position[0].x));
+  }
+  EXPECT_NEAR(largest, delta_star, 0.005 * delta_star);
+  const Snapshot after = sim.snapshot(true);
+  EXPECT_NEAR(after.velocity[0].x, -v, 1e-4 * v);
+  EXPECT_NEAR(after.velocity[1].x, v, 1e-4 * v);
+}
+
+// The rolling cap shares by the contacts of the previous step (contact_law.hpp), so the
+// count must follow the contacts as they change. A grain resting on the cap (gravity along
+// -z, at the static Hertz overlap) spins slowly about the cap's normal, |w0| well below
+// mu_r |F_n| dt / I (about 5e-4 rad/s here), so the cap's rolling torque binds: with c
+// contacts counted it removes w/c per step. A second grain touches it at the start and
+// flies off (its normal force is clipped to 0, so it adds a count but no torque). Step 1:
+// count 2, w_z = w0/2. Step 2: the pair is gone, but the count is step 1's (2): w0/4.
+// Step 3 on: count 1, the cap's torque stops the spin, w_z = 0 (a count stuck at 2 would
+// halve it each step instead).
+TEST(EngineInvariants, RollingCapFollowsTheContactCountAsAContactEnds) {
+  Scene s = free_space(2);
+  s.gravity[2] = -9.81;
+  s.particle_wall.friction = 0.0;
+  s.particle_particle.friction = 0.0;
+  CpuSimulation sim(s);
+  const double pi = 3.141592653589793;
+  const double m = s.particles.density * 4.0 / 3.0 * pi * kR * kR * kR;
+  const double nu = s.particle_wall.poisson_ratio;
+  const double e = s.particle_wall.youngs_modulus / (1.0 - nu * nu);
+  const double delta = std::pow(m * 9.81 / (2.0 / 3.0 * e * std::sqrt(kR)), 2.0 / 3.0);
+  const double z = kR - delta, gap = -1e-9;  // the pair overlaps by 1e-9 m
+  const Vec3 w0{0.0, 0.0, 1e-4};
+  sim.set_state({{0.0, 0.0, z}, {2.0 * kR + gap, 0.0, z}}, {{}, {0.5, 0.0, 0.0}}, {w0, {}}, {kR, kR});
+  const double expected[] = {w0.z / 2.0, w0.z / 4.0, 0.0, 0.0};
+  for (int step = 0; step < 4; ++step) {
+    sim.advance(1);
+    EXPECT_NEAR(sim.snapshot(true).angular_velocity[0].z, expected[step], 1e-9 * w0.z) << "after step " << step + 1;
+  }
+}

@@ -107,3 +107,33 @@ TEST(MixingTime, FitFailuresAreFlagged) {
   EXPECT_FALSE(r.fit_ok);
   EXPECT_TRUE(std::isnan(r.t_fit));
 }
+
+// The fit is the least-squares optimum in M (SPEC §6; mixing_time.cpp), whatever its start:
+// on a curve off the model (a deterministic +-0.02 ripple, and a long tail above 0.95 that
+// the log-linear start point leaves out), the start is not the optimum, and the returned
+// (M0, k) must make both partial derivatives of SSE(M0, k) = sum (M_i - model_i)^2 vanish
+// (central differences, evaluated here from the definition, not from the fit's code).
+TEST(MixingTime, FitIsTheLeastSquaresOptimumInM) {
+  MixingCurve c = model_curve(0.0, 15.0, 0.1, 0.6);
+  for (std::size_t i = 0; i < c.index.size(); ++i) c.index[i] += (i % 2 ? 0.02 : -0.02) * (i % 3 ? 1.0 : 0.5);
+  const auto r = mixing_time(c, 0.9, 0.0);
+  ASSERT_TRUE(r.fit_ok);
+  auto sse = [&](double m0, double k) {
+    double e = 0.0;
+    for (std::size_t i = 0; i < c.time.size(); ++i) {
+      const double d = c.index[i] - (1.0 - (1.0 - m0) * std::exp(-k * (c.time[i] - c.time[0])));
+      e += d * d;
+    }
+    return e;
+  };
+  const double e0 = sse(r.m0, r.k);
+  const double hm = 1e-5, hk = 1e-5 * r.k;
+  const double g_m0 = (sse(r.m0 + hm, r.k) - sse(r.m0 - hm, r.k)) / (2 * hm);
+  const double g_k = (sse(r.m0, r.k + hk) - sse(r.m0, r.k - hk)) / (2 * hk);
+  // Scale: the derivative one would see 1 % away from the optimum in either parameter.
+  const double scale_m0 = std::abs(sse(r.m0 + 0.01, r.k) - e0) / 0.01;
+  const double scale_k = std::abs(sse(r.m0, 1.01 * r.k) - e0) / (0.01 * r.k);
+  EXPECT_LT(std::abs(g_m0), 1e-3 * scale_m0);
+  EXPECT_LT(std::abs(g_k), 1e-3 * scale_k);
+  EXPECT_NEAR(r.fit_rms, std::sqrt(e0 / c.time.size()), 1e-12);
+}
