@@ -136,6 +136,15 @@ class StudyProgress {
                  static_cast<unsigned long long>(e.request.seed), value,
                  study::to_string(e.result.status), e.cache_hit ? "cache hit" : "evaluated",
                  e.cache_hit ? 0.0 : e.result.timings.total_wall, eta);
+    // Why a point has no result, where it is said: before, only the table's message column
+    // told an unstable or failed point's cause (a review, session 36).
+    if ((e.result.status == study::RunStatus::Unstable || e.result.status == study::RunStatus::Failed) &&
+        !e.result.message.empty()) {
+      const std::string status = study::to_string(e.result.status);
+      const std::string& why = e.result.message;  // an instability's begins "unstable: "
+      std::fprintf(stderr, "%s    %s%s\n", prefix_.c_str(), why.rfind(status + ": ", 0) == 0 ? "" : (status + ": ").c_str(),
+                   why.c_str());
+    }
   }
 
  private:

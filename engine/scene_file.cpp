@@ -150,14 +150,18 @@ class Block {
              ? ">= " + std::to_string(lo)
              : "in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
     if (!v->is_number_integer()) fail(key, "expected " + want + ", found " + describe(*v));
+    // Above the limit, the limit is said even where it is only the int range (a value of
+    // 4294967298 was told "expected an integer >= 1": a review, session 36).
+    const std::string range = "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
     if (v->is_number_unsigned()) {
       const auto u = v->get<std::uint64_t>();
-      if (u > static_cast<std::uint64_t>(hi) || static_cast<std::int64_t>(u) < lo)
-        fail(key, "expected " + want + ", found " + v->dump());
+      if (u > static_cast<std::uint64_t>(hi)) fail(key, "expected " + range + ", found " + v->dump());
+      if (static_cast<std::int64_t>(u) < lo) fail(key, "expected " + want + ", found " + v->dump());
       return static_cast<std::int64_t>(u);
     }
     const auto i = v->get<std::int64_t>();
-    if (i < lo || i > hi) fail(key, "expected " + want + ", found " + v->dump());
+    if (i > hi) fail(key, "expected " + range + ", found " + v->dump());
+    if (i < lo) fail(key, "expected " + want + ", found " + v->dump());
     return i;
   }
 

@@ -24,6 +24,7 @@ const std::map<std::string, Expected>& table() {
       {"sample_interval_above_t_max.json", {"/mixing/sample_interval", "sample_interval <= time.t_max"}},
       {"t_max_below_sample_interval.json", {"/time/t_max", "sample_interval <= time.t_max"}},
       {"name_too_long.json", {"/name", "at most 200 bytes"}},
+      {"n_min_beyond_int.json", {"/mixing/n_min", "an integer in [1, 2147483647], found 4294967298"}},
       {"name_control_character.json", {"/name", "\"a\\u0001b\""}},
       {"nested_too_deep.json", {"/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0/0", "nested deeper than 64 levels"}},
       {"alternate_zero_count.json", {"/baffles/count", ">= 1"}},

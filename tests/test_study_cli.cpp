@@ -613,6 +613,16 @@ TEST(StudyCli, StabilitySweepStoresUnstablePointsAndNeverANanObjective) {
   EXPECT_EQ(unstable, 2);
   EXPECT_EQ(stable, 2);
   EXPECT_EQ(h5_objective.size(), row_index);
+  // Said where the points are listed too, with the time step to try (from the cache now).
+  const Outcome again = run("sweep '" + study.string() + "' --cache cache --out report2 --no-plots --threads 1", tmp.path);
+  ASSERT_EQ(again.code, 0) << again.err;
+  std::size_t said = 0;
+  for (std::size_t at = again.err.find("\n    unstable: "); at != std::string::npos;
+       at = again.err.find("\n    unstable: ", at + 1)) {
+    ++said;
+    EXPECT_NE(again.err.find("try dt <=", at), std::string::npos) << again.err;
+  }
+  EXPECT_EQ(said, 2u) << again.err;
 }
 
 // The CUDA execution options are checked at the command line (exit 2 naming the option),
