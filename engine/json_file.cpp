@@ -92,6 +92,8 @@ json read_json_file(const std::string& path, const std::string& what) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path, "", "expected the " + what + " (a JSON file), found a directory");
+  // Pipes are read like files, so that `tumbler run <(jq ... scene.json)` works; a named
+  // pipe without a writer therefore waits for one, as cat does (left so on purpose).
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "cannot open the " + what + ": " + std::strerror(errno));
   try {
