@@ -413,6 +413,11 @@ Parameter read_parameter(const Obj& o, const json& resolved, bool custom) {
       if (p.has_bounds && (d < p.min || d > p.max))
         o.fail(at, "expected a value within the bounds [" + fmt(p.min) + ", " + fmt(p.max) +
                        "], found " + fmt(d));
+      // As for a string field's labels: a value given twice is one design point listed
+      // twice (its rows repeated in every table), most likely a slip.
+      for (std::size_t j = 0; j < p.values.size(); ++j)
+        if (p.values[j] == d)
+          o.fail(at, fmt(d) + " is listed twice (also at values/" + std::to_string(j) + ")");
       p.values.push_back(d);
     }
   } else if (p.integer && p.has_bounds) {
@@ -538,9 +543,12 @@ void read_sweep(const Obj& root, Study& s) {
                                            : x.is_string() && x.get<std::string>() == p.labels[c];
         if (same) v = p.values[c];
       }
+      // An integer parameter takes JSON integers here as in its "values" (2.0 was taken for
+      // N_b = 2 in a point but refused in the list: a review, session 36).
+      if (p.integer && p.labels.empty() && !x.is_number_integer()) v = NAN;
       if (std::isnan(v))
-        o.fail(here, "expected one of the values of " + p.name + " (its \"values\" list), found " +
-                         describe(x));
+        o.fail(here, "expected one of the values of " + p.name + " (its \"values\" list" +
+                         (p.integer && p.labels.empty() ? ", integers" : "") + "), found " + describe(x));
       values.push_back(v);
     }
     // Resolved as the evaluator will (at the study's fidelity), reported at the point.

@@ -230,6 +230,8 @@ const std::map<std::string, Expected>& table() {
       {"bound_invalid_for_scene.json", {"/parameters/0/max", "/baffles/width_ratio"}},
       {"duplicate_field.json", {"/parameters/1", "second parameter"}},
       {"fill_and_count.json", {"/parameters/1/path", "second parameter for the particle count"}},
+      {"value_listed_twice.json", {"/parameters/0/values/2", "0.5 is listed twice (also at values/0)"}},
+      {"sweep_point_integer_as_float.json", {"/sweep/points/1/1", "(its \"values\" list, integers), found 4.0"}},
       {"duplicate_key.json", {"/replicates", "duplicate"}},
       {"empty_values.json", {"/parameters/0/values", "non-empty"}},
       {"initial_step_wrong_length.json", {"/optimise/initial_step", "array of 2"}},
