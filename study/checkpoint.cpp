@@ -142,7 +142,7 @@ std::optional<RunCheckpoint> read_checkpoint(const std::string& path, const std:
   try {
     auto held = h5::lock();
     if (!h5::is_hdf5(path)) throw std::runtime_error("not an HDF5 file");
-    h5::File f = h5::File::open_read_only(path);
+    h5::File f = h5::File::open_sealed_read_only(path);
     RunResult partial = read_result_from(f, path);
     if (partial.scene_json != scene_json) throw std::runtime_error("a checkpoint of another scene");
     if (partial.provenance.physics_version != engine::kPhysicsVersion) {

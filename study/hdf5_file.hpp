@@ -194,6 +194,12 @@ class File : public Group {
   // Checks the seal first (seal_mismatch): a mismatch is an Hdf5Error saying the file is
   // damaged, and HDF5 never opens it.
   static File open_read_only(const std::string& path);
+  // As open_read_only, and a file without a seal (its HDF5 signature at byte 0) is refused
+  // too, as "damaged or foreign": cache records and checkpoints. Until session 36 such a
+  // file was read as one written before the seal, and a flipped byte in its metadata could
+  // still crash libhdf5 (3 of 300 flips: a review); every tracked record was sealed then
+  // (scripts/seal_legacy_records.py, which seals a checked old cache the same way).
+  static File open_sealed_read_only(const std::string& path);
   // Does not check the seal, and HDF5 rewrites a sealed file's superblock (its base
   // address) even when nothing else changes, so the seal no longer matches: whoever opens
   // a sealed file this way reseals it (seal_image) or means to damage it (the tests).

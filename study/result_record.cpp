@@ -444,7 +444,7 @@ RunResult read_result(const std::string& path) {
   }
   if (!h5::is_hdf5(path)) throw CorruptResult("result file '" + path + "': not an HDF5 file");
   try {
-    h5::File f = h5::File::open_read_only(path);
+    h5::File f = h5::File::open_sealed_read_only(path);
     RunResult r = read_all(f, path);
     f.close();
     return r;

@@ -111,6 +111,9 @@ class Obj {
   std::uint64_t seed(const std::string& key, std::uint64_t fallback) const {
     const json* v = raw(key);
     if (!v) return fallback;
+    // JSON's -0 is a signed integer 0 to the parser: it is 0 (was "expected a non-negative
+    // integer, found 0": a review, session 36).
+    if (v->is_number_integer() && !v->is_number_unsigned() && v->get<std::int64_t>() == 0) return 0;
     if (!v->is_number_unsigned())
       fail(key, "expected a non-negative integer, found " + describe(*v));
     return v->get<std::uint64_t>();

@@ -338,9 +338,11 @@ TEST(ResultRecord, SealedRecordRefusesAnyFlippedByte) {
   EXPECT_NO_THROW(study::read_result(path));
 }
 
-// The seal's own damage and a file cut short each say what is wrong; a record written
-// before the seal (its HDF5 signature at byte 0: the block taken off) still reads.
-TEST(ResultRecord, SealedRecordNamesWhatDoesNotMatchAndUnsealedOnesStillRead) {
+// The seal's own damage and a file cut short each say what is wrong. A record without a
+// seal (its HDF5 signature at byte 0: the block taken off, as one written before the seal)
+// is refused unparsed; scripts/seal_legacy_records.py puts the block back (the same bytes
+// as seal_image), and it reads as written.
+TEST(ResultRecord, SealedRecordNamesWhatDoesNotMatchAndUnsealedOnesAreRefusedUntilSealed) {
   TempDir dir;
   const RunResult r = filled();
   const std::string path = dir.file("sealed.h5");
@@ -365,9 +367,15 @@ TEST(ResultRecord, SealedRecordNamesWhatDoesNotMatchAndUnsealedOnesStillRead) {
   padding[study::h5::kSealBytes - 1] = 1;  // the block past the seal's text is zeros
   write(path, padding);
   expect_corrupt(path, "its seal is not readable");
-  const std::string old = dir.file("unsealed.h5");
+  const std::string old = dir.file("0123456789abcdef.h5");
   write(old, std::vector<char>(good.begin() + study::h5::kSealBytes, good.end()));
   EXPECT_EQ(study::h5::seal_mismatch(old), "");
+  expect_corrupt(old, "has no seal");
+  const std::string python = std::system("/usr/bin/python3 -c 1 > /dev/null 2>&1") == 0 ? "/usr/bin/python3" : "python3";
+  ASSERT_EQ(std::system((python + " " TUMBLER_SOURCE_DIR "/scripts/seal_legacy_records.py '" + dir.path.string() +
+                         "' > /dev/null").c_str()),
+            0);
+  EXPECT_EQ(bytes_of(old), good);  // the very seal this program writes
   expect_same(study::read_result(old), r);
 }
 
@@ -489,6 +497,8 @@ TEST(ResultRecord, ForeignHdf5FileIsCorrupt) {
     f.create_group("curve").write_doubles("time", {1.0, 2.0});
     f.close();
   }
+  expect_corrupt(path, "has no seal");  // as another program writes it: not parsed
+  reseal(path);                          // behind a seal, its content is judged
   expect_corrupt(path, "schema");
 }
 
@@ -501,6 +511,7 @@ TEST(ResultRecord, WrongSchemaOrVersionIsCorrupt) {
     f.write_int64_attribute("schema_version", 1);
     f.close();
   }
+  reseal(other);
   expect_corrupt(other, "tumbler-something-else");
 
   const std::string newer = dir.file("newer.h5");
@@ -524,6 +535,7 @@ TEST(ResultRecord, MissingFieldsAreCorrupt) {
     f.write_int64_attribute("schema_version", study::kResultSchemaVersion);
     f.close();
   }
+  reseal(path);
   expect_corrupt(path, "scene_json");
 
   // Everything but a dataset.
@@ -548,6 +560,7 @@ TEST(ResultRecord, MissingFieldsAreCorrupt) {
     }
     f.close();
   }
+  reseal(no_curve);
   expect_corrupt(no_curve, "axial_index");
 }
 

@@ -517,3 +517,11 @@ TEST(SceneFile, FieldsAnArrangementDoesNotUseDoNotChangeItsCanonicalForm) {
   EXPECT_NE(dump({{"baffles", {{"arrangement", "alternate"}, {"width_ratio", 0.2}}}}),
             dump({{"baffles", {{"arrangement", "alternate"}, {"width_ratio", 0.5}}}}));
 }
+
+// JSON's -0 is the integer 0 to the parser, signed: a seed written so is seed 0, and -1
+// stays bad input.
+TEST(SceneFile, MinusZeroSeedIsZero) {
+  EXPECT_EQ(engine::scene_from_json(json::parse(R"({"seed": -0})"), "text").seed, 0u);
+  EXPECT_EQ(engine::scene_from_json(json::parse(R"({"seed": 7})"), "text").seed, 7u);
+  EXPECT_THROW(engine::scene_from_json(json::parse(R"({"seed": -1})"), "text"), engine::InputError);
+}
