@@ -617,7 +617,8 @@ void check_evaluation_count(const Study& s) {
     char count[64];
     std::snprintf(count, sizeof count, "%.3Lg", n);
     throw InputError(s.file, where,
-                     std::string("expected at most 1000000 evaluations (points x replicates) in one study, found ") +
+                     "expected at most " + std::to_string(static_cast<long long>(kMaxEvaluations)) +
+                         " evaluations (points x replicates) in one study, found " +
                          count + ": split it into several studies (they may share one cache)");
   }
 }
