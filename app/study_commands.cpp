@@ -175,7 +175,8 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
   if (cache_use == CacheUse::Store) {
     check_output_directory(s.cache_dir, cache_source, cache_field);
     // Its checkpoints/ directory too: a file there made every point fail (exit 0, the
-    // cause only in the records; a review, session 36).
+    // cause only in the records; a review, session 36). Refused under --checkpoint-every 0
+    // as well: such a run still looks for checkpoints there, and the next run would not.
     const std::filesystem::path checkpoints = std::filesystem::path(s.cache_dir) / "checkpoints";
     std::error_code ec;
     if (std::filesystem::exists(std::filesystem::symlink_status(checkpoints, ec)) &&
@@ -184,10 +185,6 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
                                "expected '" + checkpoints.string() +
                                    "' to be a directory (the checkpoints of points being simulated go there), "
                                    "found something else: move it away; nothing was written");
-    }
-    // Orphans of writers killed mid-write (study::PointCache::remove_stale_temporaries).
-    for (const std::string& f : study::PointCache(s.cache_dir).remove_stale_temporaries()) {
-      if (!a.quiet) std::fprintf(stderr, "cache: removed '%s', a temporary over an hour old (its writer died)\n", f.c_str());
     }
   } else if (!std::filesystem::exists(s.cache_dir)) {
     // Most likely a mistyped --cache or cache_dir; a report of it would list every point
@@ -209,12 +206,23 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
   const auto same_place = [](const std::string& x) {
     std::error_code ec;
     const std::filesystem::path p = std::filesystem::weakly_canonical(std::filesystem::absolute(x), ec);
-    return (ec ? std::filesystem::absolute(x).lexically_normal() : p).lexically_normal();
+    std::filesystem::path n = (ec ? std::filesystem::absolute(x) : p).lexically_normal();
+    // "dir/" of a directory not made yet keeps an empty last element ("dir/" != "dir").
+    if (n.filename().empty()) n = n.parent_path();
+    return n;
   };
   if (same_place(out) == same_place(s.cache_dir)) {
     throw engine::InputError(out_source, out_field,
                              "expected a report directory other than the cache directory '" + s.cache_dir +
                                  "': the reports would be written among the cache's records (give --out)");
+  }
+  // Only once every input is known good does the cache change: orphans of writers killed
+  // mid-write (study::PointCache::remove_stale_temporaries). Before, a command then
+  // refused with exit 2 had already removed them (a review, session 36).
+  if (cache_use == CacheUse::Store) {
+    for (const std::string& f : study::PointCache(s.cache_dir).remove_stale_temporaries()) {
+      if (!a.quiet) std::fprintf(stderr, "cache: removed '%s', a temporary over an hour old (its writer died)\n", f.c_str());
+    }
   }
   return s;
 }

@@ -502,10 +502,14 @@ void read_mixing(const Block& root, Scene& s) {
   m.n_min = static_cast<int>(b.integer("n_min", m.n_min, 1));
   m.axial_slices = static_cast<int>(b.integer("axial_slices", m.axial_slices, 1));
   // More slices than grains leave most slices empty (a count near INT_MAX took gigabytes).
-  // Slices thinner than a grain are allowed: the default 10 is that in a test drum of 6 d.
-  if (m.axial_slices > s.particles.count)
-    b.fail("axial_slices", "expected at most as many axial slices as particles (" +
-                               std::to_string(s.particles.count) + "), found " + std::to_string(m.axial_slices));
+  // The default 10 stays allowed for scenes of fewer grains (a validation case has one or
+  // two; a scene written out has it explicitly), and slices thinner than a grain are too:
+  // the default is that in a test drum of 6 d.
+  const std::int64_t most_slices = std::max<std::int64_t>(s.particles.count, MixingSpec{}.axial_slices);
+  if (m.axial_slices > most_slices)
+    b.fail("axial_slices", "expected at most " + std::to_string(most_slices) +
+                               " axial slices (as many as particles, or the default " +
+                               std::to_string(MixingSpec{}.axial_slices) + "), found " + std::to_string(m.axial_slices));
   m.sample_interval = b.number("sample_interval", m.sample_interval, kPositive);
   require_whole_steps(b, "sample_interval", m.sample_interval, s.time.dt);
   m.target = b.number("target", m.target, kOpenUnit);

@@ -10,6 +10,7 @@
 #include "engine/backends.hpp"
 #include "engine/errors.hpp"
 #include "study/drivers.hpp"  // describe(): a point by its parameters in messages
+#include "study/hdf5_file.hpp"
 #include "study/interrupt.hpp"
 #include "study/scene_run.hpp"
 
@@ -48,6 +49,20 @@ std::string objective_text(const std::string& objective, double value) {
   return text;
 }
 
+namespace {
+
+// Removes a point's checkpoint once its result is stored, only where the file is one this
+// program wrote, whole (its seal intact): a file the run could neither use nor set aside
+// ("left in place", the quarantine not writable) is not the point's to delete, on this
+// command's store or a later command's cache hit (a review, session 36).
+void remove_served_checkpoint(const std::filesystem::path& checkpoint) {
+  if (!h5::has_intact_seal(checkpoint.string())) return;
+  std::error_code ec;
+  std::filesystem::remove(checkpoint, ec);
+}
+
+}  // namespace
+
 Evaluator::Evaluator(const Study& study, Runner runner)
     : study_(study), cache_(study.cache_dir), runner_(std::move(runner)) {
   if (!runner_) {
@@ -74,10 +89,6 @@ Evaluator::Evaluator(const Study& study, Runner runner)
                        key.c_str(), dir.string().c_str(), made.message().c_str());
       }
       options.checkpoint_path = (dir / (key + ".h5")).string();
-      options.on_foreign_checkpoint_kept = [this, key] {
-        std::lock_guard<std::mutex> guard(mutex_);
-        foreign_checkpoints_.insert(key);
-      };
       options.checkpoint_interval = checkpoint_interval_;
       options.checkpoint_quarantine_dir = dir.string();
       options.on_note = [this](const std::string& note) {
@@ -132,10 +143,7 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
     // A checkpoint left behind (its process stopped after storing the result) has served,
     // unless the record is a failure (a retry continues from it) or this evaluator only
     // reads the cache (`report` changes nothing in it).
-    if (!read_only_ && found.result->status != RunStatus::Failed) {
-      std::error_code ec;
-      std::filesystem::remove(checkpoint, ec);
-    }
+    if (!read_only_ && found.result->status != RunStatus::Failed) remove_served_checkpoint(checkpoint);
     e.cache_hit = true;
     e.evaluated = true;
     e.result = *found.result;
@@ -179,17 +187,8 @@ Evaluation Evaluator::evaluate(const PointRequest& p) {
                    "meanwhile, which is kept\n", e.cache_key.c_str(), e.result.message.c_str());
     }
     // Stored: the point's checkpoint (if it had one) has served; the result supersedes it.
-    // A failure keeps it, so that the retry continues from it instead of from the start. A
-    // file there that the run said it left in place is not the point's: it stays.
-    bool foreign = false;
-    {
-      std::lock_guard<std::mutex> guard(mutex_);
-      foreign = foreign_checkpoints_.erase(e.cache_key) > 0;
-    }
-    if (e.result.status != RunStatus::Failed && !foreign) {
-      std::error_code ec;
-      std::filesystem::remove(checkpoint, ec);
-    }
+    // A failure keeps it, so that the retry continues from it instead of from the start.
+    if (e.result.status != RunStatus::Failed) remove_served_checkpoint(checkpoint);
     e.evaluated = true;
   }
   e.objective = e.evaluated ? objective_value(e.result, study_.objective) : kNaN;

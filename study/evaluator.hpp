@@ -8,7 +8,6 @@
 #include <cstdint>
 #include <functional>
 #include <mutex>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -106,9 +105,6 @@ class Evaluator {
   mutable std::mutex mutex_;  // guards the counters and the history
   int hits_ = 0, misses_ = 0;
   std::vector<Evaluation> history_;
-  // Keys whose checkpoint path holds a file the run could not use nor set aside: it is
-  // not the point's, so storing the result does not remove it (a review, session 36).
-  std::set<std::string> foreign_checkpoints_;
   std::function<void(const RunProgress&)> run_progress_;
   engine::CudaExecution cuda_;
   double checkpoint_interval_ = 300.0;

@@ -578,6 +578,18 @@ File File::open_read_only(const std::string& path) {
   return open(path, H5F_ACC_RDONLY, "H5Fopen (read-only)");
 }
 
+bool has_intact_seal(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char head[sizeof kHdf5Signature] = {};
+  in.read(reinterpret_cast<char*>(head), sizeof head);
+  if (!in || std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature), head)) return false;
+  try {
+    return seal_mismatch(path).empty();
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 File File::open_sealed_read_only(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   unsigned char head[sizeof kHdf5Signature] = {};

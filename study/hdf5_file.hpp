@@ -66,6 +66,9 @@ void seal_image(std::vector<unsigned char>& image);
 // bytes; otherwise what does not match ("its seal says 10240 bytes, the file has 5120",
 // ...). Throws std::system_error when the file cannot be read.
 std::string seal_mismatch(const std::string& path);
+// True where `path` is a sealed file whose seal matches its bytes; false for a missing,
+// unreadable, unsealed or damaged one.
+bool has_intact_seal(const std::string& path);
 
 // Owns one HDF5 identifier and releases it with the matching H5?close function.
 class Handle {

@@ -110,10 +110,9 @@ RunResult run_scene(const engine::Scene& scene, const RunOptions& options) {
   bool write_checkpoints = checkpoints && options.write_checkpoints;
   auto keep_unused_file = [&](std::string& note) {
     std::error_code ec;
-    if (std::filesystem::exists(options.checkpoint_path, ec)) {
-      if (options.on_foreign_checkpoint_kept) options.on_foreign_checkpoint_kept();
-      if (write_checkpoints) note += "; this run writes no checkpoint, so as not to replace it";
+    if (write_checkpoints && std::filesystem::exists(options.checkpoint_path, ec)) {
       write_checkpoints = false;
+      note += "; this run writes no checkpoint, so as not to replace it";
     }
   };
   std::optional<RunCheckpoint> resumed;

@@ -42,14 +42,12 @@ struct RunOptions {
   // write_checkpoints false (--checkpoint-every 0): the run continues from a checkpoint at
   // the path but writes none (the one it continued from stays until the result is stored).
   // A file at the path that the run could not use and could not set aside is never
-  // replaced: the run then writes none either, and calls on_foreign_checkpoint_kept (the
-  // evaluator then leaves that file where it is after storing the result).
+  // replaced: the run then writes none either.
   std::string checkpoint_path;
   double checkpoint_interval = 300.0;
   bool write_checkpoints = true;
   std::string checkpoint_quarantine_dir;
   std::function<void(const std::string&)> on_note;
-  std::function<void()> on_foreign_checkpoint_kept;
 };
 
 // Runs the scene; an instability ends the run with status Unstable and the message (the

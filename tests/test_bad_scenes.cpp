@@ -31,7 +31,7 @@ const std::map<std::string, Expected>& table() {
       {"baffle_count_billion.json", {"/baffles/count", "at most 16 baffle plates"}},
       {"block_not_object.json", {"/drum", "object"}},
       {"bool_as_string.json", {"/time/allow_unstable_dt", "true or false"}},
-      {"axial_slices_above_particles.json", {"/mixing/axial_slices", "at most as many axial slices as particles (500)"}},
+      {"axial_slices_above_particles.json", {"/mixing/axial_slices", "at most 500 axial slices (as many as particles"}},
       {"cell_size_below_grain.json", {"/mixing/cell_size_d", "at least one grain diameter"}},
       {"cell_size_twice.json", {"/mixing/cell_size_d", "not both"}},
       {"sample_cells_too_many.json", {"/mixing/cell_size_d", "at most 100000000 sample cells"}},

@@ -525,3 +525,13 @@ TEST(SceneFile, MinusZeroSeedIsZero) {
   EXPECT_EQ(engine::scene_from_json(json::parse(R"({"seed": 7})"), "text").seed, 7u);
   EXPECT_THROW(engine::scene_from_json(json::parse(R"({"seed": -1})"), "text"), engine::InputError);
 }
+
+// A scene of fewer grains than the default 10 axial slices reads (and round-trips, the
+// slices then written out); more slices than grains and than 10 are refused.
+TEST(SceneFile, FewGrainsKeepTheDefaultAxialSlices) {
+  const engine::Scene s = engine::scene_from_json(json::parse(R"({"particles": {"count": 5}})"), "text");
+  EXPECT_EQ(s.mixing.axial_slices, 10);
+  EXPECT_EQ(engine::scene_from_json(engine::scene_to_json(s), "again").mixing.axial_slices, 10);
+  EXPECT_THROW(engine::scene_from_json(json::parse(R"({"particles": {"count": 5}, "mixing": {"axial_slices": 11}})"), "text"),
+               engine::InputError);
+}

@@ -718,10 +718,18 @@ TEST(StudyCli, TheCheckpointDirectoryAndAForeignCheckpointAreKept) {
   ASSERT_EQ(kept.code, 0) << kept.err;
   EXPECT_NE(kept.err.find("left in place"), std::string::npos) << kept.err;
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);  // the point ran and was stored
-  std::ifstream f(tmp.path / "cache" / "checkpoints" / key, std::ios::binary);
-  std::stringstream now;
-  now << f.rdbuf();
-  EXPECT_EQ(now.str(), foreign);
+  auto bytes = [&] {
+    std::ifstream f(tmp.path / "cache" / "checkpoints" / key, std::ios::binary);
+    std::stringstream now;
+    now << f.rdbuf();
+    return now.str();
+  };
+  EXPECT_EQ(bytes(), foreign);
+  // Nor by a later command, which finds the point in the cache.
+  const Outcome hit = run("sweep '" + kStudy + "' --cache cache --out out3 --no-plots --threads 2", tmp.path);
+  ASSERT_EQ(hit.code, 0) << hit.err;
+  EXPECT_NE(hit.err.find("4 cache hits"), std::string::npos) << hit.err;
+  EXPECT_EQ(bytes(), foreign);
 }
 
 // `tumbler confirm` (issue 7's production confirmation): after the tiny sweep, the design
@@ -869,6 +877,13 @@ TEST(StudyCli, AnOutputDirectoryThatCannotBeMadeIsRefusedBeforeAnyPoint) {
               std::string::npos)
         << verb << ": " << same.err;
     EXPECT_TRUE(fs::is_empty(tmp.path / "shared")) << verb;
+  }
+  // A directory not made yet, written with a trailing slash or dot.
+  for (const std::string out : {"newc/", "newc/.", "./newc"}) {
+    const Outcome fresh = run("sweep '" + kStudy + "' --cache newc --out " + out + " --no-plots", tmp.path);
+    EXPECT_EQ(fresh.code, 2) << out << ": " << fresh.err;
+    EXPECT_NE(fresh.err.find("other than the cache directory"), std::string::npos) << out << ": " << fresh.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "newc")) << out;
   }
   for (const auto& e : fs::directory_iterator(tmp.path)) {
     EXPECT_EQ(e.path().filename().string().find(".tumbler-probe"), std::string::npos) << e.path();
