@@ -131,20 +131,21 @@ class StudyProgress {
     } else {
       std::snprintf(value, sizeof value, "no %s", s_.objective.c_str());
     }
-    std::fprintf(stderr, "%s%s %s seed %llu: %s (%s, %s, %.1f s)%s\n", prefix_.c_str(), count,
-                 study::describe(s_, e.request.values).c_str(),
-                 static_cast<unsigned long long>(e.request.seed), value,
-                 study::to_string(e.result.status), e.cache_hit ? "cache hit" : "evaluated",
-                 e.cache_hit ? 0.0 : e.result.timings.total_wall, eta);
     // Why a point has no result, where it is said: before, only the table's message column
-    // told an unstable or failed point's cause (a review, session 36).
+    // told an unstable or failed point's cause (a review, session 36). One write for both
+    // lines, so that another thread's note cannot come between them.
+    std::string cause;
     if ((e.result.status == study::RunStatus::Unstable || e.result.status == study::RunStatus::Failed) &&
         !e.result.message.empty()) {
       const std::string status = study::to_string(e.result.status);
       const std::string& why = e.result.message;  // an instability's begins "unstable: "
-      std::fprintf(stderr, "%s    %s%s\n", prefix_.c_str(), why.rfind(status + ": ", 0) == 0 ? "" : (status + ": ").c_str(),
-                   why.c_str());
+      cause = prefix_ + "    " + (why.rfind(status + ": ", 0) == 0 ? "" : status + ": ") + why + "\n";
     }
+    std::fprintf(stderr, "%s%s %s seed %llu: %s (%s, %s, %.1f s)%s\n%s", prefix_.c_str(), count,
+                 study::describe(s_, e.request.values).c_str(),
+                 static_cast<unsigned long long>(e.request.seed), value,
+                 study::to_string(e.result.status), e.cache_hit ? "cache hit" : "evaluated",
+                 e.cache_hit ? 0.0 : e.result.timings.total_wall, eta, cause.c_str());
   }
 
  private:
@@ -690,7 +691,7 @@ int run_confirm(const ConfirmArgs& c) {
   // Fewer ranked designs than --best asked for is not an error (the study may still be
   // running), but the user should not read the shorter table as the whole request.
   if (!a.quiet && best.size() < static_cast<std::size_t>(c.best)) {
-    std::fprintf(stderr, "note: --best %d asked for %d designs; the cache %s holds %zu with a %s: confirming %s\n",
+    std::fprintf(stderr, "note: --best %d asked for %d designs; the cache '%s' ranks %zu by %s: confirming %s\n",
                  c.best, c.best, s.cache_dir.c_str(), best.size(), s.objective.c_str(),
                  best.size() == 1 ? "that one" : "those");
   }

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config
-  libnlopt-cxx-dev libhdf5-dev libeigen3-dev nlohmann-json3-dev
+  libnlopt-cxx-dev libhdf5-dev hdf5-tools libeigen3-dev nlohmann-json3-dev
   libgtest-dev libcli11-dev libomp-dev
   python3 python3-matplotlib python3-numpy python3-h5py
   libopenmpi-dev openmpi-bin

@@ -578,6 +578,13 @@ File File::open_read_only(const std::string& path) {
   return open(path, H5F_ACC_RDONLY, "H5Fopen (read-only)");
 }
 
+bool is_unsealed_hdf5(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char head[sizeof kHdf5Signature] = {};
+  in.read(reinterpret_cast<char*>(head), sizeof head);
+  return in && std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature), head);
+}
+
 bool has_intact_seal(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   unsigned char head[sizeof kHdf5Signature] = {};
@@ -597,8 +604,8 @@ File File::open_sealed_read_only(const std::string& path) {
   if (in.gcount() == static_cast<std::streamsize>(sizeof head) &&
       std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature), head)) {
     throw Hdf5Error("file '" + path +
-                    "' has no seal: an HDF5 file this program did not write, or a record from before "
-                    "the seal (before 2026-12-18); such a file is not parsed, since damage to it could crash "
+                    "' has no seal: an HDF5 file this program did not write, or a record written before "
+                    "records were sealed; such a file is not parsed, since damage to it could crash "
                     "libhdf5 (scripts/seal_legacy_records.py seals an old cache known to be good)");
   }
   return open_read_only(path);

@@ -55,8 +55,10 @@ std::string unreadable_reason(const std::string& path);
 // library inside a read (a review in session 34 flipped each of 2,070 bytes of a cache
 // record in turn: 9 flips segfaulted in H5T__conv_vlen and one never returned; the
 // record's digest of its values is only checked after the reads). A file whose HDF5
-// signature is at its first byte has no seal (written before it, or by another tool): it
-// is read as before, guarded by HDF5's own checks and the record's digest only.
+// signature is at its first byte has no seal (written before it, or by another tool):
+// open_read_only reads it as it is (the report's older tables, tests' hand-made files),
+// while cache records and checkpoints are opened with open_sealed_read_only, which
+// refuses it unparsed.
 inline constexpr std::size_t kSealBytes = 512;
 // Seals an HDF5 image: puts the block in front of it (an image starting with the HDF5
 // signature) or rewrites the seal of one already behind a block (a sealed file changed in
@@ -69,6 +71,8 @@ std::string seal_mismatch(const std::string& path);
 // True where `path` is a sealed file whose seal matches its bytes; false for a missing,
 // unreadable, unsealed or damaged one.
 bool has_intact_seal(const std::string& path);
+// True where `path` starts with the HDF5 signature itself: an HDF5 file without a seal.
+bool is_unsealed_hdf5(const std::string& path);
 
 // Owns one HDF5 identifier and releases it with the matching H5?close function.
 class Handle {

@@ -232,6 +232,17 @@ CacheLookup PointCache::lookup(const engine::Scene& scene, bool read_only, bool 
     if (attempt < 3 && (!before || !after || !(*before == *after))) continue;
 
     CacheLookup out{CacheLookup::Kind::Corrupt, {}, {}};
+    // A record without a seal is most likely a good one from before the seal (2026-12-18):
+    // quarantined under --quarantine-corrupt, a whole old cache would be moved aside and
+    // evaluated again (a review, session 36). It always stops the command instead.
+    if (h5::is_unsealed_hdf5(path)) {
+      throw engine::InputError(path, "",
+                               "expected a sealed cache record, found an HDF5 file without a seal (a record "
+                               "written before records were sealed, or another program's file). It was left "
+                               "in place and nothing was evaluated, --quarantine-corrupt or not: if it is "
+                               "an old record known to be good, seal the cache with "
+                               "scripts/seal_legacy_records.py; otherwise move it out of the cache");
+    }
     if (stop_on_corrupt) {
       // The error names the file already: its reason without the path again.
       const std::string reason = reason_without_path(why, path);

@@ -1,6 +1,7 @@
 // Result files (study/result_record.hpp): exact round trip, and every way a file can be
 // untrustworthy ends in CorruptResult naming the file.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -377,6 +378,18 @@ TEST(ResultRecord, SealedRecordNamesWhatDoesNotMatchAndUnsealedOnesAreRefusedUnt
             0);
   EXPECT_EQ(bytes_of(old), good);  // the very seal this program writes
   expect_same(study::read_result(old), r);
+  // A damaged one (40 bytes of HDF5's metadata overwritten) is read by h5dump first, not
+  // sealed, and named; the script exits 1.
+  if (std::system("command -v h5dump > /dev/null 2>&1") != 0) GTEST_SKIP() << "no h5dump here (hdf5-tools)";
+  TempDir other;
+  const std::string damaged = other.file("fedcba9876543210.h5");
+  std::vector<char> bad(good.begin() + study::h5::kSealBytes, good.end());
+  std::fill(bad.begin() + 100, bad.begin() + 140, static_cast<char>(0xff));
+  write(damaged, bad);
+  const int status = std::system((python + " " TUMBLER_SOURCE_DIR "/scripts/seal_legacy_records.py '" +
+                                  other.path.string() + "' > /dev/null 2>&1").c_str());
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status;
+  EXPECT_EQ(bytes_of(damaged), bad);
 }
 
 // The totals are stored for other readers and not read back, so the digest does not see

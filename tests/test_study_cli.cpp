@@ -732,6 +732,30 @@ TEST(StudyCli, TheCheckpointDirectoryAndAForeignCheckpointAreKept) {
   EXPECT_EQ(bytes(), foreign);
 }
 
+// A record without a seal (as one from before records were sealed) stops a study even
+// under --quarantine-corrupt, naming the file and the script that seals an old cache; it
+// is left byte for byte, and nothing goes to the quarantine (a whole old cache would have
+// been moved aside and evaluated again: a review, session 36).
+TEST(StudyCli, AnUnsealedRecordIsNeverQuarantined) {
+  TempDir tmp;
+  ASSERT_EQ(run("sweep '" + kStudy + "' --cache cache --out out --no-plots --threads 2 --quiet", tmp.path).code, 0);
+  const auto records = cache_files(tmp.path / "cache");
+  ASSERT_EQ(records.size(), 4u);
+  const std::string key = records.begin()->first;
+  const std::string unsealed = records.begin()->second.substr(512);
+  ASSERT_EQ(unsealed.substr(1, 3), "HDF");
+  { std::ofstream(tmp.path / "cache" / key, std::ios::binary | std::ios::trunc) << unsealed; }
+  for (const char* verb : {"sweep", "report"}) {
+    const Outcome o = run(std::string(verb) + " '" + kStudy + "' --cache cache --out out2 --no-plots --quarantine-corrupt", tmp.path);
+    EXPECT_EQ(o.code, 2) << verb << ": " << o.err;
+    EXPECT_NE(o.err.find(key + ": /: expected a sealed cache record"), std::string::npos) << verb << ": " << o.err;
+    EXPECT_NE(o.err.find("scripts/seal_legacy_records.py"), std::string::npos) << verb << ": " << o.err;
+    EXPECT_EQ(cache_files(tmp.path / "cache").at(key), unsealed) << verb;
+    EXPECT_FALSE(fs::exists(tmp.path / "cache" / "quarantine")) << verb;
+    EXPECT_FALSE(fs::exists(tmp.path / "out2")) << verb;
+  }
+}
+
 // `tumbler confirm` (issue 7's production confirmation): after the tiny sweep, the design
 // with the lowest objective in the sweep's own table (found here from the CSV, not by the
 // code under test) is evaluated again at `production` with 2 seeds; its rows carry that
@@ -788,8 +812,8 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
   for (const auto& row : read_csv_rows(tmp.path / "sweep" / "evaluations.csv")) designs.insert(row.at("L_b/L") + "," + row.at("N_b"));
   const Outcome more = run("confirm '" + kStudy + "' --cache cache --out conf_more --best 99 --stop-after 0 --threads 2", tmp.path);
   EXPECT_EQ(more.code, 4) << more.err;
-  EXPECT_NE(more.err.find("--best 99 asked for 99 designs; the cache cache holds " + std::to_string(designs.size()) +
-                          " with a "),
+  EXPECT_NE(more.err.find("--best 99 asked for 99 designs; the cache 'cache' ranks " + std::to_string(designs.size()) +
+                          " by "),
             std::string::npos)
       << more.err;
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);

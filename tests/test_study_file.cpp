@@ -324,3 +324,10 @@ TEST(StudyPoints, ExplicitPointsAreValidTogether) {
     EXPECT_NO_THROW(study::scene_for_point(s, s.sweep.points[k], 1)) << "point " << k;
   }
 }
+
+// JSON's -0 (a signed integer 0 to the parser) as base_seed is seed 0; -1 stays refused.
+TEST_F(StudyFile, MinusZeroBaseSeedIsZero) {
+  EXPECT_EQ(tiny_sweep(R"([{"name": "N_b", "values": [2]}])", R"("base_seed": -0, )").base_seed, 0u);
+  EXPECT_EQ(tiny_sweep(R"([{"name": "N_b", "values": [2]}])", R"("base_seed": 5, )").base_seed, 5u);
+  EXPECT_THROW(tiny_sweep(R"([{"name": "N_b", "values": [2]}])", R"("base_seed": -1, )"), engine::InputError);
+}
