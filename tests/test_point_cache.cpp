@@ -269,10 +269,16 @@ TEST_P(CorruptFile, IsQuarantinedNotTrusted) {
     for (char& c : bytes) c = static_cast<char>(rng());
     spit(path, bytes);
   } else if (kind == "foreign_hdf5") {
+    // Another program's HDF5 file behind a seal (unsealed, it stops the lookup instead:
+    // PointCache.AnUnsealedRecordStopsTheLookupEvenWhenQuarantining).
     study::h5::File f = study::h5::File::create(path);
     f.write_string_attribute("creator", "someone else");
     f.write_doubles("data", {1.0, 2.0});
     f.close();
+    const std::string raw = slurp(path);
+    std::vector<unsigned char> image(raw.begin(), raw.end());
+    study::h5::seal_image(image);
+    spit(path, std::string(image.begin(), image.end()));
   } else if (kind == "other_physics") {
     RunResult r = result();
     r.scene_json = study::canonical_scene_json(s);
@@ -310,6 +316,32 @@ TEST_P(CorruptFile, IsQuarantinedNotTrusted) {
 INSTANTIATE_TEST_SUITE_P(Kinds, CorruptFile,
                          ::testing::Values("truncated", "random", "foreign_hdf5", "other_physics",
                                            "other_scene"));
+
+// An HDF5 file without a seal (a record from before records were sealed, or another
+// program's) is never quarantined: the lookup stops naming it and the seal script, and the
+// file stays byte for byte where it is.
+TEST(PointCache, AnUnsealedRecordStopsTheLookupEvenWhenQuarantining) {
+  TempDir tmp;
+  const PointCache cache(tmp.path.string());
+  const engine::Scene s = scene();
+  cache.store(s, result());
+  const std::string sealed = slurp(cache.path_for(s));
+  const std::string unsealed = sealed.substr(study::h5::kSealBytes);
+  spit(cache.path_for(s), unsealed);
+  for (const bool stop_on_corrupt : {true, false}) {
+    try {
+      cache.lookup(s, false, stop_on_corrupt);
+      ADD_FAILURE() << "an unsealed record was taken";
+    } catch (const engine::InputError& e) {
+      EXPECT_EQ(e.file(), cache.path_for(s));
+      EXPECT_NE(std::string(e.what()).find("seal_legacy_records.py"), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(slurp(cache.path_for(s)), unsealed);
+    EXPECT_FALSE(fs::exists(tmp.path / "quarantine"));
+  }
+  spit(cache.path_for(s), sealed);  // sealed again (as the script does), it is a hit
+  EXPECT_EQ(cache.lookup(s).kind, Kind::Hit);
+}
 
 // A corrupt file that cannot be moved aside (here a plain file is where the quarantine
 // folder must go) stops the lookup with an error naming it, and stays byte for byte: the
