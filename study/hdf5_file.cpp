@@ -586,10 +586,8 @@ bool is_unsealed_hdf5(const std::string& path) {
 }
 
 bool has_intact_seal(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  unsigned char head[sizeof kHdf5Signature] = {};
-  in.read(reinterpret_cast<char*>(head), sizeof head);
-  if (!in || std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature), head)) return false;
+  // seal_mismatch says "" for an unsealed file too, and throws for one it cannot read.
+  if (is_unsealed_hdf5(path)) return false;
   try {
     return seal_mismatch(path).empty();
   } catch (const std::exception&) {
@@ -598,11 +596,7 @@ bool has_intact_seal(const std::string& path) {
 }
 
 File File::open_sealed_read_only(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  unsigned char head[sizeof kHdf5Signature] = {};
-  in.read(reinterpret_cast<char*>(head), sizeof head);
-  if (in.gcount() == static_cast<std::streamsize>(sizeof head) &&
-      std::equal(std::begin(kHdf5Signature), std::end(kHdf5Signature), head)) {
+  if (is_unsealed_hdf5(path)) {
     throw Hdf5Error("file '" + path +
                     "' has no seal: an HDF5 file this program did not write, or a record written before "
                     "records were sealed; such a file is not parsed, since damage to it could crash "
