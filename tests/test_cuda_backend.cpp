@@ -243,6 +243,10 @@ TEST(CudaBackend, ContinuingFromASavedStateIsTheUninterruptedRun) {
     straight->advance(1050);
     auto resumed = make_simulation(s, Backend::Cuda, e);
     resumed->restore(saved);
+    // Before any step, a restored state carries the count it was restored with, as on the
+    // CPU (a review, session 37: one fewer, so that each resume -> save -> resume lost one).
+    EXPECT_EQ(resumed->state().rebuilds, saved.rebuilds);
+    EXPECT_EQ(resumed->diagnostics().rebuilds, saved.rebuilds);
     // The restore's own build (on the first step) is counted in advance: after it, the
     // count is the saved one.
     resumed->advance(1);
@@ -400,6 +404,42 @@ TEST(CudaBackend, SortingByCellChangesNoResult) {
   poly_gpu->advance(1000);
   EXPECT_GE(poly_gpu->diagnostics().reorders, 1);
   EXPECT_LE(max_relative_difference(poly_cpu->snapshot(false), poly_gpu->snapshot(false)), kCpuAgreement);
+}
+
+// States the device cannot hold stop where they are seen (a review of the CUDA backend,
+// session 37): a grain larger than the scene's, whose neighbours beyond the next cell the
+// device's grid (sized from the scene's grains; the CPU's from the radii it is given)
+// would miss; and a neighbour row that filled up, which only diagnostics() reported, so a
+// snapshot or a saved state taken between the run's checks carried forces from rows with
+// partners dropped.
+TEST(CudaBackend, StatesTheDeviceCannotHoldAreRefused) {
+  REQUIRE_DEVICE();
+  const Scene s = read_scene_file(std::string(TUMBLER_SOURCE_DIR) + "/studies/base_case.json");
+  auto sim = make_simulation(s, Backend::Cuda);
+  Snapshot bed = sim->snapshot(true);  // the initial lattice, spaced apart
+  EXPECT_NO_THROW(sim->state());
+  const double d = s.particles.diameter;
+  std::vector<double> larger = bed.radius;
+  larger[3] = 0.75 * d;  // reach 1.5 d + skin: more than the grid's cell, d + skin
+  EXPECT_THROW(sim->set_state(bed.position, bed.velocity, bed.angular_velocity, larger), std::invalid_argument);
+  // 23 grains on a sphere of radius d / 2 around grain 0: all within d + skin of it, more
+  // than a monodisperse row's 20 slots (kMonoNeighbours). set_state builds the new
+  // state's rows at once (the first step's rolling cap counts their contacts).
+  const Vec3 centre = bed.position[0];
+  for (int k = 1; k <= 23; ++k) {
+    const double z = -1.0 + 2.0 * (k - 0.5) / 23.0, phi = 2.399963229728653 * k;
+    const double rho = std::sqrt(1.0 - z * z);
+    bed.position[k] = centre + (0.5 * d) * Vec3{rho * std::cos(phi), rho * std::sin(phi), z};
+  }
+  sim->set_state(bed.position, bed.velocity, bed.angular_velocity, bed.radius);
+  EXPECT_THROW(sim->snapshot(false), std::runtime_error);
+  EXPECT_THROW(sim->state(), std::runtime_error);
+  EXPECT_THROW(sim->diagnostics(), std::runtime_error);
+  int within_reach = 0;
+  for (std::size_t j = 1; j < bed.position.size(); ++j) {
+    within_reach += norm(bed.position[j] - centre) < d + s.neighbours.skin;
+  }
+  EXPECT_GE(within_reach, 23) << "the test's own geometry";
 }
 
 TEST(CudaBackend, ValidationCasesPassOnTheDevice) {

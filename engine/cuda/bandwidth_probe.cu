@@ -7,6 +7,7 @@
 
 #include "engine/cuda/bandwidth_probe.hpp"
 #include "engine/cuda/cuda_check.hpp"
+#include "engine/cuda/cuda_events.hpp"
 #include "engine/cuda/device_array.hpp"
 
 namespace engine::cuda {
@@ -14,21 +15,15 @@ namespace engine::cuda {
 double copy_bandwidth_bytes_per_second() {
   constexpr std::size_t kBytes = std::size_t{1} << 30;  // 1 GiB, 20x the H100's L2
   DeviceArray<unsigned char> a(kBytes), b(kBytes);
-  cudaEvent_t start, stop;
-  TUMBLER_CUDA_CHECK(cudaEventCreate(&start));
-  TUMBLER_CUDA_CHECK(cudaEventCreate(&stop));
+  Events marks(2);  // destroyed on every way out, a failed call's too
   std::vector<double> rates;
   for (int r = 0; r < 7; ++r) {
-    TUMBLER_CUDA_CHECK(cudaEventRecord(start));
+    marks.record(0, nullptr);
     TUMBLER_CUDA_CHECK(cudaMemcpy(b.get(), a.get(), kBytes, cudaMemcpyDeviceToDevice));
-    TUMBLER_CUDA_CHECK(cudaEventRecord(stop));
-    TUMBLER_CUDA_CHECK(cudaEventSynchronize(stop));
-    float ms = 0.0f;
-    TUMBLER_CUDA_CHECK(cudaEventElapsedTime(&ms, start, stop));
-    rates.push_back(2.0 * kBytes / (1e-3 * ms));  // read + write
+    marks.record(1, nullptr);
+    TUMBLER_CUDA_CHECK(cudaEventSynchronize(marks[1]));
+    rates.push_back(2.0 * kBytes / (1e-6 * marks.microseconds(0, 1)));  // read + write
   }
-  cudaEventDestroy(start);
-  cudaEventDestroy(stop);
   std::sort(rates.begin(), rates.end());
   return rates[rates.size() / 2];
 }

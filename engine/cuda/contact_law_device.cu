@@ -38,6 +38,7 @@ std::vector<ContactForce> contact_forces_on_device(const ContactParams& p,
                                                    const std::vector<ContactKinematics>& k,
                                                    double dt, std::vector<Vec3>& history) {
   const int n = static_cast<int>(k.size());
+  if (n == 0) return {};  // a grid of no blocks is an invalid launch
   DeviceArray<ContactKinematics> dk(n);
   DeviceArray<Vec3> dh(n);
   DeviceArray<ContactForce> df(n);

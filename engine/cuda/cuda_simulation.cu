@@ -36,6 +36,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 #include <string>
@@ -57,6 +58,13 @@
 #include "engine/physics_setup.hpp"
 
 namespace engine::cuda {
+
+// The device indexes a particle's neighbour slots and wall histories as slot * n + i in
+// int: the most particles a scene file may ask for must fit (engine/scene.hpp).
+static_assert(kMaxParticleCount * kMaxNeighbours <= std::numeric_limits<int>::max(),
+              "slot * n + i must stay within int for every scene a file may describe");
+static_assert(kMaxParticleCount * (kFixedWalls + kMaxPlates) <= std::numeric_limits<int>::max(),
+              "wall * n + i must stay within int for every scene a file may describe");
 
 namespace {
 
@@ -230,6 +238,10 @@ class CudaSimulation final : public Simulation {
     allocate(n);
     // The arrays were zeroed on the legacy stream, which the scene's stream does not wait for.
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(cudaStreamLegacy));
+    // Only after that zeroing: uploaded on the scene's stream before it, the zeroing could
+    // land last (the streams are not ordered), and every sort by cell would then see "not
+    // due" and scatter the particles by a stale cell count (a review, session 37).
+    open_gate_.upload({1, 0, 0}, stream_);  // "a rebuild is due", for the reorder's counting sort
     if (path_ == StepPath::Persistent) {
       // A cooperative launch must fit the card at once: at most the resident blocks.
       int dev = 0, sms = 0, per_sm = 0;
@@ -271,6 +283,16 @@ class CudaSimulation final : public Simulation {
         angular_velocity.size() != n || radius.size() != n) {
       throw std::invalid_argument("set_state: the CUDA backend keeps its particle count");
     }
+    // The cell grid was sized from the scene's largest grain (allocate): a larger one
+    // would reach past the neighbouring cells and miss neighbours silently. (The CPU
+    // backend sizes its grid from the radii it is given.)
+    const double r_max = n > 0 ? *std::max_element(radius.begin(), radius.end()) : 0.0;
+    if (!(2.0 * r_max + scene_.neighbours.skin <= grid_.cell)) {
+      throw std::invalid_argument("set_state: a radius of " + std::to_string(r_max) +
+                                  " m is larger than the scene's grains, for which the CUDA backend's cell grid (" +
+                                  std::to_string(grid_.cell) + " m) was made");
+    }
+    uncounted_builds_ = 0;
     std::vector<double> inv_mass(n), inv_inertia(n);
     for (std::size_t i = 0; i < n; ++i) {
       const double m = sphere_mass(scene_.particles.density, radius[i]);
@@ -331,7 +353,9 @@ class CudaSimulation final : public Simulation {
     s.time = time_;
     s.drum_angle = theta_;
     s.omega = omega_;
-    s.rebuilds = flags_.download(stream_)[2];
+    const std::vector<int> flags = flags_.download(stream_);
+    check_rows(flags);  // a state of truncated rows is no state to continue from
+    s.rebuilds = flags[2] + uncounted_builds_;
     const std::vector<unsigned> id = ids_if_sorted();
     s.position = by_id(x_[cur_].download(stream_), id);
     s.velocity = by_id(v_[cur_].download(stream_), id);
@@ -409,10 +433,18 @@ class CudaSimulation final : public Simulation {
                                        stream_));
     rebuilds_seen_ = flags[2];
     next_reorder_at_ = rebuilds_seen_;  // sorted by cell before the first step, as after set_state
+    // Until that first build has run, the device's count is one short of the saved one:
+    // state() and diagnostics() add it back, so a state saved before any step carries
+    // the count it was restored with (a review, session 37: each resume -> save -> resume
+    // lost one).
+    uncounted_builds_ = 1;
     TUMBLER_CUDA_CHECK(cudaStreamSynchronize(stream_));
   }
 
   Snapshot snapshot(bool with_velocities) const override {
+    // Snapshots are taken between the instability checks (study/scene_run.cpp), so the
+    // rows are checked here too: a snapshot of forces from truncated rows is not written.
+    check_rows(flags_.download(stream_));
     Snapshot s;
     s.step = steps_;
     s.time = time_;
@@ -438,12 +470,7 @@ class CudaSimulation final : public Simulation {
     TUMBLER_CUDA_LAUNCHED("diagnostics_kernel");
     const std::vector<Partial> parts = partials_.download(stream_);
     const std::vector<int> flags = flags_.download(stream_);
-    if (flags[1] != 0) {
-      throw std::runtime_error("CUDA backend: a particle has more than " +
-                               std::to_string(k_max_) +
-                               " neighbours within R_i + R_j + skin (neighbour row full); "
-                               "a smaller neighbours.skin helps");
-    }
+    check_rows(flags);
     Diagnostics d;
     d.stability_number = 0.0;
     d.step = steps_;
@@ -464,10 +491,21 @@ class CudaSimulation final : public Simulation {
     }
     d.max_speed = std::sqrt(d.max_speed);
     d.contacts = pairs / 2 + walls;
-    d.rebuilds = flags[2];
+    d.rebuilds = flags[2] + uncounted_builds_;
     d.reorders = reorders_;
     rebuilds_seen_ = flags[2];  // when the next sort by cell is due (reorder_if_due)
     return d;
+  }
+
+  // A neighbour row that filled up (flags[1]) dropped candidates, possibly touching ones:
+  // the forces since are wrong, so the run stops wherever the host looks next.
+  void check_rows(const std::vector<int>& flags) const {
+    if (flags[1] != 0) {
+      throw std::runtime_error("CUDA backend: a particle has more than " +
+                               std::to_string(k_max_) +
+                               " neighbours within R_i + R_j + skin (neighbour row full); "
+                               "a smaller neighbours.skin helps");
+    }
   }
 
   std::vector<PhaseTime> phase_times(long long steps) override {
@@ -600,6 +638,7 @@ class CudaSimulation final : public Simulation {
   }
 
   void step_n(long long n) override {
+    if (n > 0) uncounted_builds_ = 0;  // the first step's build after restore() counts now
     while (n > 0) {
       const int chunk = static_cast<int>(std::min<long long>(n, kGraphSteps));
       reorder_if_due();
@@ -617,11 +656,20 @@ class CudaSimulation final : public Simulation {
 
  private:
   void allocate(std::size_t n) {
-    n_ = static_cast<int>(n);
     // Neighbour row capacity (kMonoNeighbours, device_view.cuh). A full row is reported,
     // never silently truncated (flags[1]).
     k_max_ = scene_.particles.diameter_spread > 0.0 ? kMaxNeighbours : kMonoNeighbours;
     const int walls = walls_.count();
+    // The kernels index the slot-major arrays as slot * n + i in int. A scene file cannot
+    // ask for that many particles (kMaxParticleCount, static_assert above); a scene made in
+    // code can, and is refused here rather than indexed past the arrays.
+    if (static_cast<double>(n) * std::max(k_max_, walls) > std::numeric_limits<int>::max()) {
+      throw std::invalid_argument("CUDA backend: " + std::to_string(n) + " particles with " +
+                                  std::to_string(std::max(k_max_, walls)) +
+                                  " neighbour slots each exceed the device's 32-bit indices (at most " +
+                                  std::to_string(kMaxParticleCount) + " particles, engine/scene.hpp)");
+    }
+    n_ = static_cast<int>(n);
     for (int b = 0; b < 2; ++b) {
       x_[b] = DeviceArray<Vec3>(n);
       v_[b] = DeviceArray<Vec3>(n);
@@ -629,8 +677,7 @@ class CudaSimulation final : public Simulation {
     }
     x_build_ = DeviceArray<Vec3>(n);
     id_ = DeviceArray<unsigned>(n);
-    open_gate_ = DeviceArray<int>(3);
-    open_gate_.upload({1, 0, 0}, stream_);  // "a rebuild is due", for the reorder's counting sort
+    open_gate_ = DeviceArray<int>(3);  // set to "a rebuild is due" in construct_on_device
     radius_ = DeviceArray<double>(n);
     inv_mass_ = DeviceArray<double>(n);
     inv_inertia_ = DeviceArray<double>(n);
@@ -645,7 +692,7 @@ class CudaSimulation final : public Simulation {
     wall_contacts_ = DeviceArray<int>(n);
     contacts_[0] = DeviceArray<int>(n);
     contacts_[1] = DeviceArray<int>(n);
-    flags_ = DeviceArray<int>(3);
+    flags_ = DeviceArray<int>(kFlagWords);
     partials_ = DeviceArray<Partial>(blocks_for(n_));
     plate_table_ = DeviceArray<double2>(static_cast<std::size_t>(kGraphSteps) *
                                         std::max(1, walls_.plate_count));
@@ -838,7 +885,7 @@ class CudaSimulation final : public Simulation {
     TUMBLER_CUDA_LAUNCHED("the step kernels");
   }
 
-  int rebuilds_done() const { return flags_.download(stream_)[2]; }
+  int rebuilds_done() const { return flags_.download(stream_)[2] + uncounted_builds_; }
 
   // Sorts the particles by cell (reorder_kernels.cuh) when neighbours.reorder_every
   // rebuilds have been seen since the last sort, and before the first step of a state.
@@ -953,6 +1000,11 @@ class CudaSimulation final : public Simulation {
   cudaGraphExec_t build_graph() {
     cudaGraph_t graph;
     TUMBLER_CUDA_CHECK(cudaGraphCreate(&graph, 0));
+    // Destroyed on every way out (a failed node or instantiation throws).
+    struct GraphOwner {
+      cudaGraph_t g;
+      ~GraphOwner() { cudaGraphDestroy(g); }
+    } owner{graph};
     std::vector<cudaGraphConditionalHandle> handle(kGraphSteps);
     for (auto& h : handle) {
       TUMBLER_CUDA_CHECK(cudaGraphConditionalHandleCreate(&h, graph, 0, cudaGraphCondAssignDefault));
@@ -990,7 +1042,6 @@ class CudaSimulation final : public Simulation {
     }
     cudaGraphExec_t exec = nullptr;
     TUMBLER_CUDA_CHECK(cudaGraphInstantiate(&exec, graph, 0));
-    TUMBLER_CUDA_CHECK(cudaGraphDestroy(graph));
     return exec;
   }
 
@@ -1028,6 +1079,8 @@ class CudaSimulation final : public Simulation {
   // sorts done (reported by phase_times).
   bool identity_order_ = true;
   long long rebuilds_seen_ = 0, next_reorder_at_ = 0, reorders_ = 0;
+  // 1 from restore() to the first step: the build counted in advance as one fewer there.
+  int uncounted_builds_ = 0;
   DeviceArray<Vec3> x_[2], v_[2], w_[2], x_build_, hist_, wall_hist_;
   DeviceArray<double> radius_, inv_mass_, inv_inertia_, overlap_max_, stability_max_;
   DeviceArray<int> nbr_count_, pair_contacts_, wall_contacts_, flags_, open_gate_;

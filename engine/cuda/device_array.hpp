@@ -16,7 +16,12 @@ class DeviceArray {
   DeviceArray() = default;
   explicit DeviceArray(std::size_t n) : n_(n) {
     TUMBLER_CUDA_CHECK(cudaMalloc(&p_, std::max<std::size_t>(1, n) * sizeof(T)));
-    TUMBLER_CUDA_CHECK(cudaMemset(p_, 0, std::max<std::size_t>(1, n) * sizeof(T)));
+    const cudaError_t zeroed = cudaMemset(p_, 0, std::max<std::size_t>(1, n) * sizeof(T));
+    if (zeroed != cudaSuccess) {
+      cudaFree(p_);  // no destructor runs for a constructor that throws
+      p_ = nullptr;
+      check(zeroed, "cudaMemset(p_, 0, ...)", __FILE__, __LINE__);
+    }
   }
   ~DeviceArray() {
     if (p_) cudaFree(p_);

@@ -27,6 +27,10 @@ static_assert(kMonoNeighbours <= kMaxNeighbours, "the monodisperse row fits the 
 constexpr int kWallBit = kMaxNeighbours;
 static_assert(kWallBit + kFixedWalls + kMaxPlates <= 64, "one 64-bit mask per particle");
 
+// DeviceView::flags: the host's three words, then the persistent kernel's rotation.
+constexpr int kRotationFlag = 3;
+constexpr int kFlagWords = kRotationFlag + 3;
+
 // The uniform grid of cubic cells over the drum's box is GridSpec (cell_grid.hpp). The
 // particles are counting-sorted by cell at each rebuild (neighbour_kernels.cuh): no
 // capacity that a dense cell could overflow.
@@ -59,7 +63,10 @@ struct DeviceView {
   int* particle_rank;  // [n]: i's place among its cell's particles
   unsigned* sorted;    // [n]: particle indices by cell
   int* scan_sums;      // [scan chunks]: the prefix-sum passes' chunk sums
-  int* flags;  // [0] rebuild due, [1] neighbour row full, [2] rebuilds done
+  // [0] rebuild due, [1] neighbour row full, [2] rebuilds done, [kRotationFlag ..
+  // kRotationFlag + 2] the persistent kernel's own rebuild flags (persistent_kernel.cuh;
+  // zero between its launches)
+  int* flags;
   const double2* plate_dir;  // [step of the chunk][plate]: (cos, sin) of phi_k + theta
   ContactParams pp, pw;
   double lag_pp, lag_pw;  // dt + 2 gamma_n of each contact type (physics/stability.hpp)

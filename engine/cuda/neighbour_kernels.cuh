@@ -154,7 +154,9 @@ __device__ inline void build_row(const DeviceView& d, int cur, int i) {
       const int j = static_cast<int>(uj);
       if (j == i) continue;
       const double reach = ri + radius_of(d, j) + d.skin;
-      if (norm2(xi - d.x[cur][j]) >= reach * reach) continue;
+      // Written as the CPU's test (neighbour_list.cpp), so that a NaN distance lists no
+      // partner on either backend.
+      if (!(norm2(xi - d.x[cur][j]) < reach * reach)) continue;
       if (count >= d.k_max) {
         atomicOr(&d.flags[1], 1);
         continue;

@@ -26,11 +26,27 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
   const int tiles_in_grid = gridDim.x * (kBlock / L);
   const int thread = blockIdx.x * blockDim.x + threadIdx.x;
   const int threads = gridDim.x * blockDim.x;
-  const volatile int* rebuild_due = d.flags;
+  // The rebuild flag of step s is its own word w_s: flags[0] for the first step (what the
+  // host or the last chunk left there), then rotation[s % 3]. Step s reads w_s after the
+  // barrier that ended step s - 1, and its particles set w_{s+1}. One word would not do:
+  // a fast block that flags a rebuild in step s could set it before a slow one had read
+  // it for step s, which would then rebuild alone, with grid barriers the others never
+  // reach (a review, session 37). Thread 0 clears w_{s-1} during step s: every read of it
+  // was before the barrier that ended step s - 1, and the next step to set that word is
+  // s + 1, after the barrier that ends step s. The words are zero between launches.
+  int* const rotation = d.flags + kRotationFlag;
   for (int s = 0; s < steps; ++s) {
-    // Every thread reads the flag after the barrier that ended the previous step, and
-    // thread 0 clears it only after the next barrier, so all see the same value.
-    if (*rebuild_due) {
+    const volatile int* due_now = s == 0 ? d.flags : rotation + s % 3;
+    const bool due = *due_now != 0;
+    if (thread == 0 && s > 0) {
+      if (s == 1) {
+        d.flags[0] = 0;
+      } else {
+        rotation[(s - 1) % 3] = 0;
+      }
+    }
+    const RebuildSignal sig{0, 0, rotation + (s + 1) % 3};
+    if (due) {
       clear_cells_from(d, thread, threads);
       grid.sync();
       for (int i = thread; i < d.n; i += threads) count_particle(d, cur, i);
@@ -45,17 +61,20 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
       for (int i = thread; i < d.n; i += threads) scatter_particle(d, i);
       grid.sync();
       for (int i = thread; i < d.n; i += threads) build_row_any(d, cur, i);
-      if (thread == 0) {
-        d.flags[0] = 0;
-        d.flags[2] += 1;
-      }
+      if (thread == 0) d.flags[2] += 1;
       grid.sync();
     }
     for (int i = blockIdx.x * (kBlock / L) + tid; i < d.n; i += tiles_in_grid) {
-      step_particle<L>(d, cur, s, omega, RebuildSignal{}, i, tid, sh, tile);
+      step_particle<L>(d, cur, s, omega, sig, i, tid, sh, tile);
     }
     grid.sync();
     cur = 1 - cur;
+  }
+  // After the last barrier: what the last step flagged goes to flags[0], where the next
+  // launch of any path looks, and the rotation is left zero for the next chunk.
+  if (thread == 0 && steps > 0) {
+    d.flags[0] = rotation[steps % 3];
+    rotation[0] = rotation[1] = rotation[2] = 0;
   }
 }
 

@@ -30,19 +30,22 @@ constexpr int kMaxTasks = kMaxNeighbours + kFixedWalls + kMaxPlates;
 static_assert(kMaxNeighbours <= kWallTask && kWallTask + kFixedWalls + kMaxPlates <= 255,
               "queue entries are bytes");
 
-// The graph path's conditional node of the next step (0: plain launches, no node).
+// Where a step says that the next one must rebuild: the graph path's conditional node of
+// the next step (active; 0: plain launches, no node), and the word to set (null:
+// flags[0]; the persistent kernel passes its own, persistent_kernel.cuh).
 struct RebuildSignal {
   cudaGraphConditionalHandle next = 0;
   int active = 0;
+  int* due = nullptr;
 };
 
 // Flags a rebuild when particle i moved more than skin/2 since the last build: a pair can
 // close by twice the largest displacement. The first thread to flag it also opens the
-// next step's conditional node (exactly one caller: flags[0] is 0 at the start of every
+// next step's conditional node (exactly one caller: the word is 0 at the start of every
 // step, the rebuild before it having cleared it).
 __device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, RebuildSignal sig) {
   if (norm2(x - d.x_build[i]) > d.rebuild_threshold2) {
-    const int was = atomicOr(&d.flags[0], 1);
+    const int was = atomicOr(sig.due ? sig.due : &d.flags[0], 1);
     if (sig.active && was == 0) cudaGraphSetConditional(sig.next, 1);
   }
 }
