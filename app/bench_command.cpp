@@ -117,11 +117,26 @@ struct TimedBed {
   engine::Snapshot snapshot;
   double drum_angle = 0.0;  // [rad], 0 for a settled bed
 };
+// Said on stderr as it starts (unless quiet): the settling alone is 1e5 steps of the base
+// case, minutes on a CPU, before the first figure (a review, session 37: two minutes
+// without a word for --steps 20).
 TimedBed timed_bed(const engine::Scene& scene, engine::Backend backend, const engine::CudaExecution& execution,
-                   double settle_time, double flow_time) {
+                   double settle_time, double flow_time, bool quiet) {
   engine::Scene s = scene;
   s.settling.min_time = settle_time;
   s.settling.max_time = settle_time;
+  if (!quiet && settle_time == 0.0) {
+    std::fprintf(stderr, "bench: --settle-time 0 times the loose starting lattice, whose grains barely touch: "
+                         "not the work per step of a bed\n");
+  }
+  if (!quiet) {
+    const long long steps = std::llround((settle_time + flow_time) / s.time.dt);
+    char flow[64] = "";
+    if (flow_time > 0.0) std::snprintf(flow, sizeof flow, " and %g s turning", flow_time);
+    std::fprintf(stderr, "bench: making the %s bed (%lld particles, %g s settling%s: %lld steps on the %s backend)\n",
+                 s.name.c_str(), static_cast<long long>(s.particles.count), settle_time, flow, steps,
+                 engine::to_string(backend));
+  }
   auto sim = engine::make_simulation(s, backend, execution);
   sim->settle();
   if (flow_time > 0.0) {
@@ -303,8 +318,9 @@ int bench(const BenchArgs& a) {
                                                                  : nullptr;
     if (cuda_only) {
       throw engine::InputError("command line", cuda_only,
-                               "expected the CUDA backend (--backend cuda, or auto on a machine with a GPU): "
-                               "it chooses how the CUDA backend runs a step");
+                               std::string("expected the CUDA backend (--backend cuda, or auto on a machine with a GPU): ") +
+                                   (a.phases ? "it times the parts of a CUDA step"
+                                             : "it chooses how the CUDA backend runs a step"));
     }
   }
   if (a.skip_base && !a.variants && a.sizes.empty() && a.concurrent.empty()) {
@@ -332,7 +348,7 @@ int bench(const BenchArgs& a) {
                                   a.pooling, 1, cell_order_of(a)};
   check_cuda_options(automatic);
   const engine::CudaExecution bed_execution{};  // see timed_bed
-  const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time);
+  const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time, a.json);
   const engine::Snapshot& base_bed = base_timed.snapshot;
   const engine::Scene base_scene = timed_scene(base, base_timed);
   // --shuffled: every timed bed's particles in a random order, the same for every case.
@@ -356,7 +372,7 @@ int bench(const BenchArgs& a) {
     add(time_scenes("base case" + order, base_scene, bed, backend, automatic, 1, a.steps, a.repeats, a.phases));
     TimedBed eighth_bed;
     try {
-      eighth_bed = timed_bed(eighth, backend, bed_execution, a.settle_time, a.flow_time);
+      eighth_bed = timed_bed(eighth, backend, bed_execution, a.settle_time, a.flow_time, a.json);
     } catch (const engine::InputError& e) {
       if (!e.file().empty()) throw;
       throw eighth_error(e.json_path(), e.message());

@@ -163,11 +163,17 @@ int run(const RunArgs& a) {
     if (!problem.empty()) throw engine::InputError("command line", "--snapshot-interval", problem);
     scene.output.snapshot_interval = a.snapshot_interval;
   }
-  const std::filesystem::path out =
-      a.out.empty() ? std::filesystem::path("results") / scene.name : std::filesystem::path(a.out);
-  // The default directory comes from the scene's name, so an error there is the scene's.
+  // A study's base scene goes to results/<study name>_base: beside the study's own report
+  // directory, results/<study name>, never into it (its base scene is often named as the
+  // study through scene_overrides, and results/<scene name> was then the report's
+  // directory; a review, session 37).
+  const std::filesystem::path out = !a.out.empty() ? std::filesystem::path(a.out)
+                                    : st           ? std::filesystem::path("results") / (st->name + "_base")
+                                                   : std::filesystem::path("results") / scene.name;
+  // The default directory comes from the scene's or the study's name, so an error there is
+  // that file's.
   const std::string out_source = a.out.empty() ? a.scene : "command line";
-  const std::string out_field = a.out.empty() ? (st ? "/base_scene (its name)" : "/name") : "--out";
+  const std::string out_field = a.out.empty() ? "/name" : "--out";
   if (a.dry_run) {
     // The output directory a real run would write is checked (nothing made), so that a
     // dry run shows the same bad input.
@@ -217,6 +223,20 @@ int run(const RunArgs& a) {
   const std::string summary = study::summary_json(r).dump(2) + "\n";
   output.commit(r, summary, with_snapshots);
   std::cout << summary;
+  // The end in one line on stderr, as the drivers end theirs: how it went and where the
+  // files are (before, only the summary on stdout said the first, and nothing the second).
+  if (!a.quiet) {
+    const objectives::MixingTime& m = r.mixing;
+    char times[200];
+    if (m.reached) {
+      std::snprintf(times, sizeof times, "M reached %g at t = %.4g s (fit: %.4g s)", m.target, m.t_raw, m.t_fit);
+    } else {
+      std::snprintf(times, sizeof times, "M never reached %g by t_max (fit: %.4g s%s)", m.target, m.t_fit,
+                    m.censored && std::isfinite(m.t_fit) ? ", extrapolated past t_max" : "");
+    }
+    std::cerr << "tumbler run: " << study::to_string(r.status) << "; " << times << "; wrote result.h5, summary.json"
+              << (with_snapshots ? ", snapshots.h5, snapshots.xdmf" : "") << " in " << out.string() << "\n";
+  }
   return kExitOk;
 }
 
@@ -227,7 +247,9 @@ Command add_run_command(CLI::App& root) {
   CLI::App* cmd = root.add_subcommand("run", "Simulate one scene: settle, rotate, measure mixing");
   // No CLI11 file check: the scene reader reports a missing file as FILE: /: ... (exit 2).
   cmd->add_option("scene", args->scene, "scene file (JSON), or a study file: its base scene as one point")->required();
-  cmd->add_option("--out", args->out, "output directory (default results/<scene name>)")->check(non_empty_path());
+  cmd->add_option("--out", args->out,
+                  "output directory (default results/<scene name>; for a study results/<study name>_base)")
+      ->check(non_empty_path());
   cmd->add_flag("--dry-run", args->dry_run, "print the resolved scene as JSON and exit");
   cmd->add_flag("--quiet", args->quiet, "no progress on stderr");
   args->snapshot_option =

@@ -215,7 +215,8 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
   if (same_place(out) == same_place(s.cache_dir)) {
     throw engine::InputError(out_source, out_field,
                              "expected a report directory other than the cache directory '" + s.cache_dir +
-                                 "': the reports would be written among the cache's records (give --out)");
+                                 "': the reports would be written among the cache's records (" +
+                                 (a.out.empty() ? "give --out" : "give another --out") + ")");
   }
   // Only once every input is known good does the cache change: orphans of writers killed
   // mid-write (study::PointCache::remove_stale_temporaries). Before, a command then
@@ -390,11 +391,8 @@ StudySetup setup_study(const StudyArgs& a, study::Driver expected, const char* v
                                                                       : "sample") +
                                  "` instead)");
   }
+  // optimise has no --shard option (add_common) and takes none from a job array.
   st.shard = shard_of_args(a, s.driver != study::Driver::Optimise);
-  if (st.shard.second > 1 && s.driver == study::Driver::Optimise) {
-    throw engine::InputError("command line", "--shard",
-                             "shards split sweeps and samples; an optimisation is one search per N_b");
-  }
   st.points = points_of(s, st.shard);
   return st;
 }
@@ -437,18 +435,30 @@ void print_fidelity_step(const study::Study& s) {
                base.time.dt > c.limit() ? "; above min(dt_R, dt_H), as the level allows" : "");
 }
 
-// Where the study's backend was chosen: --backend, else the study file's /backend.
-void check_study_backend(const StudyArgs& a, const study::Study& s) {
-  if (a.backend.empty()) {
-    resolve_backend(s.backend, s.file, "/backend");
-  } else {
-    resolve_backend(s.backend);
+// Where the study's backend was chosen: --backend, else the study file's /backend. Returns
+// what it is, in words: "auto" says what it became and, for the CPU, why (a study sized
+// for a GPU would otherwise run for days on the CPU without a word; a review, session 37).
+std::string check_study_backend(const StudyArgs& a, const study::Study& s) {
+  const engine::Backend b =
+      a.backend.empty() ? resolve_backend(s.backend, s.file, "/backend") : resolve_backend(s.backend);
+  std::string text = "backend " + s.backend;
+  if (s.backend == "auto") {
+    text += std::string(" -> ") + engine::to_string(b);
+    std::string why;
+    if (b == engine::Backend::Cpu && !engine::cuda_backend_available(&why)) text += " (no usable CUDA device: " + why + ")";
   }
+  return text;
+}
+
+// The line a study command starts with: the study, its backend and cache.
+void print_study_start(const study::Study& s, const std::string& backend) {
+  std::fprintf(stderr, "%s: %s; cache %s\n", s.name.c_str(), backend.c_str(), s.cache_dir.c_str());
 }
 
 int run_study_serial(const StudyArgs& a, const StudySetup& st) {
   const study::Study& s = st.study;
-  check_study_backend(a, s);  // bad input (exit 2) before the evaluator or any output
+  const std::string backend = check_study_backend(a, s);  // bad input (exit 2) before the evaluator or any output
+  if (!a.quiet) print_study_start(s, backend);
   if (!a.quiet) print_fidelity_step(s);
   study::Evaluator ev(s);
   configure_evaluator(a, ev);
@@ -658,7 +668,8 @@ int run_confirm(const ConfirmArgs& c) {
   const study::Study s = load(a, CacheUse::Store, "_confirm");
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);
-  check_study_backend(a, s);  // backend cuda without a device: exit 2, before any work
+  const std::string backend = check_study_backend(a, s);  // backend cuda without a device: exit 2, before any work
+  if (!a.quiet) print_study_start(s, backend);
   study::Evaluator reader(s);
   reader.set_cache_only(true);
   reader.set_read_only(true);
@@ -739,8 +750,12 @@ void add_study_files(CLI::App* cmd, StudyArgs& a, const char* out_default = "res
 }
 
 // The commands that simulate: the files, then how and where the points run. confirm has
-// its own default report directory and no shards (it evaluates its designs in one process).
-void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
+// its own default report directory. Only sweep and sample take shards (--shard): confirm
+// evaluates its designs in one process, and an optimisation is one search per N_b (its
+// --help listed --shard, which it then refused; a review, session 37).
+enum class StudyCommand { Confirm, Optimise, Sharded };
+void add_common(CLI::App* cmd, StudyArgs& a, StudyCommand which) {
+  const bool confirm = which == StudyCommand::Confirm;
   add_study_files(cmd, a, confirm ? "results/<study name>_confirm" : "results/<study name>");
   cmd->add_option("--backend", a.backend, "cpu, cuda or auto (default: the study's)")
       ->check(CLI::IsMember({"cpu", "cuda", "auto"}));
@@ -764,7 +779,7 @@ void add_common(CLI::App* cmd, StudyArgs& a, bool confirm = false) {
                   "particles, else graph), graph, persistent or plain; the same results")
       ->check(CLI::IsMember({"auto", "graph", "persistent", "plain"}));
   add_pooling_options(*cmd, a.cuda.pooling);
-  if (confirm) return;
+  if (which != StudyCommand::Sharded) return;
   cmd->add_option("--shard", a.shard,
                   "I/N: evaluate only the points with index % N == I (sweep, sample); default "
                   "from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when set");
@@ -786,7 +801,7 @@ void add_stop_after(CLI::App* cmd, StudyArgs& a) {
 Command add_driver(CLI::App& root, const char* verb, const char* help, study::Driver driver) {
   auto args = std::make_shared<StudyArgs>();
   CLI::App* cmd = root.add_subcommand(verb, help);
-  add_common(cmd, *args);
+  add_common(cmd, *args, driver == study::Driver::Optimise ? StudyCommand::Optimise : StudyCommand::Sharded);
   add_stop_after(cmd, *args);
   return [args, driver, verb] {
     study::install_interrupt_handlers();  // SIGTERM / SIGINT: checkpoint and exit 4
@@ -814,7 +829,7 @@ Command add_confirm_command(CLI::App& root) {
   auto args = std::make_shared<ConfirmArgs>();
   CLI::App* cmd = root.add_subcommand(
       "confirm", "The best designs of a study (from its cache) again at another fidelity, with replicates");
-  add_common(cmd, args->study, true);
+  add_common(cmd, args->study, StudyCommand::Confirm);
   add_stop_after(cmd, args->study);
   cmd->add_option("--best", args->best, "how many of the best designs (default 1)")->transform(whole_number(1, 1000000));
   cmd->add_option("--fidelity", args->fidelity, "the confirmation's fidelity level (default production)");

@@ -285,6 +285,32 @@ TEST(CliDryRun, CanonicalOutputRoundTrips) {
 // ---------------------------------------------------------------------------------------
 // 3. A tiny end-to-end run.
 
+// `run STUDY.json` writes its base scene's point to results/<study name>_base, beside the
+// study's report directory results/<study name>, never into it: a study's base scene is
+// often named as the study (scene_overrides), and results/<scene name> was then the
+// report's own directory (a review, session 37). The run's last stderr line says how it
+// ended and where the files went.
+TEST(CliRun, AStudyRunsItsBaseSceneBesideItsReportDirectory) {
+  TempDir cwd;
+  const std::string base = std::string(TUMBLER_SOURCE_DIR) + "/tests/scenes/tiny_baffled.json";
+  write_text(cwd / "study.json", R"({"name": "s", "base_scene": ")" + base + R"(",
+    "scene_overrides": {"name": "s"}, "parameters": [{"name": "N_b", "values": [2, 4]}],
+    "driver": "sweep", "sweep": {}})");
+  const Outcome o = tumbler({"run", "study.json", "--threads", "2"}, cwd.path());
+  ASSERT_EQ(o.code, 0) << o;
+  EXPECT_TRUE(fs::exists(cwd / "results" / "s_base" / "result.h5")) << o;
+  EXPECT_TRUE(fs::exists(cwd / "results" / "s_base" / "summary.json")) << o;
+  EXPECT_FALSE(fs::exists(cwd / "results" / "s")) << o;
+  const std::size_t at = o.err.rfind("tumbler run: ");
+  ASSERT_NE(at, std::string::npos) << o;
+  const std::string last = o.err.substr(at);
+  EXPECT_TRUE(contains(last, "wrote result.h5, summary.json in ")) << o;
+  EXPECT_TRUE(contains(last, (fs::path("results") / "s_base").string() + "\n")) << o;
+  const json summary = json::parse(o.out);
+  const bool reached = summary.at("status").get<std::string>() == "ok";
+  EXPECT_TRUE(contains(last, reached ? "M reached 0.9 at t = " : "M never reached 0.9 by t_max")) << o;
+}
+
 TEST(CliRun, TinySceneEndToEnd) {
   TempDir tmp;
   const fs::path scene = tmp / "tiny.json";
@@ -690,6 +716,8 @@ TEST(CliCommandLine, BadCommandLinesExitTwo) {
       {{"bench", "--path", "graph", "--backend", "cpu"}, "--path: expected the CUDA backend"},
       {{"bench", "--cell-order", "axial", "--backend", "cpu"}, "--cell-order: expected the CUDA backend"},
       {{"confirm", kBaseCase, "--shard", "0/2"}, "'tumbler confirm' does not take these arguments: --shard 0/2"},
+      // An optimisation is one search per N_b: no shards, and none in its --help.
+      {{"optimise", kBaseCase, "--shard", "0/2"}, "'tumbler optimise' does not take these arguments: --shard 0/2"},
       // Quoted where a word holds a space, so the words can be told apart.
       {{"run", kBaseCase, "x y"}, "'tumbler run' does not take this argument: 'x y'"},
   };
@@ -713,6 +741,10 @@ TEST(CliCommandLine, ConfirmHelpSaysItsOwnDefaults) {
   const Outcome sweep = tumbler({"sweep", "--help"}, cwd.path());
   EXPECT_TRUE(contains(sweep.out, "--shard")) << sweep;
   EXPECT_FALSE(contains(sweep.out, "_confirm")) << sweep;
+  EXPECT_TRUE(contains(tumbler({"sample", "--help"}, cwd.path()).out, "--shard"));
+  const Outcome optimise = tumbler({"optimise", "--help"}, cwd.path());
+  EXPECT_EQ(optimise.code, 0) << optimise;
+  EXPECT_FALSE(contains(optimise.out, "--shard")) << optimise;
 }
 
 // Output options are checked before anything runs: a file where the directory should be

@@ -82,6 +82,8 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
                             std::string(plots ? "" : " --no-plots"),
                         tmp.path);
   ASSERT_EQ(o.code, 0) << o.err;
+  // It starts by saying which backend and cache it uses (the smoke study names cpu).
+  EXPECT_EQ(o.err.rfind("smoke_sweep: backend cpu; cache cache\n", 0), 0u) << o.err;
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
   for (const char* f : {"evaluations.csv", "evaluations.h5", "curves.csv"}) {
     EXPECT_TRUE(fs::exists(tmp.path / "report" / f)) << f;
@@ -98,6 +100,15 @@ TEST(StudyCli, TinySweepWritesTablesAndPlots) {
   const Outcome r = run("report '" + kStudy + "' --cache cache --out again --no-plots", tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("4 of 4 evaluations from the cache, 0 not evaluated"), std::string::npos) << r.err;
+
+  // backend auto says what it became: cuda where a device is usable, else cpu and why (a
+  // study sized for a GPU would run on the CPU without a word). All four are cache hits.
+  const Outcome a = run("sweep '" + kStudy + "' --cache cache --out auto --no-plots --backend auto", tmp.path);
+  ASSERT_EQ(a.code, 0) << a.err;
+  std::string why;
+  const std::string became = engine::cuda_backend_available(&why) ? "backend auto -> cuda; cache cache\n"
+                                                                  : "backend auto -> cpu (no usable CUDA device: ";
+  EXPECT_EQ(a.err.rfind("smoke_sweep: " + became, 0), 0u) << a.err;
 
   // The plot script takes the study's name and the output path as arguments, never through
   // a shell (a name with a quote broke the command, and `$(...)` in it ran); --quiet names
