@@ -164,7 +164,10 @@ enum class CacheUse { Read, Store };
 // Reads the study and checks, before anything runs, that the directories the command will
 // write can be made (bad input otherwise). The report directory defaults to
 // results/<name><out_suffix> (confirm writes results/<name>_confirm).
-study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out_suffix = "") {
+// needs_screening: the command reads the study's own points before it stores any (confirm),
+// so its cache directory must exist as for report.
+study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out_suffix = "",
+                  bool needs_screening = false) {
   apply_threads(a.threads);
   study::Study s = study::read_study_file(a.study);
   if (!a.backend.empty()) s.backend = a.backend;
@@ -187,15 +190,19 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
                                    "' to be a directory (the checkpoints of points being simulated go there), "
                                    "found something else: move it away; nothing was written");
     }
-  } else if (!std::filesystem::exists(s.cache_dir)) {
-    // Most likely a mistyped --cache or cache_dir; a report of it would list every point
-    // as not evaluated, and replace a real report at the same --out.
-    throw engine::InputError(cache_source, cache_field,
-                             "expected an existing cache directory: '" + s.cache_dir +
-                                 "' does not exist, so no point of this study was evaluated there "
-                                 "(run the study first, or check the directory); nothing was written");
-  } else if (!std::filesystem::is_directory(s.cache_dir)) {
-    throw engine::InputError(cache_source, cache_field, "expected the cache directory, found a file: '" + s.cache_dir + "'");
+  }
+  if (cache_use != CacheUse::Store || needs_screening) {
+    if (!std::filesystem::exists(s.cache_dir)) {
+      // Most likely a mistyped --cache or cache_dir; a report of it would list every point
+      // as not evaluated, and replace a real report at the same --out (confirm would say
+      // no design was in the cache "yet").
+      throw engine::InputError(cache_source, cache_field,
+                               "expected an existing cache directory: '" + s.cache_dir +
+                                   "' does not exist, so no point of this study was evaluated there "
+                                   "(run the study first, or check the directory); nothing was written");
+    } else if (!std::filesystem::is_directory(s.cache_dir)) {
+      throw engine::InputError(cache_source, cache_field, "expected the cache directory, found a file: '" + s.cache_dir + "'");
+    }
   }
   const std::string out = a.out.empty() ? (std::filesystem::path("results") / (s.name + out_suffix)).string() : a.out;
   const std::string out_source = a.out.empty() ? s.file : "command line";
@@ -655,8 +662,14 @@ struct ConfirmArgs {
 void print_designs(const char* what, const study::Study& s, const std::vector<study::DesignSummary>& ds) {
   std::fprintf(stderr, "%s:\n", what);
   for (const study::DesignSummary& d : ds) {
-    std::fprintf(stderr, "  %s  %s (mean of %d seed%s)\n", study::describe(s, d.values).c_str(),
-                 study::objective_text(s.objective, d.mean).c_str(), d.finite, d.finite == 1 ? "" : "s");
+    // Marked as optimise marks its best (censored_note), so the same design reads the same.
+    const std::string censored =
+        d.censored == 0 ? ""
+                        : "  [censored: " + std::to_string(d.censored) + " of " + std::to_string(d.finite) +
+                              " seed" + (d.finite == 1 ? "" : "s") + " never reached the target, fitted past t_max]";
+    std::fprintf(stderr, "  %s  %s (mean of %d seed%s)%s\n", study::describe(s, d.values).c_str(),
+                 study::objective_text(s.objective, d.mean).c_str(), d.finite, d.finite == 1 ? "" : "s",
+                 censored.c_str());
   }
 }
 
@@ -665,7 +678,7 @@ void print_designs(const char* what, const study::Study& s, const std::vector<st
 int run_confirm(const ConfirmArgs& c) {
   const StudyArgs& a = c.study;
   check_cuda_options(cuda_execution(a));
-  const study::Study s = load(a, CacheUse::Store, "_confirm");
+  const study::Study s = load(a, CacheUse::Store, "_confirm", true);
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);
   const std::string backend = check_study_backend(a, s);  // backend cuda without a device: exit 2, before any work

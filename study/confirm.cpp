@@ -29,7 +29,11 @@ std::vector<DesignSummary> summarise_designs(const std::vector<Evaluation>& eval
       it = designs.end() - 1;
     }
     ++it->seeds;
-    if (std::isfinite(e.objective)) finite[it - designs.begin()].push_back(e.objective);
+    if (std::isfinite(e.objective)) {
+      finite[it - designs.begin()].push_back(e.objective);
+      // As optimise counts its best design's (drivers.cpp): only runs that entered the mean.
+      if (e.result.status == RunStatus::Censored) ++it->censored;
+    }
   }
   for (std::size_t k = 0; k < designs.size(); ++k) {
     const std::vector<double>& v = finite[k];

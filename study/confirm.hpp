@@ -29,6 +29,8 @@ struct DesignSummary {
   double mean = 0.0, sd = 0.0;  // over the finite objectives of its seeds (sd: n - 1)
   int finite = 0;               // seeds with a finite objective
   int seeds = 0;                // seeds evaluated
+  int censored = 0;             // of the finite ones, runs that never reached the target
+                                // (their objective is the fit's extrapolation past t_max)
 };
 
 // Every design of the evaluations (cache-only misses skipped), in order of first

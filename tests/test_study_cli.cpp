@@ -798,6 +798,12 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
                            "/studies/stability_map.json' --cache cache --out conf",
                        tmp.path),
                    "/parameters/", conf);
+  // A cache directory that does not exist (a mistyped --cache) is named as such, as by
+  // report; an existing one without this study's points says to run the study first.
+  expect_bad_input(run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path),
+                   "expected an existing cache directory: 'empty' does not exist", conf);
+  EXPECT_FALSE(fs::exists(tmp.path / "empty"));
+  fs::create_directories(tmp.path / "empty");
   expect_bad_input(run("confirm '" + kStudy + "' --cache empty --out conf --threads 2", tmp.path),
                    "run the study first", conf);
   // A corrupt screening record stops the confirmation even under --quarantine-corrupt:
@@ -827,6 +833,16 @@ TEST(StudyCli, ConfirmReevaluatesTheBestDesignAtAnotherFidelity) {
                           " by "),
             std::string::npos)
       << more.err;
+  // Designs whose runs never reached the target are marked as optimise marks them.
+  int censored_rows = 0;
+  for (const auto& row : read_csv_rows(tmp.path / "sweep" / "evaluations.csv")) censored_rows += row.at("status") == "censored";
+  EXPECT_GT(censored_rows, 0) << "the smoke study's short runs end censored: the test needs one";
+  std::size_t marks = 0;
+  for (std::size_t at = more.err.find("[censored: 1 of 1 seed never reached the target"); at != std::string::npos;
+       at = more.err.find("[censored: 1 of 1 seed never reached the target", at + 1)) {
+    ++marks;
+  }
+  EXPECT_EQ(marks, static_cast<std::size_t>(censored_rows)) << more.err;
   EXPECT_EQ(cache_files(tmp.path / "cache").size(), 4u);
 
   const Outcome o = run("confirm '" + kStudy + "' --cache cache --out conf --best 1 --replicates 2 --no-plots --threads 2", tmp.path);
@@ -911,6 +927,8 @@ TEST(StudyCli, AnOutputDirectoryThatCannotBeMadeIsRefusedBeforeAnyPoint) {
     EXPECT_NE(same.err.find("--out: expected a report directory other than the cache directory 'shared'"),
               std::string::npos)
         << verb << ": " << same.err;
+    // --out was given: the hint asks for another one, not for the option itself.
+    EXPECT_NE(same.err.find("(give another --out)"), std::string::npos) << verb << ": " << same.err;
     EXPECT_TRUE(fs::is_empty(tmp.path / "shared")) << verb;
   }
   // A directory not made yet, written with a trailing slash or dot.
