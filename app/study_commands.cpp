@@ -410,8 +410,9 @@ int finish_study(const StudyArgs& a, const StudySetup& st, const DriverRun& run)
   if (!a.quiet) {
     int hits = 0;
     for (const study::Evaluation& e : run.evaluations) hits += e.cache_hit ? 1 : 0;
-    std::fprintf(stderr, "%zu evaluations: %d cache hits, %zu evaluated (cache %s)\n",
-                 run.evaluations.size(), hits, run.evaluations.size() - hits, s.cache_dir.c_str());
+    std::fprintf(stderr, "%zu evaluation%s: %d cache hit%s, %zu evaluated (cache %s)\n", run.evaluations.size(),
+                 run.evaluations.size() == 1 ? "" : "s", hits, hits == 1 ? "" : "s",
+                 run.evaluations.size() - hits, s.cache_dir.c_str());
   }
   if (s.driver == study::Driver::Optimise) print_optimum(s, run.optimise);
   if (st.shard.second > 1) {

@@ -235,7 +235,7 @@ TEST(MpiCli, KilledWorkerLeavesNoTableAndTheRerunCompletesFromTheCache) {
     ASSERT_TRUE(after.count(name)) << name << " was lost";
     EXPECT_EQ(after.at(name), bytes) << name << " was evaluated again instead of reused";
   }
-  const std::string hits = std::to_string(before.size()) + " cache hits, " +
+  const std::string hits = std::to_string(before.size()) + (before.size() == 1 ? " cache hit, " : " cache hits, ") +
                            std::to_string(10 - before.size()) + " evaluated";
   EXPECT_NE(o.err.find(hits), std::string::npos) << o.err;
   const auto rows = read_csv(tmp.path / "report" / "evaluations.csv");

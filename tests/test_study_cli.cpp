@@ -210,7 +210,7 @@ TEST(StudyCli, SweepKilledMidwayResumesWithoutLosingPoints) {
     ASSERT_TRUE(after.count(name)) << name << " was lost";
     EXPECT_EQ(after.at(name), bytes) << name << " was rewritten instead of reused";
   }
-  const std::string hits = std::to_string(before.size()) + " cache hits, " +
+  const std::string hits = std::to_string(before.size()) + (before.size() == 1 ? " cache hit, " : " cache hits, ") +
                            std::to_string(4 - before.size()) + " evaluated";
   EXPECT_NE(o.err.find(hits), std::string::npos) << o.err;
 }

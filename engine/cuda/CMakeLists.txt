@@ -14,6 +14,13 @@ if(TUMBLER_CUDA_FMAD)
 else()
   set(tumbler_fmad --fmad=false)
 endif()
+# TUMBLER_PTXAS_REPORT=ON prints ptxas's resource report (registers, spills, shared memory
+# per kernel) into the build log: the figures bench/RESULTS.md quotes. Off by default, as
+# it adds about 150 lines to every build.
+option(TUMBLER_PTXAS_REPORT "print ptxas's per-kernel resource report while building" OFF)
+if(TUMBLER_PTXAS_REPORT)
+  set(tumbler_ptxas_report -Xptxas=-v)
+endif()
 find_package(CUDAToolkit REQUIRED)
 add_library(tumbler_cuda
   bandwidth_probe.cu
@@ -22,5 +29,5 @@ add_library(tumbler_cuda
 )
 target_link_libraries(tumbler_cuda PUBLIC tumbler_engine CUDA::cudart_static PRIVATE tumbler_warnings)
 target_compile_options(tumbler_cuda PRIVATE
-  $<$<COMPILE_LANGUAGE:CUDA>:${tumbler_fmad} -lineinfo -Xptxas=-v --expt-relaxed-constexpr>)
+  $<$<COMPILE_LANGUAGE:CUDA>:${tumbler_fmad} -lineinfo ${tumbler_ptxas_report} --expt-relaxed-constexpr>)
 set_target_properties(tumbler_cuda PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)
