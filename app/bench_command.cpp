@@ -125,10 +125,6 @@ TimedBed timed_bed(const engine::Scene& scene, engine::Backend backend, const en
   engine::Scene s = scene;
   s.settling.min_time = settle_time;
   s.settling.max_time = settle_time;
-  if (!quiet && settle_time == 0.0) {
-    std::fprintf(stderr, "bench: --settle-time 0 times the loose starting lattice, whose grains barely touch: "
-                         "not the work per step of a bed\n");
-  }
   if (!quiet) {
     const long long steps = std::llround((settle_time + flow_time) / s.time.dt);
     char flow[64] = "";
@@ -348,6 +344,10 @@ int bench(const BenchArgs& a) {
                                   a.pooling, 1, cell_order_of(a)};
   check_cuda_options(automatic);
   const engine::CudaExecution bed_execution{};  // see timed_bed
+  if (!a.json && a.settle_time == 0.0) {
+    std::fprintf(stderr, "bench: --settle-time 0 times the loose starting lattice, whose grains barely touch: "
+                         "not the work per step of a bed\n");
+  }
   const TimedBed base_timed = timed_bed(base, backend, bed_execution, a.settle_time, a.flow_time, a.json);
   const engine::Snapshot& base_bed = base_timed.snapshot;
   const engine::Scene base_scene = timed_scene(base, base_timed);

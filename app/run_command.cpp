@@ -227,12 +227,15 @@ int run(const RunArgs& a) {
   // files are (before, only the summary on stdout said the first, and nothing the second).
   if (!a.quiet) {
     const objectives::MixingTime& m = r.mixing;
+    char fit[96] = "fit failed";
+    if (m.fit_ok && std::isfinite(m.t_fit)) {
+      std::snprintf(fit, sizeof fit, "fit: %.4g s%s", m.t_fit, m.reached ? "" : ", extrapolated past t_max");
+    }
     char times[200];
     if (m.reached) {
-      std::snprintf(times, sizeof times, "M reached %g at t = %.4g s (fit: %.4g s)", m.target, m.t_raw, m.t_fit);
+      std::snprintf(times, sizeof times, "M reached %g at t = %.4g s (%s)", m.target, m.t_raw, fit);
     } else {
-      std::snprintf(times, sizeof times, "M never reached %g by t_max (fit: %.4g s%s)", m.target, m.t_fit,
-                    m.censored && std::isfinite(m.t_fit) ? ", extrapolated past t_max" : "");
+      std::snprintf(times, sizeof times, "M never reached %g by t_max (%s)", m.target, fit);
     }
     std::cerr << "tumbler run: " << study::to_string(r.status) << "; " << times << "; wrote result.h5, summary.json"
               << (with_snapshots ? ", snapshots.h5, snapshots.xdmf" : "") << " in " << out.string() << "\n";

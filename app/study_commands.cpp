@@ -547,7 +547,7 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
       return report_stop(a, st->study.cache_dir, e);
     }
   }
-  std::string where = "CPU";
+  std::string where = "CPU", backend;
   if (st && !manager) {
     try {
       // One GPU per worker, chosen by its rank on the node (engine/backends.hpp); the
@@ -556,7 +556,9 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
         const int device = engine::select_cuda_device_for_local_rank(w.local_rank);
         if (device >= 0) where = "CUDA device " + std::to_string(device);
       }
-      check_study_backend(a, st->study);  // backend cuda without a device: exit 2, before any work
+      // backend cuda without a device: exit 2, before any work; "auto" says what it became
+      // on this rank's line below.
+      backend = check_study_backend(a, st->study);
       ev.emplace(st->study);
       configure_evaluator(a, *ev);  // --stop-after by each worker's clock; the ranks start together
     } catch (...) {
@@ -571,8 +573,8 @@ int run_study_distributed(const StudyArgs& a, study::Driver expected, const char
                    w.size, w.host.c_str(), w.size - 1, a.concurrent, s.cache_dir.c_str());
       print_fidelity_step(s);
     } else {
-      std::fprintf(stderr, "MPI: rank %d on %s (local rank %d): %s\n", w.rank, w.host.c_str(),
-                   w.local_rank, where.c_str());
+      std::fprintf(stderr, "MPI: rank %d on %s (local rank %d): %s; %s\n", w.rank, w.host.c_str(),
+                   w.local_rank, where.c_str(), backend.c_str());
     }
   }
   const int threads = a.threads, local_rank = w.local_rank;

@@ -435,6 +435,17 @@ TEST(CudaBackend, StatesTheDeviceCannotHoldAreRefused) {
   EXPECT_THROW(sim->snapshot(false), std::runtime_error);
   EXPECT_THROW(sim->state(), std::runtime_error);
   EXPECT_THROW(sim->diagnostics(), std::runtime_error);
+  // A saved state of such a bed (from the CPU, whose rows have no bound) is refused for its
+  // full row, not for a contact history whose partner the truncated row lacks.
+  auto cpu = make_simulation(s, Backend::Cpu);
+  cpu->set_state(bed.position, bed.velocity, bed.angular_velocity, bed.radius);
+  auto fresh = make_simulation(s, Backend::Cuda);
+  try {
+    fresh->restore(cpu->state());
+    ADD_FAILURE() << "restored a state whose neighbour row does not fit";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("neighbour row full"), std::string::npos) << e.what();
+  }
   int within_reach = 0;
   for (std::size_t j = 1; j < bed.position.size(); ++j) {
     within_reach += norm(bed.position[j] - centre) < d + s.neighbours.skin;

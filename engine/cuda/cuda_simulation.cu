@@ -286,11 +286,12 @@ class CudaSimulation final : public Simulation {
     // The cell grid was sized from the scene's largest grain (allocate): a larger one
     // would reach past the neighbouring cells and miss neighbours silently. (The CPU
     // backend sizes its grid from the radii it is given.)
-    const double r_max = n > 0 ? *std::max_element(radius.begin(), radius.end()) : 0.0;
-    if (!(2.0 * r_max + scene_.neighbours.skin <= grid_.cell)) {
-      throw std::invalid_argument("set_state: a radius of " + std::to_string(r_max) +
-                                  " m is larger than the scene's grains, for which the CUDA backend's cell grid (" +
-                                  std::to_string(grid_.cell) + " m) was made");
+    for (const double r : radius) {  // each one, so that a NaN is refused wherever it is
+      if (!(2.0 * r + scene_.neighbours.skin <= grid_.cell)) {
+        throw std::invalid_argument("set_state: a radius of " + std::to_string(r) +
+                                    " m does not fit the CUDA backend's cell grid (" + std::to_string(grid_.cell) +
+                                    " m), which was made for the scene's grains");
+      }
     }
     uncounted_builds_ = 0;
     std::vector<double> inv_mass(n), inv_inertia(n);
@@ -395,6 +396,9 @@ class CudaSimulation final : public Simulation {
     // The new state with its neighbour list built (the build flag stays set, so the first
     // step builds again and carries the histories set below by partner index, as usual).
     set_state(s.position, s.velocity, s.angular_velocity, s.radius);
+    // Rows that filled up on the restored state are said as such here, not as a history
+    // whose partner is missing below (and the flags upload at the end would clear it).
+    check_rows(flags_.download(stream_));
     species_ = s.species;
     if (!s.contacts.empty()) contacts_[cur_].upload(s.contacts, stream_);
     const std::vector<int> count = nbr_count_.download(stream_);

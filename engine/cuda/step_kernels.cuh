@@ -41,8 +41,9 @@ struct RebuildSignal {
 
 // Flags a rebuild when particle i moved more than skin/2 since the last build: a pair can
 // close by twice the largest displacement. The first thread to flag it also opens the
-// next step's conditional node (exactly one caller: the word is 0 at the start of every
-// step, the rebuild before it having cleared it).
+// next step's conditional node (graph path: exactly one caller, since flags[0] is 0 at the
+// start of every step, the rebuild before it having cleared it; the persistent kernel's
+// words are cleared two steps ahead, persistent_kernel.cuh).
 __device__ inline void flag_rebuild_if_due(const DeviceView& d, int i, Vec3 x, RebuildSignal sig) {
   if (norm2(x - d.x_build[i]) > d.rebuild_threshold2) {
     const int was = atomicOr(sig.due ? sig.due : &d.flags[0], 1);
