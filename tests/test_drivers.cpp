@@ -396,10 +396,21 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
   const Study seq = read_study_file(write_study(seq_dir.path, block));
   const Study par = read_study_file(write_study(par_dir.path, block));
   std::atomic<int> calls{0}, running{0}, most{0};
+  std::atomic<bool> wait_for_company{false};
   auto runner = [&](const engine::Scene& sc) {
     const int now = ++running;
     int prev = most.load();
     while (now > prev && !most.compare_exchange_weak(prev, now)) {
+    }
+    // In the concurrent run, a point waits (at most 5 s) until a second one runs beside it,
+    // so that the overlap asserted below does not rest on timing: under a sanitizer, on a
+    // loaded machine, the cache writes between points outlasted the 2 ms sleep and the
+    // searches happened to run one at a time (CI, session 37). A driver that never
+    // overlaps its searches still fails: the wait ends and `most` stays 1.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (wait_for_company && most.load() < 2) {
+      if (std::chrono::steady_clock::now() > until) wait_for_company = false;  // once: then fail fast
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
     int c = 0;
@@ -414,7 +425,9 @@ TEST(Concurrency, BatchesAndParallelSearchesGiveTheSequentialResults) {
   const OptimiseResult ra = run_optimise(seq, a, {}, 1);
   const int sequential_calls = calls.exchange(0);
   most = 0;
+  wait_for_company = true;
   const OptimiseResult rb = run_optimise(par, b, {}, 3);
+  wait_for_company = false;
   EXPECT_GE(most.load(), 2);  // the three searches really overlapped
   // Each point simulated once in either run: the concurrent searches simulate no point
   // twice, and a repeat of a search is answered from its cache alone.
