@@ -159,15 +159,16 @@ class StudyProgress {
 
 // What a command does with the cache: report only reads it (a read-only or shared cache
 // can be reported), the others store points in it.
-enum class CacheUse { Read, Store };
+enum class CacheUse {
+  Read,           // report: the cache must exist
+  Store,          // the drivers: made where missing
+  ReadThenStore,  // confirm: reads the study's own points first, so it must exist too
+};
 
 // Reads the study and checks, before anything runs, that the directories the command will
 // write can be made (bad input otherwise). The report directory defaults to
 // results/<name><out_suffix> (confirm writes results/<name>_confirm).
-// needs_screening: the command reads the study's own points before it stores any (confirm),
-// so its cache directory must exist as for report.
-study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out_suffix = "",
-                  bool needs_screening = false) {
+study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out_suffix = "") {
   apply_threads(a.threads);
   study::Study s = study::read_study_file(a.study);
   if (!a.backend.empty()) s.backend = a.backend;
@@ -176,7 +177,7 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
   const std::string cache_source = a.cache.empty() ? s.file : "command line";
   const std::string cache_field =
       !a.cache.empty() ? "--cache" : default_cache ? "/cache_dir (not set: the default)" : "/cache_dir";
-  if (cache_use == CacheUse::Store) {
+  if (cache_use != CacheUse::Read) {
     check_output_directory(s.cache_dir, cache_source, cache_field);
     // Its checkpoints/ directory too: a file there made every point fail (exit 0, the
     // cause only in the records; a review, session 36). Refused under --checkpoint-every 0
@@ -191,7 +192,7 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
                                    "found something else: move it away; nothing was written");
     }
   }
-  if (cache_use != CacheUse::Store || needs_screening) {
+  if (cache_use != CacheUse::Store) {
     if (!std::filesystem::exists(s.cache_dir)) {
       // Most likely a mistyped --cache or cache_dir; a report of it would list every point
       // as not evaluated, and replace a real report at the same --out (confirm would say
@@ -228,7 +229,7 @@ study::Study load(const StudyArgs& a, CacheUse cache_use, const std::string& out
   // Only once every input is known good does the cache change: orphans of writers killed
   // mid-write (study::PointCache::remove_stale_temporaries). Before, a command then
   // refused with exit 2 had already removed them (a review, session 36).
-  if (cache_use == CacheUse::Store) {
+  if (cache_use != CacheUse::Read) {
     for (const std::string& f : study::PointCache(s.cache_dir).remove_stale_temporaries()) {
       if (!a.quiet) std::fprintf(stderr, "cache: removed '%s', a temporary over an hour old (its writer died)\n", f.c_str());
     }
@@ -312,10 +313,13 @@ DriverRun run_driver(const study::Study& s, study::Evaluator& ev, const study::P
 
 // ", censored: 2 of 3 seeds fitted past t_max" where the best point's runs never reached
 // the target (its objective is then an extrapolation), else nothing.
+std::string censored_mark(int censored, int seeds) {
+  if (censored == 0) return "";
+  return "  [censored: " + std::to_string(censored) + " of " + std::to_string(seeds) +
+         (seeds == 1 ? " seed" : " seeds") + " never reached the target, fitted past t_max]";
+}
 std::string censored_note(const study::Study& s, const study::SearchResult& sr) {
-  if (sr.best_censored == 0) return "";
-  return "  [censored: " + std::to_string(sr.best_censored) + " of " + std::to_string(s.replicates) +
-         (s.replicates == 1 ? " seed" : " seeds") + " never reached the target, fitted past t_max]";
+  return censored_mark(sr.best_censored, s.replicates);
 }
 
 void print_optimum(const study::Study& s, const study::OptimiseResult& r) {
@@ -665,14 +669,10 @@ struct ConfirmArgs {
 void print_designs(const char* what, const study::Study& s, const std::vector<study::DesignSummary>& ds) {
   std::fprintf(stderr, "%s:\n", what);
   for (const study::DesignSummary& d : ds) {
-    // Marked as optimise marks its best (censored_note), so the same design reads the same.
-    const std::string censored =
-        d.censored == 0 ? ""
-                        : "  [censored: " + std::to_string(d.censored) + " of " + std::to_string(d.finite) +
-                              " seed" + (d.finite == 1 ? "" : "s") + " never reached the target, fitted past t_max]";
+    // Marked as optimise marks its best (censored_mark), so the same design reads the same.
     std::fprintf(stderr, "  %s  %s (mean of %d seed%s)%s\n", study::describe(s, d.values).c_str(),
                  study::objective_text(s.objective, d.mean).c_str(), d.finite, d.finite == 1 ? "" : "s",
-                 censored.c_str());
+                 censored_mark(d.censored, d.finite).c_str());
   }
 }
 
@@ -681,7 +681,7 @@ void print_designs(const char* what, const study::Study& s, const std::vector<st
 int run_confirm(const ConfirmArgs& c) {
   const StudyArgs& a = c.study;
   check_cuda_options(cuda_execution(a));
-  const study::Study s = load(a, CacheUse::Store, "_confirm", true);
+  const study::Study s = load(a, CacheUse::ReadThenStore, "_confirm");
   // The level and the study's parameters are checked before the cache is even opened.
   study::check_confirmation(s, c.fidelity);
   const std::string backend = check_study_backend(a, s);  // backend cuda without a device: exit 2, before any work

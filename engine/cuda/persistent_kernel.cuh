@@ -35,17 +35,11 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
   // was before the barrier that ended step s - 1, and the next step to set that word is
   // s + 1, after the barrier that ends step s. The words are zero between launches.
   int* const rotation = d.flags + kRotationFlag;
+  auto word = [&](int k) { return k == 0 ? d.flags : rotation + k % 3; };  // w_k
   for (int s = 0; s < steps; ++s) {
-    const volatile int* due_now = s == 0 ? d.flags : rotation + s % 3;
-    const bool due = *due_now != 0;
-    if (thread == 0 && s > 0) {
-      if (s == 1) {
-        d.flags[0] = 0;
-      } else {
-        rotation[(s - 1) % 3] = 0;
-      }
-    }
-    const RebuildSignal sig{0, 0, rotation + (s + 1) % 3};
+    const bool due = *static_cast<volatile int*>(word(s)) != 0;
+    if (thread == 0 && s > 0) *word(s - 1) = 0;
+    const RebuildSignal sig{0, 0, word(s + 1)};
     if (due) {
       clear_cells_from(d, thread, threads);
       grid.sync();
@@ -73,7 +67,7 @@ __global__ void __launch_bounds__(kBlock, kStepBlocksPerSm)
   // After the last barrier: what the last step flagged goes to flags[0], where the next
   // launch of any path looks, and the rotation is left zero for the next chunk.
   if (thread == 0 && steps > 0) {
-    d.flags[0] = rotation[steps % 3];
+    d.flags[0] = *word(steps);
     rotation[0] = rotation[1] = rotation[2] = 0;
   }
 }
